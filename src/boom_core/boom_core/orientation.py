@@ -1,0 +1,192 @@
+"""SO(3) helpers and the geodesic orientation interpolation of paper sec. 3.3 (eq. 19-27).
+
+Conventions: rotation matrices map body coordinates to world coordinates
+(``v_world = R @ v_body``); rotation vectors are ``axis * angle`` [rad] with the
+angle in [0, pi]; quaternions are scalar-last ``(x, y, z, w)`` (the ROS and scipy
+convention). Every function accepts stacks: leading dimensions broadcast.
+
+This module is the single place for the log/exp maps and quaternion conversions
+(the controller uses :func:`log_so3` for its orientation error).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+#: Below this angle [rad] the log map uses its series form (no axis is needed).
+SMALL_ANGLE = 1e-6
+#: Above this angle [rad] the axis comes from the symmetric part of R (paper-notes item 5):
+#: eq. 22-23 divide by sin(angle), whose relative precision is lost near pi.
+NEAR_PI_ANGLE = 0.75 * np.pi
+
+
+def skew(v: np.ndarray) -> np.ndarray:
+    r"""Skew-symmetric matrix :math:`\tilde v` with :math:`\tilde v w = v \times w`; (..., 3) -> (..., 3, 3)."""
+    v = np.asarray(v, dtype=float)
+    out = np.zeros(v.shape[:-1] + (3, 3))
+    out[..., 0, 1], out[..., 0, 2] = -v[..., 2], v[..., 1]
+    out[..., 1, 0], out[..., 1, 2] = v[..., 2], -v[..., 0]
+    out[..., 2, 0], out[..., 2, 1] = -v[..., 1], v[..., 0]
+    return out
+
+
+def vee(m: np.ndarray) -> np.ndarray:
+    """Inverse of :func:`skew` applied to the skew part of ``m``: (..., 3, 3) -> (..., 3)."""
+    m = np.asarray(m, dtype=float)
+    return 0.5 * np.stack([m[..., 2, 1] - m[..., 1, 2],
+                           m[..., 0, 2] - m[..., 2, 0],
+                           m[..., 1, 0] - m[..., 0, 1]], axis=-1)
+
+
+def rotation_tensor(axis: np.ndarray, angle: np.ndarray | float) -> np.ndarray:
+    r"""Eq. 19: :math:`T(u,\beta) = \cos\beta I + \sin\beta \tilde u + (1-\cos\beta) u u^T`.
+
+    axis: unit vector(s) (..., 3); angle [rad] (...,). Returns (..., 3, 3).
+    """
+    u = np.asarray(axis, dtype=float)
+    b = np.asarray(angle, dtype=float)
+    c, s = np.cos(b)[..., None, None], np.sin(b)[..., None, None]
+    return c * np.eye(3) + s * skew(u) + (1.0 - c) * (u[..., :, None] * u[..., None, :])
+
+
+def exp_so3(rotvec: np.ndarray) -> np.ndarray:
+    r"""Exponential map :math:`\exp(\tilde\phi)` of rotation vectors (..., 3) -> (..., 3, 3).
+
+    Rodrigues with :math:`\sin\theta/\theta` and :math:`(1-\cos\theta)/\theta^2`; Taylor series
+    below :data:`SMALL_ANGLE` so that it is exact to rounding at and near zero.
+    """
+    phi = np.asarray(rotvec, dtype=float)
+    th2 = np.sum(phi * phi, axis=-1)
+    th = np.sqrt(th2)
+    small = th < SMALL_ANGLE
+    ths = np.where(small, 1.0, th)
+    a = np.where(small, 1.0 - th2 / 6.0, np.sin(ths) / ths)
+    b = np.where(small, 0.5 - th2 / 24.0, (1.0 - np.cos(ths)) / (ths * ths))
+    k = skew(phi)
+    return np.eye(3) + a[..., None, None] * k + b[..., None, None] * (k @ k)
+
+
+def log_so3(rot: np.ndarray) -> np.ndarray:
+    r"""Logarithm map: rotation vector :math:`u\theta`, :math:`\theta \in [0,\pi]`, of R (..., 3, 3) -> (..., 3).
+
+    Angle: :math:`\theta = \mathrm{atan2}(|\mathrm{vee}(R)|, (\mathrm{tr}R - 1)/2)` (eq. 21 with
+    the sine from the skew part, accurate at every angle). Axis: eq. 22-23 (skew part / sin)
+    for :math:`\theta \le` :data:`NEAR_PI_ANGLE`; above it the symmetric part
+    :math:`B = (R+R^T)/2 - \cos\theta I = (1-\cos\theta) u u^T` (eq. 24-25 generalised):
+    the column of the largest diagonal gives u with the signs of the off-diagonal terms,
+    and the overall sign is that of the skew part (arbitrary at exactly pi, where
+    u and -u give the same R).
+    """
+    r = np.asarray(rot, dtype=float)
+    w = vee(r)
+    s = np.linalg.norm(w, axis=-1)
+    c = np.clip(0.5 * (np.trace(r, axis1=-2, axis2=-1) - 1.0), -1.0, 1.0)
+    th = np.arctan2(s, c)
+    # regular and small angles: phi = w * theta / sin(theta)
+    small = th < SMALL_ANGLE
+    scale = np.where(small, 1.0 + th * th / 6.0, th / np.where(small, 1.0, s))
+    phi = w * scale[..., None]
+    near = th > NEAR_PI_ANGLE
+    if np.any(near):
+        phi = np.array(phi, copy=True)
+        rn, cn, wn, thn = r[near], c[near], w[near], th[near]
+        b = 0.5 * (rn + np.swapaxes(rn, -1, -2)) - cn[:, None, None] * np.eye(3)
+        k = np.argmax(np.diagonal(b, axis1=-2, axis2=-1), axis=-1)
+        col = np.take_along_axis(b, k[:, None, None], axis=-1)[..., 0]   # (1-c) u u_k
+        u = col / np.linalg.norm(col, axis=-1, keepdims=True)
+        sign = np.where(np.sum(u * wn, axis=-1) < 0.0, -1.0, 1.0)
+        phi[near] = u * (sign * thn)[:, None]
+    return phi
+
+
+def matrix_to_quat(rot: np.ndarray) -> np.ndarray:
+    """Unit quaternion (x, y, z, w) with w >= 0 of rotation matrices (..., 3, 3) -> (..., 4).
+
+    Shepperd's method: the largest of (w, x, y, z) is computed from the diagonal first.
+    """
+    r = np.asarray(rot, dtype=float)
+    tr = np.trace(r, axis1=-2, axis2=-1)
+    d = np.stack([r[..., 0, 0], r[..., 1, 1], r[..., 2, 2], tr], axis=-1)
+    k = np.argmax(d, axis=-1)
+    # candidate rows: 4 q_i q_j for the largest component i (order x, y, z, w)
+    cand = np.stack([
+        np.stack([1 + 2 * r[..., 0, 0] - tr, r[..., 0, 1] + r[..., 1, 0],
+                  r[..., 0, 2] + r[..., 2, 0], r[..., 2, 1] - r[..., 1, 2]], axis=-1),
+        np.stack([r[..., 0, 1] + r[..., 1, 0], 1 + 2 * r[..., 1, 1] - tr,
+                  r[..., 1, 2] + r[..., 2, 1], r[..., 0, 2] - r[..., 2, 0]], axis=-1),
+        np.stack([r[..., 0, 2] + r[..., 2, 0], r[..., 1, 2] + r[..., 2, 1],
+                  1 + 2 * r[..., 2, 2] - tr, r[..., 1, 0] - r[..., 0, 1]], axis=-1),
+        np.stack([r[..., 2, 1] - r[..., 1, 2], r[..., 0, 2] - r[..., 2, 0],
+                  r[..., 1, 0] - r[..., 0, 1], 1 + tr], axis=-1)], axis=-2)
+    q = np.take_along_axis(cand, k[..., None, None], axis=-2)[..., 0, :]
+    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    return np.where(q[..., 3:4] < 0.0, -q, q)
+
+
+def quat_to_matrix(quat: np.ndarray) -> np.ndarray:
+    """Rotation matrices (..., 3, 3) of quaternions (x, y, z, w) (..., 4); normalised first."""
+    q = np.asarray(quat, dtype=float)
+    n = np.linalg.norm(q, axis=-1, keepdims=True)
+    if np.any(~np.isfinite(n)) or np.any(n < 1e-12):
+        raise ValueError(f'quat: expected finite non-zero quaternions, got norms {np.ravel(n)}')
+    x, y, z, w = np.moveaxis(q / n, -1, 0)
+    return np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], axis=-1),
+        np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], axis=-1),
+        np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], axis=-1)],
+        axis=-2)
+
+
+def check_rotation(name: str, rot: np.ndarray, tol: float = 1e-6) -> np.ndarray:
+    """Validate a (3, 3) rotation matrix (finite, orthonormal, det +1); returns it as float array."""
+    r = np.asarray(rot, dtype=float)
+    if r.shape != (3, 3) or not np.all(np.isfinite(r)):
+        raise ValueError(f'{name}: expected a finite (3, 3) rotation matrix, got {r!r}')
+    if np.abs(r.T @ r - np.eye(3)).max() > tol or np.linalg.det(r) < 0.0:
+        raise ValueError(f'{name}: not a proper rotation (R^T R != I or det < 0): {r!r}')
+    return r
+
+
+@dataclass(frozen=True)
+class Geodesic:
+    r"""Geodesic from ``rot_start`` (:math:`{}^IT_0`) to ``rot_goal`` (:math:`{}^IT_E`), eq. 20-27.
+
+    ``axis`` u (3,) is in the START frame, ``angle`` :math:`\Delta\beta \in [0, \pi]` [rad];
+    at angle 0 the axis is (0, 0, 0) and every rotation is ``rot_start``.
+    """
+
+    rot_start: np.ndarray
+    axis: np.ndarray
+    angle: float
+
+    @classmethod
+    def between(cls, rot_start: np.ndarray, rot_goal: np.ndarray) -> Geodesic:
+        r"""Eq. 20-25: :math:`{}^0T_E = ({}^IT_0)^T {}^IT_E`, angle and axis via :func:`log_so3`."""
+        r0 = check_rotation('rot_start', rot_start)
+        re = check_rotation('rot_goal', rot_goal)
+        phi = log_so3(r0.T @ re)
+        ang = float(np.linalg.norm(phi))
+        axis = phi / ang if ang > 0.0 else np.zeros(3)
+        r0 = r0.copy()
+        r0.setflags(write=False)
+        axis.setflags(write=False)
+        return cls(rot_start=r0, axis=axis, angle=ang)
+
+    @property
+    def axis_world(self) -> np.ndarray:
+        r"""Rotation axis in the world frame :math:`{}^IT_0 u`, (3,)."""
+        return self.rot_start @ self.axis
+
+    def rotation(self, mu: np.ndarray | float) -> np.ndarray:
+        r"""Eq. 26: :math:`{}^IT_{tcp}(\mu) = {}^IT_0\,T(u, \Delta\beta\,\mu)`; mu (...,) -> (..., 3, 3)."""
+        return self.rot_start @ rotation_tensor(self.axis, self.angle * np.asarray(mu, dtype=float))
+
+    def angular_velocity(self, mu_dot: np.ndarray | float) -> np.ndarray:
+        r"""Eq. 27 in WORLD frame (paper-notes item 6): :math:`\omega = {}^IT_0 u \Delta\beta \dot\mu`
+        [rad/s]; mu_dot [1/s] (...,) -> (..., 3)."""
+        return np.asarray(mu_dot, dtype=float)[..., None] * (self.angle * self.axis_world)
+
+    def angular_acceleration(self, mu_ddot: np.ndarray | float) -> np.ndarray:
+        r"""Eq. 27 in WORLD frame: :math:`\dot\omega = {}^IT_0 u \Delta\beta \ddot\mu` [rad/s^2], (...,) -> (..., 3)."""
+        return self.angular_velocity(mu_ddot)

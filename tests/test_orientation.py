@@ -1,0 +1,124 @@
+"""Geodesic orientation (eq. 19-27) and SO(3) helpers against scipy's Rotation/Slerp and finite differences."""
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation, Slerp
+
+from boom_core.orientation import (Geodesic, exp_so3, log_so3, matrix_to_quat, quat_to_matrix,
+                                   rotation_tensor, skew)
+
+RNG = np.random.default_rng(20240501)
+MU = np.linspace(0.0, 1.0, 101)
+
+
+def _random_rotation(rng):
+    return Rotation.random(random_state=rng).as_matrix()
+
+
+def _rotation_about(axis, angle):
+    axis = np.asarray(axis, float) / np.linalg.norm(axis)
+    return Rotation.from_rotvec(axis * angle).as_matrix()
+
+
+@pytest.mark.parametrize('angle', [0.0, 1e-12, 1e-7, 0.3, 2.0, np.pi - 1e-3, np.pi - 1e-9, np.pi - 1e-12])
+def test_geodesic_matches_scipy_slerp(angle):
+    rng = np.random.default_rng(int(angle * 1e6) % 2**31)
+    for _ in range(5):
+        r0 = _random_rotation(rng)
+        re = r0 @ _rotation_about(rng.normal(size=3), angle)
+        geo = Geodesic.between(r0, re)
+        ref = Slerp([0.0, 1.0], Rotation.from_matrix([r0, re]))(MU).as_matrix()
+        np.testing.assert_allclose(geo.rotation(MU), ref, atol=1e-9)
+        np.testing.assert_allclose(geo.angle, angle, atol=1e-9)
+
+
+def test_geodesic_at_exactly_pi_is_one_of_the_two_geodesics_and_reaches_the_goal():
+    rng = np.random.default_rng(7)
+    for axis in [np.array([1.0, 0, 0]), np.array([0, 0, -1.0]), np.array([1.0, -2.0, 0.5]), rng.normal(size=3)]:
+        u = axis / np.linalg.norm(axis)
+        r0 = _random_rotation(rng)
+        re = r0 @ (2.0 * np.outer(u, u) - np.eye(3))       # exactly pi about u
+        geo = Geodesic.between(r0, re)
+        assert geo.angle == pytest.approx(np.pi, abs=1e-12)
+        np.testing.assert_allclose(geo.rotation(1.0), re, atol=1e-12)
+        np.testing.assert_allclose(abs(geo.axis @ u), 1.0, atol=1e-12)
+        sign = np.sign(geo.axis @ u)
+        ref = Slerp([0.0, 0.5, 1.0], Rotation.from_matrix(
+            [r0, r0 @ _rotation_about(sign * u, np.pi / 2), re]))(MU).as_matrix()
+        np.testing.assert_allclose(geo.rotation(MU), ref, atol=1e-9)
+
+
+def test_zero_angle_geodesic_holds_start_and_has_zero_rates():
+    r0 = _random_rotation(RNG)
+    geo = Geodesic.between(r0, r0)
+    assert geo.angle == 0.0
+    np.testing.assert_allclose(geo.rotation(MU), np.broadcast_to(r0, (MU.size, 3, 3)), atol=1e-15)
+    assert np.all(geo.angular_velocity(np.ones(4)) == 0.0)
+
+
+def test_rotation_tensor_eq19_equals_rotvec_rotation():
+    for _ in range(20):
+        u = RNG.normal(size=3)
+        u /= np.linalg.norm(u)
+        b = RNG.uniform(-4, 4)
+        np.testing.assert_allclose(rotation_tensor(u, b), Rotation.from_rotvec(u * b).as_matrix(), atol=1e-14)
+
+
+def test_world_angular_velocity_and_acceleration_match_finite_differences():
+    r0, re = _random_rotation(RNG), _random_rotation(RNG)
+    geo = Geodesic.between(r0, re)
+
+    def mu(t):
+        return 0.5 - 0.5 * np.cos(t)           # mu_dot = sin/2, mu_ddot = cos/2
+
+    h = 1e-6
+    for t in [0.3, 1.1, 2.5]:
+        rp, rm = geo.rotation(mu(t + h)), geo.rotation(mu(t - h))
+        r = geo.rotation(mu(t))
+        dr = (rp - rm) / (2 * h)
+        omega_body_skew = r.T @ dr                       # R^T dR = skew(omega_body)
+        np.testing.assert_allclose(omega_body_skew, -omega_body_skew.T, atol=1e-8)
+        omega_world = r @ np.array([omega_body_skew[2, 1], omega_body_skew[0, 2], omega_body_skew[1, 0]])
+        np.testing.assert_allclose(geo.angular_velocity(0.5 * np.sin(t)), omega_world, atol=1e-8)
+        # angular acceleration: derivative of the world angular velocity
+        w_fd = (geo.angular_velocity(0.5 * np.sin(t + h)) - geo.angular_velocity(0.5 * np.sin(t - h))) / (2 * h)
+        np.testing.assert_allclose(geo.angular_acceleration(0.5 * np.cos(t)), w_fd, atol=1e-8)
+
+
+def test_exp_of_log_is_identity_for_random_and_near_pi_rotations():
+    rots = [_random_rotation(RNG) for _ in range(200)]
+    for d in [0.0, 1e-12, 1e-9, 1e-6, 1e-3]:
+        rots += [_rotation_about(RNG.normal(size=3), np.pi - d) for _ in range(10)]
+        rots += [_rotation_about(RNG.normal(size=3), d) for _ in range(5)]
+    rots = np.array(rots)
+    np.testing.assert_allclose(exp_so3(log_so3(rots)), rots, atol=1e-12)
+
+
+def test_log_matches_scipy_rotvec_below_pi():
+    rots = Rotation.random(300, random_state=3)
+    phi = log_so3(rots.as_matrix())
+    ref = rots.as_rotvec()
+    ok = np.linalg.norm(ref, axis=1) < np.pi - 1e-6       # away from the +-u ambiguity
+    np.testing.assert_allclose(phi[ok], ref[ok], atol=1e-12)
+    np.testing.assert_allclose(exp_so3(ref), rots.as_matrix(), atol=1e-13)
+
+
+def test_quaternion_round_trip_matches_scipy_xyzw():
+    rots = Rotation.random(300, random_state=5)
+    q = matrix_to_quat(rots.as_matrix())
+    ref = rots.as_quat()
+    ref = np.where(ref[:, 3:4] < 0, -ref, ref)
+    np.testing.assert_allclose(q, ref, atol=1e-14)
+    np.testing.assert_allclose(quat_to_matrix(q), rots.as_matrix(), atol=1e-14)
+    assert np.all(q[:, 3] >= 0.0)
+
+
+def test_skew_matches_cross_product():
+    a, b = RNG.normal(size=(2, 3))
+    np.testing.assert_allclose(skew(a) @ b, np.cross(a, b), atol=1e-15)
+
+
+def test_invalid_rotation_is_rejected_with_the_field_name():
+    with pytest.raises(ValueError, match='rot_goal'):
+        Geodesic.between(np.eye(3), 2.0 * np.eye(3))
+    with pytest.raises(ValueError, match='quat'):
+        quat_to_matrix(np.zeros(4))

@@ -1,0 +1,370 @@
+"""Electro-hydraulic drive model of the 12 actuators (paper Fig. 9, last block).
+
+Every actuator ``i`` (``JOINT_NAMES`` order, eq. 1) is a proportional valve
+with a first-order spool and an integrating actuator (cylinder or hydraulic
+motor), closed by a decentralised position controller:
+
+.. math::
+
+    u &= \\operatorname{clip}\\Big(\\frac{\\dot q_{ff} + \\tau \\ddot q_{ff}
+          + k_p (q_{cmd} - q)}{v_{sat}}, -1, 1\\Big)    &\\text{(spool command)}\\\\
+    \\tau \\dot x &= u - x                              &\\text{(spool lag, } x \\in [-1, 1])\\\\
+    \\dot q &= v_{sat}\\, \\phi(x) + v_{leak}            &\\text{(flow, saturates at } v_{sat})\\\\
+    \\phi(x) &= \\operatorname{sign}(x) \\frac{\\max(|x| - d, 0)}{1 - d}
+                                                        &\\text{(deadband } d)
+
+with end stops at ``[q_min, q_max]`` (position clamped, velocity zeroed while
+pushing into the stop; moving away is free). The term ``tau * qdd_ff``
+feeds the acceleration forward through the valve lag: in the linear region
+the tracking error ``e = q_cmd - q`` then obeys
+``tau e'' + e' + kp e = 0`` (no steady lag on ramps or parabolas).
+
+Units: position [m] (s1..s6) or [rad] (beta1..beta6), velocity per second,
+``tau`` [s], ``kp`` [1/s], deadband and spool normalised [-].
+
+Load holding: with no valid command (``command=None``, a non-finite command,
+a timeout or a stop decided by the caller) the spool command is 0 and the
+spool closes **with its own dynamics** (time constant ``tau``): the actuator
+coasts at most ``|qd0| * tau`` and then holds (plus the documented leakage
+drift ``v_leak``, default 0).
+
+Integration: fixed step ``dt`` (default 1 ms), exact for the spool lag with a
+zero-order-hold command (``x+ = u + (x - u) a``, ``a = exp(-dt/tau)``); the
+position uses the flow of the step-mean spool position
+``xbar = u + (x - u) tau (1 - a) / dt``, exact in the linear region and
+outside it except in the one step that crosses a deadband edge. Everything
+is vectorised over the 12 actuators.
+"""
+from __future__ import annotations
+
+import enum
+import math
+import os
+import pathlib
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import yaml
+
+from .model import JOINT_NAMES, BoomModel, ModelError, default_config_dir, load_model
+
+#: per-actuator fields of config/drives.yaml and their units
+DRIVE_FIELDS = {'tau': 's', 'deadband': '-', 'v_sat': 'm/s or rad/s', 'kp': '1/s',
+                'leak': 'm/s or rad/s'}
+DEFAULT_DT = 1e-3
+
+
+class DriveConfigError(ModelError):
+    """Invalid drive parameters; the message names the field and the value."""
+
+
+class CommandStatus(enum.Enum):
+    """Outcome of :func:`check_command` (a command is never an exception)."""
+
+    OK = 'ok'
+    CLAMPED = 'clamped'          # finite, some q_cmd outside the limits: clamped
+    NON_FINITE = 'non_finite'    # NaN/inf anywhere: refused, valves close
+    WRONG_SHAPE = 'wrong_shape'  # not 3 x (12,): refused, valves close
+    NONE = 'none'                # no command: valves close
+
+
+def _frozen(values: Any) -> np.ndarray:
+    arr = np.array(values, dtype=float)
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True)
+class DriveParams:
+    """Per-actuator drive parameters, arrays of shape (12,) in eq. 1 order.
+
+    ``tau`` [s] spool time constant, ``deadband`` [-] in ``[0, 1)``,
+    ``v_sat`` [m/s | rad/s] saturated speed (full spool), ``kp`` [1/s]
+    position gain, ``leak`` [m/s | rad/s] constant drift, ``q_min``/``q_max``
+    end stops, ``dt`` [s] integration step, ``accel_feedforward`` enables
+    the ``tau * qdd_ff`` term. ``alpha = exp(-dt/tau)`` and
+    ``mean_weight = tau (1 - alpha) / dt`` are derived.
+    """
+
+    tau: np.ndarray
+    deadband: np.ndarray
+    v_sat: np.ndarray
+    kp: np.ndarray
+    leak: np.ndarray
+    q_min: np.ndarray
+    q_max: np.ndarray
+    dt: float = DEFAULT_DT
+    accel_feedforward: bool = True
+    names: tuple[str, ...] = JOINT_NAMES
+    alpha: np.ndarray = field(init=False, repr=False)
+    mean_weight: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        n = len(self.names)
+        for name in ('tau', 'deadband', 'v_sat', 'kp', 'leak', 'q_min', 'q_max'):
+            arr = _frozen(getattr(self, name))
+            if arr.shape != (n,):
+                raise DriveConfigError(f'{name}: expected shape ({n},), got {arr.shape}')
+            bad = ~np.isfinite(arr)
+            if bad.any():
+                i = int(np.argmax(bad))
+                raise DriveConfigError(f'actuators.{self.names[i]}.{name}: must be finite, got {float(arr[i])!r}')
+            object.__setattr__(self, name, arr)
+        _require(self, 'tau', self.tau > 0.0, 'must be > 0')
+        _require(self, 'v_sat', self.v_sat > 0.0, 'must be > 0')
+        _require(self, 'kp', self.kp > 0.0, 'must be > 0')
+        _require(self, 'deadband', (self.deadband >= 0.0) & (self.deadband < 1.0), 'must be in [0, 1)')
+        _require(self, 'q_max', self.q_max > self.q_min, 'must be > q_min')
+        dt = float(self.dt)
+        if not math.isfinite(dt) or dt <= 0.0:
+            raise DriveConfigError(f'integration_step: must be finite and > 0, got {self.dt!r} s')
+        if dt > float(self.tau.min()):
+            raise DriveConfigError(f'integration_step: {dt!r} s exceeds the smallest tau '
+                                   f'{float(self.tau.min())!r} s')
+        object.__setattr__(self, 'dt', dt)
+        alpha = np.exp(-dt / self.tau)
+        object.__setattr__(self, 'alpha', _frozen(alpha))
+        object.__setattr__(self, 'mean_weight', _frozen(self.tau * (1.0 - alpha) / dt))
+
+
+def _require(p: DriveParams, name: str, ok: np.ndarray, what: str) -> None:
+    if not np.all(ok):
+        i = int(np.argmin(ok))
+        raise DriveConfigError(f'actuators.{p.names[i]}.{name}: {what}, got {float(getattr(p, name)[i])!r}')
+
+
+@dataclass(frozen=True)
+class DriveState:
+    """Simulation state: time ``t`` [s], positions ``q`` and velocities ``qd``
+    (12,) [m | rad, per s], normalised spool positions ``spool`` (12,) [-]."""
+
+    t: float
+    q: np.ndarray
+    qd: np.ndarray
+    spool: np.ndarray
+
+
+@dataclass(frozen=True)
+class DriveCommand:
+    """One set point per actuator, shape (12,): ``q`` [m | rad], ``qd``
+    [per s] velocity feedforward, ``qdd`` [per s^2] acceleration feedforward."""
+
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+
+
+def initial_state(params: DriveParams, q0: Any, t: float = 0.0) -> DriveState:
+    """A resting state at ``q0`` (12,); raises :class:`DriveConfigError` when
+    ``q0`` has the wrong shape, is non-finite or lies outside the end stops."""
+    q = np.array(q0, dtype=float)
+    n = len(params.names)
+    if q.shape != (n,):
+        raise DriveConfigError(f'initial positions: expected {n} values, got shape {q.shape}')
+    for i, name in enumerate(params.names):
+        if not math.isfinite(q[i]) or not params.q_min[i] <= q[i] <= params.q_max[i]:
+            raise DriveConfigError(f'initial positions.{name}: {float(q[i])!r} is not finite or outside '
+                                   f'[{params.q_min[i]!r}, {params.q_max[i]!r}]')
+    return DriveState(t=float(t), q=_frozen(q), qd=_frozen(np.zeros(n)), spool=_frozen(np.zeros(n)))
+
+
+def check_command(command: DriveCommand | None, params: DriveParams) -> CommandStatus:
+    """Classify ``command``: NONE, WRONG_SHAPE, NON_FINITE (refused), CLAMPED or OK."""
+    if command is None:
+        return CommandStatus.NONE
+    n = (len(params.names),)
+    arrays = [np.asarray(command.q), np.asarray(command.qd), np.asarray(command.qdd)]
+    if any(a.shape != n for a in arrays):
+        return CommandStatus.WRONG_SHAPE
+    if not all(np.isfinite(a).all() for a in arrays):
+        return CommandStatus.NON_FINITE
+    if np.any(arrays[0] < params.q_min) or np.any(arrays[0] > params.q_max):
+        return CommandStatus.CLAMPED
+    return CommandStatus.OK
+
+
+def feedforward(command: DriveCommand | None, params: DriveParams) -> tuple[np.ndarray, np.ndarray] | None:
+    """The usable part of ``command``: ``(q_cmd, ff)`` or None (valves close).
+
+    ``q_cmd`` is clamped to ``[q_min, q_max]``; ``ff = qd + tau * qdd``
+    [per s] (``tau * qdd`` only with ``accel_feedforward``), zeroed on clamped
+    actuators so that a clamped set point is a plain hold at the stop.
+    """
+    status = check_command(command, params)
+    if status in (CommandStatus.NONE, CommandStatus.WRONG_SHAPE, CommandStatus.NON_FINITE):
+        return None
+    q = np.asarray(command.q, dtype=float)
+    ff = np.asarray(command.qd, dtype=float)
+    if params.accel_feedforward:
+        ff = ff + params.tau * np.asarray(command.qdd, dtype=float)
+    q_cmd = np.clip(q, params.q_min, params.q_max)
+    if status is CommandStatus.CLAMPED:
+        ff = np.where(q_cmd != q, 0.0, ff)
+    return q_cmd, ff
+
+
+def spool_command(q: np.ndarray, q_cmd: np.ndarray, ff: np.ndarray, params: DriveParams) -> np.ndarray:
+    """``u = clip((ff + kp (q_cmd - q)) / v_sat, -1, 1)``, shape (12,) [-]."""
+    return np.clip((ff + params.kp * (q_cmd - q)) / params.v_sat, -1.0, 1.0)
+
+
+def flow(x: np.ndarray, deadband: np.ndarray) -> np.ndarray:
+    """Normalised flow ``phi(x) = sign(x) max(|x| - d, 0) / (1 - d)`` [-]."""
+    return np.copysign(np.maximum(np.abs(x) - deadband, 0.0), x) / (1.0 - deadband)
+
+
+def actuator_velocity(q: np.ndarray, spool: np.ndarray, params: DriveParams) -> np.ndarray:
+    """``qd = v_sat phi(x) + v_leak``, zeroed where it pushes into an end stop."""
+    qd = params.v_sat * flow(spool, params.deadband) + params.leak
+    blocked = ((q >= params.q_max) & (qd > 0.0)) | ((q <= params.q_min) & (qd < 0.0))
+    return np.where(blocked, 0.0, qd)
+
+
+def _substeps(q: np.ndarray, x: np.ndarray, target: tuple[np.ndarray, np.ndarray] | None,
+              params: DriveParams, n: int, dt: float, alpha: np.ndarray, weight: np.ndarray) -> None:
+    """``n`` integration steps of length ``dt``, in place on ``q`` and ``x``."""
+    db = params.deadband
+    has_db = bool(np.any(db > 0.0))
+    inv_vsat = 1.0 / params.v_sat
+    gain = params.kp * inv_vsat
+    flow_gain = dt * params.v_sat / (1.0 - db)
+    drift = dt * params.leak
+    has_leak = bool(np.any(drift != 0.0))
+    u = np.zeros_like(q)
+    if target is not None:
+        q_cmd, ff = target
+        bias = ff * inv_vsat + gain * q_cmd   # u = bias - gain q
+    dx = np.empty_like(q)
+    xbar = np.empty_like(q)
+    for _ in range(n):
+        if target is not None:
+            np.multiply(gain, q, out=u)
+            np.subtract(bias, u, out=u)
+            np.clip(u, -1.0, 1.0, out=u)
+        np.subtract(x, u, out=dx)
+        np.multiply(dx, weight, out=xbar)
+        xbar += u
+        np.multiply(dx, alpha, out=x)
+        x += u
+        if has_db:
+            np.abs(xbar, out=dx)
+            dx -= db
+            np.maximum(dx, 0.0, out=dx)
+            np.copysign(dx, xbar, out=xbar)
+        xbar *= flow_gain
+        q += xbar
+        if has_leak:
+            q += drift
+        np.clip(q, params.q_min, params.q_max, out=q)
+
+
+def step(state: DriveState, command: DriveCommand | None, params: DriveParams,
+         dt: float | None = None) -> DriveState:
+    """One integration step of length ``dt`` (default ``params.dt``) [s].
+
+    A command that is None, mis-shaped or non-finite closes the valves; it is
+    never integrated. Returns the new :class:`DriveState`.
+    """
+    h = params.dt if dt is None else float(dt)
+    if not math.isfinite(h) or h <= 0.0:
+        raise ValueError(f'step: dt must be finite and > 0, got {dt!r}')
+    alpha = np.exp(-h / params.tau)
+    return _integrate(state, command, params, 1, h, alpha, params.tau * (1.0 - alpha) / h)
+
+
+def advance(state: DriveState, command: DriveCommand | None, params: DriveParams,
+            duration: float) -> DriveState:
+    """Hold ``command`` for ``floor(duration / dt)`` fixed steps of ``params.dt``.
+
+    The remainder is not integrated (``state.t`` advances by whole steps
+    only), so a caller advancing to a clock time keeps the 1 kHz grid
+    regardless of its own rate. ``duration <= 0`` or NaN returns ``state``.
+    """
+    if not duration > 0.0:
+        return state
+    n = math.floor(duration / params.dt + 1e-9)
+    if n == 0:
+        return state
+    return _integrate(state, command, params, n, params.dt, params.alpha, params.mean_weight)
+
+
+def _integrate(state: DriveState, command: DriveCommand | None, params: DriveParams,
+               n: int, dt: float, alpha: np.ndarray, weight: np.ndarray) -> DriveState:
+    q = np.array(state.q, dtype=float)
+    x = np.array(state.spool, dtype=float)
+    _substeps(q, x, feedforward(command, params), params, n, dt, alpha, weight)
+    qd = actuator_velocity(q, x, params)
+    return DriveState(t=state.t + n * dt, q=_frozen(q), qd=_frozen(qd), spool=_frozen(x))
+
+
+# ---------------------------------------------------------------- config
+
+def _number(mapping: Mapping, key: str, where: str) -> float:
+    if key not in mapping:
+        raise DriveConfigError(f'{where}.{key}: missing')
+    value = mapping[key]
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise DriveConfigError(f'{where}.{key}: expected a number, got {value!r}')
+    value = float(value)
+    if not math.isfinite(value):
+        raise DriveConfigError(f'{where}.{key}: must be finite, got {value!r}')
+    return value
+
+
+def drive_params_from_dict(cfg: Any, model: BoomModel, source: str = 'drives') -> DriveParams:
+    """Validate a drives mapping (layout of ``config/drives.yaml``).
+
+    Every actuator of ``JOINT_NAMES`` needs ``tau, deadband, v_sat, kp``
+    (``leak`` optional, default 0); ``v_sat`` must be at least the model's
+    velocity limit ``qd_max``. Raises :class:`DriveConfigError`.
+    """
+    if not isinstance(cfg, Mapping):
+        raise DriveConfigError(f'{source}: expected a mapping, got {cfg!r}')
+    dt = _number(cfg, 'integration_step', source) if 'integration_step' in cfg else DEFAULT_DT
+    accel_ff = cfg.get('accel_feedforward', True)
+    if not isinstance(accel_ff, bool):
+        raise DriveConfigError(f'{source}.accel_feedforward: expected a bool, got {accel_ff!r}')
+    acts = cfg.get('actuators')
+    if not isinstance(acts, Mapping):
+        raise DriveConfigError(f'{source}.actuators: expected a mapping, got {acts!r}')
+    unknown = sorted(set(acts) - set(JOINT_NAMES))
+    if unknown:
+        raise DriveConfigError(f'{source}.actuators: unknown actuator(s) {unknown}; valid: {list(JOINT_NAMES)}')
+    values = {k: [] for k in DRIVE_FIELDS}
+    for i, name in enumerate(JOINT_NAMES):
+        where = f'{source}.actuators.{name}'
+        if name not in acts:
+            raise DriveConfigError(f'{where}: missing')
+        row = acts[name]
+        if not isinstance(row, Mapping):
+            raise DriveConfigError(f'{where}: expected a mapping, got {row!r}')
+        extra = sorted(set(row) - set(DRIVE_FIELDS))
+        if extra:
+            raise DriveConfigError(f'{where}: unknown field(s) {extra}; valid: {list(DRIVE_FIELDS)}')
+        for key in DRIVE_FIELDS:
+            values[key].append(_number(row, key, where) if key != 'leak' or key in row else 0.0)
+        if values['v_sat'][-1] < model.qd_max[i]:
+            raise DriveConfigError(f'{where}.v_sat: {values["v_sat"][-1]!r} is below the velocity limit '
+                                   f'{float(model.qd_max[i])!r} of the robot description')
+    try:
+        return DriveParams(q_min=model.q_min, q_max=model.q_max, dt=dt, accel_feedforward=accel_ff,
+                           **{k: np.array(v) for k, v in values.items()})
+    except DriveConfigError as exc:
+        raise DriveConfigError(f'{source}.{exc}') from exc
+
+
+def load_drive_params(path: str | os.PathLike | None = None, model: BoomModel | None = None) -> DriveParams:
+    """Load and validate ``config/drives.yaml`` (default) against ``model``
+    (default :func:`boom_core.model.load_model`)."""
+    path = pathlib.Path(path) if path is not None else default_config_dir() / 'drives.yaml'
+    model = model if model is not None else load_model()
+    try:
+        with open(path, encoding='utf-8') as fh:
+            cfg = yaml.safe_load(fh)
+    except OSError as exc:
+        raise DriveConfigError(f'cannot read drive parameters {path}: {exc}') from exc
+    except yaml.YAMLError as exc:
+        raise DriveConfigError(f'{path}: invalid YAML: {exc}') from exc
+    return drive_params_from_dict(cfg, model, source=str(path))

@@ -1,10 +1,16 @@
 """Geodesic orientation (eq. 19-27) and SO(3) helpers against scipy's Rotation/Slerp and finite differences."""
 import numpy as np
 import pytest
+from boom_core.orientation import (
+    Geodesic,
+    exp_so3,
+    log_so3,
+    matrix_to_quat,
+    quat_to_matrix,
+    rotation_tensor,
+    skew,
+)
 from scipy.spatial.transform import Rotation, Slerp
-
-from boom_core.orientation import (Geodesic, exp_so3, log_so3, matrix_to_quat, quat_to_matrix,
-                                   rotation_tensor, skew)
 
 RNG = np.random.default_rng(20240501)
 MU = np.linspace(0.0, 1.0, 101)

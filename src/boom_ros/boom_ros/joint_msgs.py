@@ -1,0 +1,158 @@
+"""``sensor_msgs/JointState`` and ``trajectory_msgs/JointTrajectory`` <-> arrays.
+
+Conventions (.team/API.md): 12 coordinates named ``JOINT_NAMES`` (paper
+eq. 1 order), SI units (m, rad, per s, per s^2); ``header.stamp`` is the
+time of the sample. Incoming messages may list the joints in any order:
+they are reordered by name. Parsing validates names (exactly the expected
+set, no duplicates), lengths and finiteness, and raises
+:class:`JointMsgError` whose message names the bad field and value; node
+callbacks catch it, count and report (never publish or integrate it).
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from boom_core.model import JOINT_NAMES
+from builtin_interfaces.msg import Time
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+
+class JointMsgError(ValueError):
+    """A joint message is malformed; the message names the field and value."""
+
+
+@dataclass(frozen=True)
+class JointSample:
+    """Arrays of one joint message in ``names`` order, shape (n,) each.
+
+    ``stamp`` [s] from ``header.stamp``; ``qd``/``qdd`` are zeros when the
+    message left them empty (see the parsing functions).
+    """
+
+    stamp: float
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+
+
+def stamp_to_sec(stamp: Time) -> float:
+    """``builtin_interfaces/Time`` -> seconds [s]."""
+    return stamp.sec + 1e-9 * stamp.nanosec
+
+
+def sec_to_stamp(t: float) -> Time:
+    """Seconds [s] (finite, >= 0) -> ``builtin_interfaces/Time``."""
+    if not math.isfinite(t) or t < 0.0:
+        raise JointMsgError(f'stamp: must be finite and >= 0, got {t!r} s')
+    sec = math.floor(t)
+    nsec = round((t - sec) * 1e9)
+    if nsec >= 1_000_000_000:
+        sec, nsec = sec + 1, nsec - 1_000_000_000
+    return Time(sec=int(sec), nanosec=int(nsec))
+
+
+def _order(names: Sequence[str], expected: Sequence[str], field: str) -> np.ndarray:
+    """Index array ``idx`` with ``msg_values[idx]`` in ``expected`` order."""
+    names = list(names)
+    if len(set(names)) != len(names):
+        dup = sorted({n for n in names if names.count(n) > 1})
+        raise JointMsgError(f'{field}: duplicate joint name(s) {dup}')
+    if set(names) != set(expected):
+        missing = [n for n in expected if n not in names]
+        unknown = [n for n in names if n not in expected]
+        raise JointMsgError(f'{field}: expected the joints {list(expected)}; missing {missing}, '
+                            f'unknown {unknown}')
+    if tuple(names) == tuple(expected):
+        return np.arange(len(expected))
+    pos = {n: i for i, n in enumerate(names)}
+    return np.array([pos[n] for n in expected])
+
+
+def _values(values: Sequence[float], n: int, field: str, idx: np.ndarray,
+            optional: bool, msg_names: Sequence[str]) -> np.ndarray:
+    """``values`` as a finite float array of length ``n`` in expected order."""
+    arr = np.asarray(values, dtype=float)
+    if arr.size == 0 and optional:
+        return np.zeros(n)
+    if arr.shape != (n,):
+        raise JointMsgError(f'{field}: expected {n} values{" (or none)" if optional else ""}, '
+                            f'got {arr.size}')
+    bad = ~np.isfinite(arr)
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise JointMsgError(f'{field}[{msg_names[i]}]: must be finite, got {float(arr[i])!r}')
+    return arr[idx]
+
+
+def _array(values, n: int, field: str) -> list[float]:
+    """Outgoing values: shape (n,), finite; as a list for the message."""
+    arr = np.asarray(values, dtype=float)
+    if arr.shape != (n,):
+        raise JointMsgError(f'{field}: expected shape ({n},), got {arr.shape}')
+    if not np.isfinite(arr).all():
+        raise JointMsgError(f'{field}: refusing to publish non-finite values {arr.tolist()}')
+    return arr.tolist()
+
+
+def joint_state_to_msg(stamp: float, q, qd, names: Sequence[str] = JOINT_NAMES) -> JointState:
+    """A ``JointState`` with ``name = names``, ``position = q``, ``velocity = qd``
+    (shape (n,) each, finite, else :class:`JointMsgError`), ``header.stamp``
+    = ``stamp`` [s]; ``effort`` empty."""
+    msg = JointState()
+    msg.header.stamp = sec_to_stamp(stamp)
+    msg.name = list(names)
+    msg.position = _array(q, len(names), 'position')
+    msg.velocity = _array(qd, len(names), 'velocity')
+    return msg
+
+
+def joint_state_from_msg(msg: JointState, names: Sequence[str] = JOINT_NAMES,
+                         require_velocity: bool = True) -> JointSample:
+    """Positions and velocities of ``msg`` reordered to ``names``.
+
+    ``velocity`` may be empty only when ``require_velocity`` is False (then
+    zeros). ``qdd`` is always zeros. Raises :class:`JointMsgError`.
+    """
+    idx = _order(msg.name, names, 'name')
+    n = len(names)
+    q = _values(msg.position, n, 'position', idx, False, msg.name)
+    qd = _values(msg.velocity, n, 'velocity', idx, not require_velocity, msg.name)
+    return JointSample(stamp_to_sec(msg.header.stamp), q, qd, np.zeros(n))
+
+
+def command_to_msg(stamp: float, q, qd, qdd, names: Sequence[str] = JOINT_NAMES) -> JointTrajectory:
+    """The drive command of .team/API.md: ``joint_names = names``, exactly one
+    point with positions ``q``, velocities ``qd``, accelerations ``qdd``
+    (shape (n,) each, finite), ``time_from_start = 0``, stamp ``stamp`` [s]."""
+    n = len(names)
+    msg = JointTrajectory()
+    msg.header.stamp = sec_to_stamp(stamp)
+    msg.joint_names = list(names)
+    point = JointTrajectoryPoint()
+    point.positions = _array(q, n, 'positions')
+    point.velocities = _array(qd, n, 'velocities')
+    point.accelerations = _array(qdd, n, 'accelerations')
+    msg.points = [point]
+    return msg
+
+
+def command_from_msg(msg: JointTrajectory, names: Sequence[str] = JOINT_NAMES) -> JointSample:
+    """``(q, qd, qdd)`` of a one-point ``JointTrajectory`` reordered to ``names``.
+
+    Exactly one point; ``positions`` n finite values; ``velocities`` and
+    ``accelerations`` n finite values or empty (zeros). Raises
+    :class:`JointMsgError`.
+    """
+    if len(msg.points) != 1:
+        raise JointMsgError(f'points: expected exactly 1 point, got {len(msg.points)}')
+    idx = _order(msg.joint_names, names, 'joint_names')
+    n = len(names)
+    point = msg.points[0]
+    q = _values(point.positions, n, 'positions', idx, False, msg.joint_names)
+    qd = _values(point.velocities, n, 'velocities', idx, True, msg.joint_names)
+    qdd = _values(point.accelerations, n, 'accelerations', idx, True, msg.joint_names)
+    return JointSample(stamp_to_sec(msg.header.stamp), q, qd, qdd)

@@ -1,0 +1,226 @@
+"""Proximity sensors: shortest distance vectors from sensor points to obstacles (paper sec. 1, 2.1).
+
+:class:`ProximityWorld` keeps one python-fcl collision object per primitive in a
+broad-phase ``fcl.DynamicAABBTreeCollisionManager`` and, on :meth:`ProximityWorld.sync`,
+only updates the transforms of obstacles that moved. A query runs one broad-phase
+distance search per sensor (a zero-radius fcl sphere) with nearest points enabled.
+
+fcl quirks handled here (python-fcl 0.7 / FCL 0.7):
+
+* penetration: fcl's unsigned distance returns -1 (nearest points meaningless) and
+  ``enable_signed_distance`` gives wrong values for boxes; a sensor for which fcl
+  reports a distance <= 0 is evaluated with the closed forms of
+  :mod:`boom_core.distances` against every obstacle (negative distance = depth);
+* planes: ``fcl.distance`` against ``fcl.Halfspace`` or ``fcl.Plane`` crashes the
+  process (segfault), so half-spaces never enter fcl; they are evaluated in closed
+  form for all sensors at once and merged with the fcl result.
+
+Result convention: ``vector`` = nearest obstacle surface point - sensor point, so
+``vector = -distance * n`` with ``n`` the unit direction away from the obstacle;
+outside it points at the obstacle, inside (penetration) towards the nearest surface.
+"""
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass
+from typing import Iterable
+
+import fcl
+import numpy as np
+
+from .distances import pack_obstacles, point_distances
+from .obstacles import ObstacleError, ObstacleSet, Primitive
+
+
+class ProximityFlag(enum.IntFlag):
+    """Per-sensor flags (bitmask, the /proximity ``flags`` field)."""
+
+    NONE = 0
+    NO_OBSTACLE_IN_RANGE = 1
+    PENETRATION = 2
+    STALE_STATE = 4  # set by the node, never by the core
+
+
+@dataclass(frozen=True)
+class SensorDistances:
+    """One proximity update for ns sensors.
+
+    ``distance`` (ns,) [m] signed (< 0 penetration depth; = range when nothing is in range);
+    ``vector`` (ns,3) [m] sensor -> nearest obstacle point (zeros when nothing in range);
+    ``obstacle_id`` (ns,) int (-1 when nothing in range); ``flags`` (ns,) int ProximityFlag bits.
+    """
+
+    distance: np.ndarray
+    vector: np.ndarray
+    obstacle_id: np.ndarray
+    flags: np.ndarray
+
+
+def fcl_geometry(obstacle: Primitive):
+    """The fcl geometry of a sphere, cylinder or box (planes have none, see module doc)."""
+    if obstacle.kind == 'sphere':
+        return fcl.Sphere(obstacle.radius)
+    if obstacle.kind == 'cylinder':
+        return fcl.Cylinder(obstacle.radius, obstacle.height)
+    if obstacle.kind == 'box':
+        return fcl.Box(*obstacle.size)
+    raise ObstacleError(f'{obstacle.label}: no fcl geometry for kind {obstacle.kind!r}')
+
+
+def _transform(obstacle: Primitive) -> fcl.Transform:
+    return fcl.Transform(np.array(obstacle.pose.rotation), np.array(obstacle.pose.position))
+
+
+def _same_shape(a: Primitive, b: Primitive) -> bool:
+    return type(a) is type(b) and all(
+        np.array_equal(getattr(a, f), getattr(b, f)) for f in ('radius', 'height', 'size') if hasattr(a, f))
+
+
+def _range_limited_callback(o1, o2, data):
+    """Broad-phase distance callback: exact narrow phase, but reports at most
+    ``data.range`` to the manager so that AABBs beyond the sensing range are pruned."""
+    result = data.result
+    fcl.distance(o1, o2, data.request, result)
+    d = result.min_distance
+    return d <= 0.0, min(d, data.range)
+
+
+class ProximityWorld:
+    """Cached fcl broad-phase world of an obstacle set (see module doc)."""
+
+    def __init__(self, obstacles: ObstacleSet | Iterable[Primitive] = ()):
+        self._request = fcl.DistanceRequest(enable_nearest_points=True)
+        self._manager = fcl.DynamicAABBTreeCollisionManager()
+        self._entries: dict[int, tuple[Primitive, fcl.CollisionObject]] = {}
+        self._geom_to_id: dict[int, int] = {}
+        self._planes = pack_obstacles(())
+        self._all = pack_obstacles(())
+        self._sensor_geom = fcl.Sphere(0.0)
+        self._sensor = fcl.CollisionObject(self._sensor_geom, fcl.Transform())
+        self._revision = None
+        self.sync(obstacles)
+
+    def sync(self, obstacles: ObstacleSet | Iterable[Primitive]) -> None:
+        """Bring the fcl objects in line with ``obstacles``: new ones are registered, removed
+        ones unregistered, moved ones get a new transform, changed shapes are rebuilt. An
+        ObstacleSet whose ``revision`` did not change since the last sync is skipped."""
+        revision = (id(obstacles), obstacles.revision) if isinstance(obstacles, ObstacleSet) else None
+        if revision is not None and revision == self._revision:
+            return
+        prims = list(obstacles)
+        wanted = {p.id: p for p in prims if p.kind != 'plane'}
+        moved = []
+        for oid in list(self._entries):
+            if oid not in wanted:
+                self._drop(oid)
+        for oid, prim in wanted.items():
+            entry = self._entries.get(oid)
+            if entry is not None and entry[0] is prim:
+                continue
+            if entry is not None and _same_shape(entry[0], prim):
+                entry[1].setTransform(_transform(prim))
+                self._entries[oid] = (prim, entry[1])
+                moved.append(entry[1])
+                continue
+            if entry is not None:
+                self._drop(oid)
+            geom = fcl_geometry(prim)
+            obj = fcl.CollisionObject(geom, _transform(prim))
+            self._entries[oid] = (prim, obj)
+            self._geom_to_id[id(geom)] = oid
+            self._manager.registerObject(obj)
+        if moved:
+            self._manager.update(moved)
+        self._manager.setup()
+        self._planes = pack_obstacles([p for p in prims if p.kind == 'plane'])
+        self._all = pack_obstacles(prims)
+        self._revision = revision
+
+    def _drop(self, oid: int) -> None:
+        prim, obj = self._entries.pop(oid)
+        self._geom_to_id = {g: i for g, i in self._geom_to_id.items() if i != oid}
+        self._manager.unregisterObject(obj)
+
+    @property
+    def obstacle_count(self) -> int:
+        """Number of obstacles (fcl objects + closed-form planes)."""
+        return self._all.count
+
+    def _fcl_nearest(self, point: np.ndarray, sensing_range: float, one_by_one: bool):
+        """(distance, nearest obstacle point (3,), obstacle id) over the fcl objects;
+        distance = inf when no fcl object is within ``sensing_range``."""
+        self._sensor.setTranslation(point)
+        if one_by_one:
+            result = fcl.DistanceResult()
+            for _, obj in self._entries.values():
+                fcl.distance(self._sensor, obj, self._request, result)
+                if result.min_distance <= 0.0:
+                    break
+        else:
+            data = fcl.DistanceData(self._request, fcl.DistanceResult())
+            data.range = sensing_range
+            self._manager.distance(self._sensor, data, _range_limited_callback)
+            result = data.result
+        if result.o1 is None or result.min_distance > sensing_range:
+            return np.inf, None, -1
+        k = 1 if result.o1 is self._sensor_geom else 0
+        oid = self._geom_to_id[id(result.o2 if k else result.o1)]
+        return float(result.min_distance), result.nearest_points[k], oid
+
+    def sensor_distances(self, points: np.ndarray, sensing_range: float,
+                         one_by_one: bool = False) -> SensorDistances:
+        """Shortest signed distance vector from every sensor point to the obstacles.
+
+        :param points: (ns,3) [m] sensor points in world.
+        :param sensing_range: [m] > 0; farther obstacles are reported as NO_OBSTACLE_IN_RANGE.
+        :param one_by_one: query every fcl object in a loop instead of the broad phase
+            (the baseline of benchmarks/bench_proximity.py and of the tests).
+        """
+        pts = np.asarray(points, dtype=float).reshape(-1, 3)
+        ns = pts.shape[0]
+        dist = np.full(ns, np.inf)
+        nearest = np.zeros((ns, 3))
+        ids = np.full(ns, -1, dtype=int)
+        need_closed_form = np.zeros(ns, dtype=bool)
+        if self._entries:
+            for i in range(ns):
+                d, p, oid = self._fcl_nearest(pts[i], sensing_range, one_by_one)
+                if d <= 0.0:
+                    need_closed_form[i] = True
+                elif oid >= 0:
+                    dist[i], nearest[i], ids[i] = d, p, oid
+        if self._planes.count:
+            self._merge_planes(pts, dist, nearest, ids)
+        if need_closed_form.any():
+            self._merge_closed_form(pts, self._all, need_closed_form, dist, nearest, ids)
+        vector = nearest - pts
+        flags = np.where(dist < 0.0, int(ProximityFlag.PENETRATION), 0)
+        far = ~(dist <= sensing_range)
+        dist[far] = sensing_range
+        vector[far] = 0.0
+        ids[far] = -1
+        flags[far] |= int(ProximityFlag.NO_OBSTACLE_IN_RANGE)
+        return SensorDistances(dist, vector, ids, flags.astype(int))
+
+    def _merge_planes(self, pts, dist, nearest, ids) -> None:
+        """Half-spaces in closed form, sd = n . p - n . c, merged where closer."""
+        normals = self._planes.rotation[:, :, 2]
+        d = pts @ normals.T - np.einsum('ki,ki->k', normals, self._planes.position)
+        j = np.argmin(d, axis=1)
+        dj = d[np.arange(pts.shape[0]), j]
+        better = dj < dist
+        dist[better] = dj[better]
+        nearest[better] = pts[better] - dj[better, None] * normals[j[better]]
+        ids[better] = self._planes.ids[j[better]]
+
+    @staticmethod
+    def _merge_closed_form(pts, packed, rows, dist, nearest, ids) -> None:
+        sel = np.flatnonzero(rows)
+        d, n = point_distances(pts[sel], packed)
+        j = np.argmin(d, axis=1)
+        dj = d[np.arange(sel.size), j]
+        better = dj < dist[sel]
+        s = sel[better]
+        dist[s] = dj[better]
+        nearest[s] = pts[s] - dj[better, None] * n[np.flatnonzero(better), j[better]]
+        ids[s] = packed.ids[j[better]]

@@ -1,0 +1,1 @@
+"""Pure-Python core of the boom motion-control stack: model, kinematics, redundancy resolution, obstacles, elastic band, splines, time law, orientation, hydraulics, lockstep simulation. No ROS imports."""

@@ -1,0 +1,269 @@
+"""Forward kinematics and Jacobians in actuator coordinates (pinocchio).
+
+The open chain is a pinocchio model whose joint coordinates
+:math:`\\theta` (chain order, base to tool) relate to the actuator
+coordinates :math:`q` (paper eq. 1 order) through the linkage transmissions:
+
+.. math::
+
+    \\theta = g(q), \\quad \\dot\\theta = T(q)\\,\\dot q, \\quad
+    \\ddot\\theta = T(q)\\,\\ddot q + c(q, \\dot q),
+
+with :math:`T = \\mathrm{diag}(d\\theta/ds)` for the linkage-driven joints
+(1 elsewhere, columns permuted to eq. 1 order) and
+:math:`c_i = (d^2\\theta_i/ds_i^2)\\,\\dot s_i^2`. For any point :math:`x`
+with pinocchio Jacobian :math:`J_\\theta` the actuator Jacobian and the bias
+term of eq. 3 are
+
+.. math::
+
+    J = J_\\theta T, \\qquad \\dot J \\dot q = J_\\theta c + \\dot J_\\theta \\dot\\theta,
+
+where :math:`\\dot J_\\theta\\dot\\theta` is the classical acceleration of the
+point at :math:`\\ddot\\theta = 0`. Everything is expressed in "world".
+"""
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from .linkage import transmission
+from .model import JOINT_NAMES, LINKAGE_NAMES, BoomModel
+
+_WORLD_ALIGNED = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+#: name of the TCP operational frame in the pinocchio model
+TCP_FRAME = 'tcp'
+
+
+def _joint_model(kind: str, axis: np.ndarray):
+    if kind == 'revolute':
+        return pin.JointModelRevoluteUnaligned(float(axis[0]), float(axis[1]), float(axis[2]))
+    return pin.JointModelPrismaticUnaligned(float(axis[0]), float(axis[1]), float(axis[2]))
+
+
+def _capsule_inertia(mass: float, p0: np.ndarray, p1: np.ndarray, radius: float) -> pin.Inertia:
+    """Solid cylinder of ``mass`` [kg] along the segment p0-p1 with ``radius`` [m]."""
+    axis = p1 - p0
+    length = float(np.linalg.norm(axis))
+    along = mass * radius ** 2 / 2.0
+    across = mass * (3.0 * radius ** 2 + length ** 2) / 12.0
+    if length > 1e-9:
+        u = axis / length
+        inertia = across * np.eye(3) + (along - across) * np.outer(u, u)
+    else:
+        inertia = along * np.eye(3)
+    return pin.Inertia(mass, 0.5 * (p0 + p1), inertia)
+
+
+def build_pinocchio_model(model: BoomModel) -> pin.Model:
+    """The chain as a pinocchio model: one joint per chain entry, one body each."""
+    pm = pin.Model()
+    pm.name = model.name
+    parent = 0
+    for joint in model.chain:
+        placement = pin.SE3(np.eye(3), np.asarray(joint.origin, dtype=float))
+        parent = pm.addJoint(parent, _joint_model(joint.kind, joint.axis), placement, joint.coordinate)
+        pm.appendBodyToJoint(parent, _capsule_inertia(joint.mass, joint.capsule_from, joint.capsule_to,
+                                                      joint.radius), pin.SE3.Identity())
+        if joint.link == model.tcp_link:
+            tcp_parent = parent
+    pm.addFrame(pin.Frame(TCP_FRAME, tcp_parent, pin.SE3(np.eye(3), np.asarray(model.tcp_offset, dtype=float)),
+                          pin.FrameType.OP_FRAME))
+    return pm
+
+
+def _levi_civita() -> np.ndarray:
+    eps = np.zeros((3, 3, 3))
+    for i, j, k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
+        eps[i, j, k], eps[i, k, j] = 1.0, -1.0
+    return eps
+
+
+#: (p x w)_i = sum_jl eps_ijl p_j w_l, arranged so that  P @ (EPS_J @ W) gives all cross products
+_EPS_J = _levi_civita().transpose(1, 0, 2).reshape(9, 3)   # row (j, i), column l
+
+
+def _cross_columns(points: np.ndarray, cols: np.ndarray) -> np.ndarray:
+    """:math:`p_s \\times w_k` for every point (ns, 3) and column (3, n) -> (ns, 3, n).
+
+    Two matrix products: :math:`(p \\times w)_i = \\sum_j p_j \\sum_l \\epsilon_{ijl} w_l`
+    (``np.cross`` costs ~15 us per call here).
+    """
+    n = cols.shape[1]
+    w = (_EPS_J @ cols).reshape(3, 3 * n)          # row j, columns (i, k)
+    return (points @ w).reshape(-1, 3, n)
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """3-vector cross product :math:`a \\times b` on Python floats (``np.cross`` ~15 us here)."""
+    (a0, a1, a2), (b0, b1, b2) = a.tolist(), b.tolist()
+    return np.array((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0))
+
+
+class Kinematics:
+    """Cached kinematics of one configuration: call :meth:`update`, then query.
+
+    Shapes: q, qd (12,) in eq. 1 order; Jacobians have 12 columns in eq. 1 order.
+    ``update`` runs pinocchio once (placements, joint Jacobians, bias
+    accelerations); every query is a few vectorized numpy operations on the
+    cached arrays.
+    """
+
+    def __init__(self, model: BoomModel):
+        self.model = model
+        self.pin_model = build_pinocchio_model(model)
+        self.data = self.pin_model.createData()
+        n = len(model.chain)
+        chain_coords = [j.coordinate for j in model.chain]
+        #: for chain joint k, the index of its actuator coordinate in q
+        self.actuator_of_chain = np.array([JOINT_NAMES.index(c) for c in chain_coords])
+        #: for actuator coordinate i, its chain joint index
+        self.chain_of_actuator = np.argsort(self.actuator_of_chain)
+        self._link_joint = {j.link: k + 1 for k, j in enumerate(model.chain)}  # pinocchio joint ids
+        # support[jid, i]: actuator coordinate i moves the body of pinocchio joint jid
+        support = np.zeros((n + 1, 12))
+        for jid in range(1, n + 1):
+            for sup in self.pin_model.supports[jid]:
+                if sup > 0:
+                    support[jid, self.actuator_of_chain[sup - 1]] = 1.0
+        self._support = support
+        self._tcp_joint = self._link_joint[model.tcp_link]
+        self._tcp_frame = self.pin_model.getFrameId(TCP_FRAME)
+        sensor_joints = [self._link_joint[s.link] for s in model.sensors]
+        #: the joints whose placement the queries need, extracted once per update
+        self._tracked = sorted(set(sensor_joints) | {self._tcp_joint})
+        self._slot = {jid: i for i, jid in enumerate(self._tracked)}
+        self._sensor_slots = np.array([self._slot[j] for j in sensor_joints], dtype=int)
+        self._sensor_offsets = np.array([s.offset for s in model.sensors], dtype=float).reshape(-1, 3)
+        self._sensor_mask = support[sensor_joints][:, None, :] if sensor_joints else np.zeros((0, 1, 12))
+        self._caps_from = np.array([j.capsule_from for j in model.chain])
+        self._caps_to = np.array([j.capsule_to for j in model.chain])
+        self._zeros = np.zeros(n)
+        self._ones = np.ones(n)
+        if n != 12 or [j.coordinate for j in model.chain if j.coordinate in LINKAGE_NAMES] != list(LINKAGE_NAMES):
+            raise ValueError('the chain must have 12 joints and visit s1..s5 in order')
+        self.update(model.q_home)
+
+    # ------------------------------------------------------------------ update
+    def joint_angles(self, q: np.ndarray) -> np.ndarray:
+        """Chain joint coordinates :math:`\\theta = g(q)` (chain order) [rad or m]."""
+        qa = np.array(q, dtype=float)
+        qa[:5] = transmission(self.model.linkages, qa[:5])[0]
+        return qa[self.actuator_of_chain]
+
+    def update(self, q: np.ndarray, qd: np.ndarray | None = None) -> None:
+        """Compute placements, joint Jacobians and bias accelerations for (q, qd).
+
+        s1..s5 are ``q[:5]`` (eq. 1 order); their transmission gives the joint
+        angles, :math:`T` and :math:`c` in actuator order; pinocchio then runs
+        once on the chain-ordered :math:`(\\theta, \\dot\\theta, 0)`.
+        """
+        q = np.asarray(q, dtype=float)
+        qd = self._zeros if qd is None else np.asarray(qd, dtype=float)
+        th5, d1, d2 = transmission(self.model.linkages, q[:5])
+        qa = q.copy()
+        qa[:5] = th5
+        scale = self._ones.copy()
+        scale[:5] = d1
+        ct = self._zeros.copy()
+        ct[:5] = d2 * qd[:5] ** 2 / d1                 # T^-1 c: J_theta c = J_q (T^-1 c)
+        chain = self.actuator_of_chain
+        pm, data = self.pin_model, self.data
+        pin.forwardKinematics(pm, data, qa[chain], (scale * qd)[chain], self._zeros)
+        pin.computeJointJacobians(pm, data)
+        # world Jacobian columns in actuator order, times the transmission T
+        act = self.chain_of_actuator
+        jac = data.J[:, act] * scale
+        self._jv, self._jw, self._ct = jac[:3], jac[3:], ct
+        h = np.array([data.oMi[j].homogeneous for j in self._tracked])
+        self._rot, self._trans = h[:, :3, :3], h[:, :3, 3]
+        # TCP: frame Jacobian (world-aligned axes) and classical acceleration at qdd = 0
+        self._j_tcp = pin.getFrameJacobian(pm, data, self._tcp_frame, _WORLD_ALIGNED)[:, act] * scale
+        acc = pin.getFrameClassicalAcceleration(pm, data, self._tcp_frame, _WORLD_ALIGNED)
+        self._b_tcp = np.concatenate((acc.linear, acc.angular)) + self._j_tcp @ ct
+
+    # ------------------------------------------------------------- primitives
+    def _point_jacobian(self, support: np.ndarray, point: np.ndarray) -> np.ndarray:
+        """Linear Jacobian (3, 12) of a world point on a body: :math:`v = v_O + \\omega \\times p`."""
+        jw = self._jw
+        cross = np.array((point[1] * jw[2] - point[2] * jw[1],
+                          point[2] * jw[0] - point[0] * jw[2],
+                          point[0] * jw[1] - point[1] * jw[0]))
+        return (self._jv - cross) * support
+
+    def _point_bias(self, jid: int, rot: np.ndarray, offset: np.ndarray, jac: np.ndarray) -> np.ndarray:
+        """Acceleration of a body point at :math:`\\ddot q = 0`: classical part plus :math:`J_\\theta c`.
+
+        With body twist (v, w) and spatial acceleration (a, alpha) at the joint
+        origin (local frame) and r the offset: :math:`\\ddot p = R(a + \\alpha\\times r +
+        w \\times (v + w \\times r))`.
+        """
+        v, a = self.data.v[jid], self.data.a[jid]
+        w = v.angular
+        vp = v.linear + _cross(w, offset)
+        ap = a.linear + _cross(a.angular, offset) + _cross(w, vp)
+        return rot @ ap + jac @ self._ct
+
+    # ----------------------------------------------------------------- queries
+    def tcp_position(self) -> np.ndarray:
+        """TCP position in world [m], shape (3,)."""
+        i = self._slot[self._tcp_joint]
+        return self._rot[i] @ self.model.tcp_offset + self._trans[i]
+
+    def tcp_rotation(self) -> np.ndarray:
+        """TCP rotation matrix world <- tcp, shape (3, 3)."""
+        return self._rot[self._slot[self._tcp_joint]].copy()
+
+    def link_pose(self, link: str) -> tuple[np.ndarray, np.ndarray]:
+        """(position (3,), rotation (3, 3)) of a link frame in world."""
+        m = self.data.oMi[self._link_joint[link]]
+        return m.translation.copy(), m.rotation.copy()
+
+    def jacobian_tcp(self) -> np.ndarray:
+        """:math:`J_{tcp}` (6, 12): rows [linear velocity; angular velocity] in world."""
+        return self._j_tcp.copy()
+
+    def bias_tcp(self) -> np.ndarray:
+        """:math:`\\dot J_{tcp}\\dot q` (6,): TCP acceleration at :math:`\\ddot q = 0`."""
+        return self._b_tcp.copy()
+
+    def point_position(self, link: str, offset: np.ndarray) -> np.ndarray:
+        """World position of a point ``offset`` [m] in the frame of ``link``."""
+        m = self.data.oMi[self._link_joint[link]]
+        return m.rotation @ np.asarray(offset, dtype=float) + m.translation
+
+    def point_jacobian(self, link: str, offset: np.ndarray) -> np.ndarray:
+        """Linear-velocity Jacobian (3, 12) of a point on ``link``, world frame."""
+        jid = self._link_joint[link]
+        return self._point_jacobian(self._support[jid], self.point_position(link, offset))
+
+    def point_bias(self, link: str, offset: np.ndarray) -> np.ndarray:
+        """:math:`\\dot J_i\\dot q` (3,) of a point on ``link``: its acceleration at qdd = 0."""
+        jid = self._link_joint[link]
+        offset = np.asarray(offset, dtype=float)
+        rot = self.data.oMi[jid].rotation
+        return self._point_bias(jid, rot, offset, self.point_jacobian(link, offset))
+
+    def sensor_points(self) -> np.ndarray:
+        """World positions of every proximity sensor [m], shape (ns, 3)."""
+        k = self._sensor_slots
+        return np.einsum('nij,nj->ni', self._rot[k], self._sensor_offsets) + self._trans[k]
+
+    def sensor_jacobians(self, points: np.ndarray | None = None) -> np.ndarray:
+        """Linear Jacobians (ns, 3, 12) of the sensor points (eq. 4 uses :math:`J_i^T`)."""
+        pts = self.sensor_points() if points is None else points
+        return (self._jv[None] - _cross_columns(pts, self._jw)) * self._sensor_mask
+
+    def link_capsules(self) -> tuple[np.ndarray, np.ndarray]:
+        """Collision capsules in world: (segments (n_links, 2, 3) [m], radii (n_links,) [m])."""
+        h = np.array([m.homogeneous for m in self.data.oMi[1:]])
+        rot, trans = h[:, :3, :3], h[:, None, :3, 3]
+        ends = np.stack((self._caps_from, self._caps_to), axis=1)      # (n, 2, 3)
+        return np.einsum('nij,nkj->nki', rot, ends) + trans, self.model.link_radii
+
+
+def forward_tcp(model: BoomModel, q: np.ndarray, kin: Kinematics | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """TCP (position (3,), rotation (3, 3)) at configuration ``q``."""
+    kin = kin or Kinematics(model)
+    kin.update(q)
+    return kin.tcp_position(), kin.tcp_rotation()

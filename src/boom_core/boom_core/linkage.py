@@ -1,0 +1,91 @@
+"""Closed triangle linkages: hydraulic cylinder displacement <-> joint angle.
+
+Each macro joint i is driven by a cylinder joining a pivot at distance ``a``
+from the joint on the preceding body and a pivot at distance ``b`` on the
+driven link. With :math:`\\gamma` the angle between the two pivot arms the
+loop closes explicitly (law of cosines):
+
+.. math::
+
+    L^2 = a^2 + b^2 - 2ab\\cos\\gamma, \\qquad L = L_r + s, \\qquad
+    \\theta = \\gamma - c
+
+with :math:`L_r` the retracted length, :math:`s` the displacement [m],
+:math:`c` the offset [rad] and :math:`\\theta` the joint angle [rad].
+Derivatives (with :math:`\\sin\\gamma > 0`, i.e. :math:`|a-b| < L < a+b`):
+
+.. math::
+
+    \\frac{d\\theta}{ds} = \\frac{L}{ab\\sin\\gamma}, \\qquad
+    \\frac{d^2\\theta}{ds^2} = \\frac{1}{ab\\sin\\gamma}
+        - \\frac{L^2\\cos\\gamma}{a^2b^2\\sin^3\\gamma}
+
+All functions are vectorized over linkages (arrays of shape (k,)).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Linkages:
+    """Parameters of k triangle linkages, arrays of shape (k,) [m, m, rad, m]."""
+
+    pivot_a: np.ndarray
+    pivot_b: np.ndarray
+    offset: np.ndarray
+    retracted_length: np.ndarray
+
+    def __post_init__(self):
+        a, b = np.asarray(self.pivot_a, float), np.asarray(self.pivot_b, float)
+        # derived constants of the law of cosines, cached for the 500 Hz loop
+        object.__setattr__(self, '_sum_sq', a * a + b * b)
+        object.__setattr__(self, '_inv_2ab', 0.5 / (a * b))
+        object.__setattr__(self, '_inv_ab', 1.0 / (a * b))
+
+
+def cylinder_length(lk: Linkages, s: np.ndarray) -> np.ndarray:
+    """Cylinder length :math:`L = L_r + s` [m], shape (k,)."""
+    return lk.retracted_length + s
+
+
+def pivot_angle(lk: Linkages, s: np.ndarray) -> np.ndarray:
+    """Angle between the pivot arms :math:`\\gamma(s)` [rad], shape (k,)."""
+    length = cylinder_length(lk, s)
+    a, b = lk.pivot_a, lk.pivot_b
+    cos_g = (a * a + b * b - length * length) / (2.0 * a * b)
+    return np.arccos(np.clip(cos_g, -1.0, 1.0))
+
+
+def joint_angle(lk: Linkages, s: np.ndarray) -> np.ndarray:
+    """Joint angle :math:`\\theta(s) = \\gamma(s) - c` [rad], shape (k,)."""
+    return pivot_angle(lk, s) - lk.offset
+
+
+def displacement(lk: Linkages, theta: np.ndarray) -> np.ndarray:
+    """Inverse map :math:`s(\\theta) = \\sqrt{a^2+b^2-2ab\\cos(\\theta+c)} - L_r` [m]."""
+    a, b = lk.pivot_a, lk.pivot_b
+    gamma = theta + lk.offset
+    return np.sqrt(a * a + b * b - 2.0 * a * b * np.cos(gamma)) - lk.retracted_length
+
+
+def transmission(lk: Linkages, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Angle and its first two derivatives with respect to s.
+
+    Returns ``(theta [rad], dtheta/ds [rad/m], d2theta/ds2 [rad/m^2])``, each (k,).
+    """
+    length = lk.retracted_length + s
+    l2 = length * length
+    cos_g = np.minimum(np.maximum((lk._sum_sq - l2) * lk._inv_2ab, -1.0), 1.0)
+    sin_g = np.sqrt(1.0 - cos_g * cos_g)
+    u = lk._inv_ab / sin_g                       # 1 / (a b sin gamma)
+    d1 = length * u
+    d2 = u * (1.0 - l2 * cos_g * u / sin_g)      # = u - L^2 cos / (a^2 b^2 sin^3)
+    return np.arccos(cos_g) - lk.offset, d1, d2
+
+
+def length_range(lk: Linkages) -> tuple[np.ndarray, np.ndarray]:
+    """Geometric range of the cylinder length, :math:`(|a-b|, a+b)` [m] (open)."""
+    return np.abs(lk.pivot_a - lk.pivot_b), lk.pivot_a + lk.pivot_b

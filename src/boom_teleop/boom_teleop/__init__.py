@@ -1,0 +1,1 @@
+"""Teleoperation: joystick (device, keyboard or scripted timeline) and obstacle publishers."""

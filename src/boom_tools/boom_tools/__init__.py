@@ -1,0 +1,1 @@
+"""Command-line tools: launch the graph, run executables via the ament index, record/replay MCAP, report."""

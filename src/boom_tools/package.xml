@@ -1,0 +1,16 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>boom_tools</name>
+  <version>0.1.0</version>
+  <description>Command-line tools: launch the graph, run executables via the ament index, record/replay MCAP, report.</description>
+  <maintainer email="boom-stack@example.org">boom stack maintainers</maintainer>
+  <license>Apache-2.0</license>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>boom_core</exec_depend>
+  <exec_depend>boom_ros</exec_depend>
+  <test_depend>python3-pytest</test_depend>
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

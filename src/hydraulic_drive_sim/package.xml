@@ -1,0 +1,17 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>hydraulic_drive_sim</name>
+  <version>0.1.0</version>
+  <description>Simulated electro-hydraulic drives of the 12 boom actuators; publishes /joint_states.</description>
+  <maintainer email="boom-stack@example.org">boom stack maintainers</maintainer>
+  <license>Apache-2.0</license>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>boom_core</exec_depend>
+  <exec_depend>boom_ros</exec_depend>
+  <exec_depend>std_srvs</exec_depend>
+  <test_depend>python3-pytest</test_depend>
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

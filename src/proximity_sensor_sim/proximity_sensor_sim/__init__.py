@@ -1,0 +1,1 @@
+"""Simulated proximity sensors on the boom: shortest distance vectors to obstacle primitives (python-fcl)."""

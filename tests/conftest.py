@@ -1,0 +1,23 @@
+"""Test session set-up shared by every test module.
+
+* puts every ``src/<pkg>`` on ``sys.path`` (and on ``PYTHONPATH`` for node
+  processes the tests start), so the tests always run the working tree;
+* gives the whole test run its own ``ROS_DOMAIN_ID`` and LOCALHOST discovery,
+  so parallel runs on one machine do not see each other's nodes.
+"""
+import os
+import pathlib
+import sys
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+SRC_DIRS = sorted(str(p) for p in (ROOT / 'src').iterdir() if (p / 'package.xml').exists())
+for _d in reversed(SRC_DIRS):
+    if _d not in sys.path:
+        sys.path.insert(0, _d)
+os.environ['PYTHONPATH'] = os.pathsep.join(SRC_DIRS + [os.environ.get('PYTHONPATH', '')]).rstrip(os.pathsep)
+os.environ.setdefault('ROS_DOMAIN_ID', str(100 + os.getpid() % 100))
+os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+os.environ.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
+os.environ['PYTHONUNBUFFERED'] = '1'
+if 'AMENT_PREFIX_PATH' not in os.environ:
+    os.environ['AMENT_PREFIX_PATH'] = sys.prefix

@@ -9,10 +9,9 @@ import argparse
 import sys
 
 import numpy as np
-from scipy.spatial.transform import Rotation
-
 from boom_core.kinematics import Kinematics
 from boom_core.model import JOINT_NAMES, load_model
+from scipy.spatial.transform import Rotation
 
 
 def describe_model(path: str | None = None) -> str:

@@ -1,0 +1,159 @@
+"""``boom``: the project's command line (launch, run, record, salvage, replay, report, demo).
+
+Stand-ins for ``ros2 launch``, ``ros2 run`` and ``ros2 bag`` built on rclpy,
+ament_index_python and mcap; see docs/tools.md.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import os
+import signal
+import sys
+import threading
+
+
+def _csv(text: str) -> list[str]:
+    return [t for t in (x.strip() for x in text.split(',')) if t]
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog='boom', description=__doc__.splitlines()[0])
+    sub = p.add_subparsers(dest='command', required=True)
+
+    la = sub.add_parser('launch', help='start the node graph (config/launch.yaml) and record it')
+    la.add_argument('--scenario', help='config/scenarios/<NAME>.yaml (or a path)')
+    la.add_argument('--no-record', action='store_true', help='do not record an MCAP file')
+    la.add_argument('-o', '--output', help='bag path (default bags/<scenario>_<timestamp>.mcap)')
+    la.add_argument('--only', type=_csv, default=[], help='comma-separated node names to start')
+    la.add_argument('--exclude', type=_csv, default=[], help='comma-separated node names to skip')
+    la.add_argument('--duration', type=float, help='stop everything after S seconds')
+    la.add_argument('--launch-file', help='launch file (default config/launch.yaml)')
+    la.add_argument('--sigterm-timeout', type=float, default=5.0,
+                    help='s between SIGINT and SIGTERM (SIGKILL after as long again)')
+
+    ru = sub.add_parser('run', help='run an executable of a package (ament index)')
+    ru.add_argument('package')
+    ru.add_argument('executable')
+    ru.add_argument('args', nargs=argparse.REMAINDER, help='arguments, e.g. --ros-args -p x:=1')
+
+    rec = sub.add_parser('record', help='record topics to MCAP until SIGINT/SIGTERM')
+    rec.add_argument('topics', nargs='*', help='topics to record (default: all)')
+    rec.add_argument('-a', '--all', action='store_true', help='record every topic (default)')
+    rec.add_argument('-o', '--output', help='MCAP file (default bags/record_<timestamp>.mcap)')
+    rec.add_argument('--duration', type=float, help='stop after S seconds')
+    rec.add_argument('--chunk-size', type=int, default=256 * 1024, help='chunk size limit [bytes]')
+    rec.add_argument('--flush-period', type=float, default=0.5,
+                     help='close the open chunk at least this often [s] (crash-loss bound)')
+
+    sa = sub.add_parser('salvage', help='recover a truncated MCAP file (recorder was killed)')
+    sa.add_argument('input')
+    sa.add_argument('-o', '--output', help='default <input>.salvaged.mcap')
+
+    rp = sub.add_parser('replay', help='republish an MCAP recording with its timing')
+    rp.add_argument('file')
+    rp.add_argument('--rate', type=float, default=1.0, help='time scale (2 = twice as fast)')
+    rp.add_argument('--loop', action='store_true')
+    rp.add_argument('--topics', nargs='+', default=[], help='only these topics')
+    rp.add_argument('--exclude', nargs='+', default=[], help='not these topics')
+    rp.add_argument('--start-offset', type=float, default=0.0, help='skip the first S seconds')
+    rp.add_argument('--clock', action='store_true', help='publish /clock with the recorded time')
+    rp.add_argument('--clock-rate', type=float, default=40.0, help='/clock rate between messages [Hz]')
+    rp.add_argument('--wait-for-subscribers', type=int, default=0, metavar='N',
+                    help='wait (<= 10 s) until every topic has N subscribers before starting')
+
+    for name, helptext in (('report', 'analyse a recording'), ('demo', 'run the demo scenario')):
+        sp = sub.add_parser(name, help=helptext, add_help=False)
+        sp.add_argument('args', nargs=argparse.REMAINDER)
+    return p
+
+
+def _wait_for_signal(duration: float | None) -> None:
+    done = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: done.set())
+    done.wait(duration)
+
+
+def cmd_launch(a) -> int:
+    from boom_tools.launcher import LaunchConfigError, launch
+    try:
+        return launch(a.scenario, a.only, a.exclude, a.duration, not a.no_record, a.output,
+                      a.launch_file, a.sigterm_timeout)
+    except (LaunchConfigError, LookupError) as exc:
+        print(f'boom launch: {exc}', file=sys.stderr)
+        return 2
+
+
+def cmd_run(a) -> int:
+    from boom_tools.process import resolve_executable
+    try:
+        cmd = resolve_executable(a.package, a.executable)
+    except LookupError as exc:
+        print(f'boom run: {exc}', file=sys.stderr)
+        return 2
+    sys.stdout.flush()
+    os.execv(cmd[0], cmd + list(a.args))
+    return 0  # pragma: no cover - exec does not return
+
+
+def cmd_record(a) -> int:
+    from boom_tools.launcher import default_bag_path
+    from boom_tools.recorder import Recorder
+    path = a.output or str(default_bag_path('record'))
+    rec = Recorder(path, topics=None if a.all else a.topics, chunk_size=a.chunk_size,
+                   flush_period=a.flush_period).start()
+    print(f'recording {"all topics" if a.all or not a.topics else a.topics} to {path}', flush=True)
+    try:
+        _wait_for_signal(a.duration)
+    finally:
+        stats = rec.stop()
+    print(stats.summary(), flush=True)
+    return 0
+
+
+def cmd_salvage(a) -> int:
+    from boom_tools.recorder import salvage
+    out = a.output or a.input.removesuffix('.mcap') + '.salvaged.mcap'
+    n = salvage(a.input, out)
+    print(f'salvaged {n} messages to {out}')
+    return 0
+
+
+def cmd_replay(a) -> int:
+    from boom_tools.replay import Replayer, ReplayOptions
+    try:
+        opts = ReplayOptions(a.rate, a.loop, tuple(a.topics), tuple(a.exclude), a.start_offset,
+                             a.clock, a.clock_rate, a.wait_for_subscribers)
+    except ValueError as exc:
+        print(f'boom replay: {exc}', file=sys.stderr)
+        return 2
+    r = Replayer(a.file, opts)
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: r.stop_event.set())
+    n = r.run()
+    print(f'replayed {n} messages from {a.file}', flush=True)
+    return 0
+
+
+def _lazy(module: str):
+    def run(a) -> int:
+        return importlib.import_module(module).main(a.args)
+    return run
+
+
+COMMANDS = {'launch': cmd_launch, 'run': cmd_run, 'record': cmd_record, 'salvage': cmd_salvage,
+            'replay': cmd_replay, 'report': _lazy('boom_tools.report'), 'demo': _lazy('boom_tools.demo')}
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``boom`` console script; returns the exit code."""
+    argv = sys.argv[1:] if argv is None else argv
+    if argv and argv[0] in ('report', 'demo'):  # pass everything through, including -h
+        return importlib.import_module(f'boom_tools.{argv[0]}').main(argv[1:])
+    a = _parser().parse_args(argv)
+    return COMMANDS[a.command](a)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,282 @@
+"""MCAP recorder: subscribes to topics as they appear and writes rosbag2-compatible MCAP.
+
+File layout (what rosbag2's MCAP storage plugin writes, readable by ``mcap``,
+``mcap_ros2`` and ``rosbags``): profile ``ros2``; one schema per type,
+encoding ``ros2msg``, text from :func:`boom_tools.msgdefs.message_definition`;
+one channel per topic, message encoding ``cdr``, channel metadata
+``offered_qos_profiles`` (YAML list, rosbag2 layout); messages with
+``log_time`` = receive time and ``publish_time`` = the publisher's source
+timestamp, both ns since the Unix epoch; zstd-compressed chunks with message
+indexes and a summary section.
+
+Crash bound: a chunk is closed when it exceeds ``chunk_size`` bytes
+(uncompressed) or when ``flush_period`` s have passed since the last flush,
+and the stream is flushed to the OS then. After a SIGKILL (or power loss of
+the process, not of the OS) :func:`salvage` recovers every message except
+those of the open chunk: at most the last ``flush_period`` s (default 0.5 s)
+and at most ``chunk_size`` bytes (default 256 KiB) of data.
+"""
+from __future__ import annotations
+
+import dataclasses
+import os
+import threading
+import time
+from collections import Counter
+from collections.abc import Iterable, Sequence
+
+from mcap.writer import CompressionType, Writer
+
+from boom_tools.msgdefs import MessageDefinitionError, message_class, message_definition
+from boom_tools.qos import adapted_subscription_qos, profiles_to_yaml
+
+DEFAULT_EXCLUDED = ('/rosout', '/parameter_events')
+DEFAULT_CHUNK_SIZE = 256 * 1024  # bytes, uncompressed
+DEFAULT_FLUSH_PERIOD = 0.5  # s
+
+
+@dataclasses.dataclass(frozen=True)
+class RecordStats:
+    """Per-topic counts at the end of a recording; ``lost`` = received - written."""
+
+    path: str
+    received: dict
+    written: dict
+    errors: tuple = ()
+
+    @property
+    def lost(self) -> dict:
+        return {t: n - self.written.get(t, 0) for t, n in self.received.items()
+                if n != self.written.get(t, 0)}
+
+    def summary(self) -> str:
+        total_r, total_w = sum(self.received.values()), sum(self.written.values())
+        text = f'recorded {total_w}/{total_r} messages on {len(self.written)} topics to {self.path}'
+        if self.lost:
+            text += f'; LOST {self.lost}'
+        for e in self.errors:
+            text += f'\n  {e}'
+        return text
+
+
+class McapSink:
+    """Thread-safe rosbag2-style MCAP writer with size- and time-bounded chunks."""
+
+    def __init__(self, path: str | os.PathLike, chunk_size: int = DEFAULT_CHUNK_SIZE,
+                 flush_period: float = DEFAULT_FLUSH_PERIOD):
+        self.path = str(path)
+        os.makedirs(os.path.dirname(os.path.abspath(self.path)), exist_ok=True)
+        self._stream = open(self.path, 'wb')  # noqa: SIM115 - closed in close()
+        self._writer = Writer(self._stream, chunk_size=chunk_size, compression=CompressionType.ZSTD)
+        self._writer.start(profile='ros2', library='boom_tools')
+        self._schemas: dict[str, int] = {}
+        self._channels: dict[str, int] = {}
+        self._lock = threading.Lock()
+        self.flush_period = flush_period
+        self._last_flush = time.monotonic()
+        self._pending = 0
+        self.closed = False
+
+    def add_channel(self, topic: str, type_name: str, qos_yaml: str = '') -> int:
+        """Register ``topic`` of ``type_name`` (``pkg/msg/Name``); its channel id."""
+        with self._lock:
+            if topic in self._channels:
+                return self._channels[topic]
+            if type_name not in self._schemas:
+                self._schemas[type_name] = self._writer.register_schema(
+                    name=type_name, encoding='ros2msg',
+                    data=message_definition(type_name).encode('utf-8'))
+            metadata = {'offered_qos_profiles': qos_yaml} if qos_yaml else {}
+            cid = self._writer.register_channel(topic=topic, message_encoding='cdr',
+                                                schema_id=self._schemas[type_name], metadata=metadata)
+            self._channels[topic] = cid
+            return cid
+
+    def write(self, channel_id: int, data: bytes, log_time: int, publish_time: int,
+              sequence: int = 0) -> None:
+        with self._lock:
+            if self.closed:
+                raise ValueError('write after close')
+            self._writer.add_message(channel_id=channel_id, log_time=log_time, data=data,
+                                     publish_time=publish_time, sequence=sequence)
+            self._pending += 1
+            self._maybe_flush_locked()
+
+    def maybe_flush(self) -> None:
+        """Close the open chunk if it is older than ``flush_period`` (call periodically)."""
+        with self._lock:
+            if not self.closed:
+                self._maybe_flush_locked()
+
+    def _maybe_flush_locked(self) -> None:
+        now = time.monotonic()
+        if self._pending and now - self._last_flush >= self.flush_period:
+            self._writer.flush()
+            self._pending = 0
+            self._last_flush = now
+
+    def close(self) -> None:
+        """Write the summary (indexes, statistics) and close the file."""
+        with self._lock:
+            if self.closed:
+                return
+            self.closed = True
+            self._writer.finish()
+            self._stream.close()
+
+
+def _topic_selected(topic: str, topics: Sequence[str] | None, exclude: Iterable[str]) -> bool:
+    if topics:
+        return topic in topics
+    return topic not in exclude and not topic.startswith('/_')
+
+
+class Recorder:
+    """Record topics to MCAP from a private rclpy context (usable inside another program).
+
+    ``topics=None`` records every topic that appears (except ``exclude``,
+    default /rosout and /parameter_events); the graph is polled every
+    ``poll_period`` s and a raw (serialized) subscription is created for each
+    new topic with a publisher, with a QoS compatible with its publishers.
+    """
+
+    def __init__(self, path: str | os.PathLike, topics: Sequence[str] | None = None,
+                 exclude: Iterable[str] = DEFAULT_EXCLUDED, poll_period: float = 0.5,
+                 chunk_size: int = DEFAULT_CHUNK_SIZE, flush_period: float = DEFAULT_FLUSH_PERIOD,
+                 node_name: str = 'boom_recorder'):
+        self.sink = McapSink(path, chunk_size, flush_period)
+        self.topics = list(topics) if topics else None
+        self.exclude = tuple(exclude)
+        self.poll_period = poll_period
+        self.node_name = node_name
+        self.received: Counter = Counter()
+        self.written: Counter = Counter()
+        self.errors: list[str] = []
+        self._subs: dict = {}
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._stats: RecordStats | None = None
+
+    @property
+    def path(self) -> str:
+        return self.sink.path
+
+    @property
+    def subscribed_topics(self) -> list[str]:
+        return sorted(self._subs)
+
+    def start(self) -> Recorder:
+        """Create the node and its spin thread; returns self."""
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+        self._context = Context()
+        rclpy.init(context=self._context, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+        self._node = rclpy.create_node(self.node_name, context=self._context, enable_rosout=False,
+                                       start_parameter_services=False)
+        self._executor = SingleThreadedExecutor(context=self._context)
+        self._executor.add_node(self._node)
+        self._node.create_timer(self.poll_period, self._poll_graph)
+        self._node.create_timer(min(0.1, self.sink.flush_period), self.sink.maybe_flush)
+        self._poll_graph()
+        self._thread = threading.Thread(target=self._spin, name='recorder-spin', daemon=True)
+        self._thread.start()
+        return self
+
+    def _spin(self) -> None:
+        while not self._stop.is_set() and self._context.ok():
+            self._executor.spin_once(timeout_sec=0.05)
+
+    def _poll_graph(self) -> None:
+        for topic, types in self._node.get_topic_names_and_types():
+            if topic in self._subs or not _topic_selected(topic, self.topics, self.exclude):
+                continue
+            infos = self._node.get_publishers_info_by_topic(topic)
+            if not infos:
+                continue
+            type_name = types[0]
+            try:
+                msg_type = message_class(type_name)
+                offered = [i.qos_profile for i in infos]
+                cid = self.sink.add_channel(topic, type_name, profiles_to_yaml(offered))
+            except (MessageDefinitionError, ValueError) as exc:
+                self._subs[topic] = None
+                self.errors.append(f'{topic} [{type_name}] not recorded: {exc}')
+                continue
+            self._subs[topic] = self._node.create_subscription(
+                msg_type, topic, self._callback(topic, cid), adapted_subscription_qos(offered),
+                raw=True)
+
+    def _callback(self, topic: str, cid: int):
+        def on_message(data: bytes, info: dict) -> None:
+            self.received[topic] += 1
+            log_time = info.get('received_timestamp') or time.time_ns()
+            publish_time = info.get('source_timestamp') or log_time
+            try:
+                self.sink.write(cid, data, log_time, publish_time,
+                                int(info.get('publication_sequence_number', 0)) & 0xFFFFFFFF)
+                self.written[topic] += 1
+            except ValueError:  # closed while stopping
+                pass
+        return on_message
+
+    def wait_for_topics(self, topics: Iterable[str], timeout: float = 10.0) -> bool:
+        """Wait until every topic has a subscription (polling); True if they all do."""
+        want = set(topics)
+        deadline = time.monotonic() + timeout
+        while not want <= set(self._subs):
+            if time.monotonic() > deadline:
+                return False
+            self._stop.wait(0.02)
+        return True
+
+    def stop(self) -> RecordStats:
+        """Stop the spin thread, finish the file (summary, indexes); the counts."""
+        if self._stats is not None:
+            return self._stats
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=5.0)
+            self._executor.shutdown(timeout_sec=1.0)
+            self._node.destroy_node()
+            self._context.try_shutdown()
+        self.sink.close()
+        self._stats = RecordStats(self.path, dict(self.received), dict(self.written),
+                                  tuple(self.errors))
+        return self._stats
+
+
+def salvage(src: str | os.PathLike, dst: str | os.PathLike) -> int:
+    """Rewrite a truncated MCAP (writer SIGKILLed) into a complete indexed file; messages recovered.
+
+    Reads ``src`` with mcap's streaming reader until the first damaged or
+    missing record (the open chunk of the killed writer) and writes every
+    schema, channel and message read before it to ``dst``.
+    """
+    from mcap.records import Channel, Message, Schema
+    from mcap.stream_reader import StreamReader
+    schemas, channels, messages = {}, {}, []
+    with open(src, 'rb') as f:
+        try:
+            for rec in StreamReader(f, skip_magic=False).records:
+                if isinstance(rec, Schema):
+                    schemas[rec.id] = rec
+                elif isinstance(rec, Channel):
+                    channels[rec.id] = rec
+                elif isinstance(rec, Message):
+                    messages.append(rec)
+        except Exception:  # noqa: BLE001 - any damage ends the readable prefix
+            pass
+    with open(dst, 'wb') as out:
+        w = Writer(out, compression=CompressionType.ZSTD)
+        w.start(profile='ros2', library='boom_tools salvage')
+        sid = {k: w.register_schema(s.name, s.encoding, s.data) for k, s in schemas.items()}
+        cid = {k: w.register_channel(c.topic, c.message_encoding, sid.get(c.schema_id, 0), c.metadata)
+               for k, c in channels.items()}
+        n = 0
+        for m in messages:
+            if m.channel_id in cid:
+                w.add_message(cid[m.channel_id], m.log_time, m.data, m.publish_time, m.sequence)
+                n += 1
+        w.finish()
+    return n

@@ -50,6 +50,8 @@ class PackedObstacles:
     ``size[code]`` its parameters: sphere (k,1) radius, cylinder (k,2) radius and half
     height, box (k,3) half extents, plane (k,0). ``rot_cat`` (3,3K) = [R_1 ... R_K] and
     ``local_offset`` (K,3) = R_k^T c_k give all local coordinates in one product.
+    ``bounding_radius`` (K,) [m]: every point of the obstacle lies within this distance
+    of ``position`` (inf for planes).
     """
 
     ids: np.ndarray
@@ -61,6 +63,7 @@ class PackedObstacles:
     size: tuple[np.ndarray, ...]
     rot_cat: np.ndarray
     local_offset: np.ndarray
+    bounding_radius: np.ndarray
 
     @property
     def count(self) -> int:
@@ -94,7 +97,14 @@ def pack_obstacles(obstacles: ObstacleSet | Iterable[Primitive] | PackedObstacle
         ids=_ro([p.id for p in prims], int), kind=_ro(kind, int), position=_ro(position),
         rotation=_ro(rotation), speed=_ro([p.speed for p in prims]), cols=cols, size=size,
         rot_cat=_ro(rotation.transpose(1, 0, 2).reshape(3, -1)),
-        local_offset=_ro(np.einsum('kij,ki->kj', rotation, position)))
+        local_offset=_ro(np.einsum('kij,ki->kj', rotation, position)),
+        bounding_radius=_ro([_bounding_radius(p) for p in prims]))
+
+
+def _bounding_radius(p: Primitive) -> float:
+    if p.kind == 'plane':
+        return float('inf')
+    return float(np.linalg.norm(_size_row(p)))
 
 
 def _safe_div(num: np.ndarray, den: np.ndarray) -> np.ndarray:

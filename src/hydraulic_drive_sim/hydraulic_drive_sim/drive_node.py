@@ -1,0 +1,252 @@
+"""``hydraulic_drive_sim``: the 12 simulated electro-hydraulic drives as a node.
+
+Thin wrapper of :mod:`boom_core.hydraulics` (all the dynamics live there):
+
+* subscribes ``/drive/command`` (``trajectory_msgs/JointTrajectory``, one point
+  q, qd, qdd, .team/API.md); malformed commands (names, lengths, NaN/inf)
+  are **refused**: the valves close at once (HOLD) and the reason goes to
+  the log (throttled) and ``/diagnostics``. Position set points outside the
+  limits are **clamped** to the end stops (feedforward zeroed on those
+  actuators) and reported (WARN);
+* a timer at ``rate`` advances the model to the node clock in fixed
+  ``integration_step`` sub-steps (config/drives.yaml, 1 kHz) and publishes
+  ``/joint_states`` (stamp = node-clock time of the simulated state);
+* ``~/status`` (``std_msgs/String``, transient local): RUNNING (fresh valid
+  command), HOLD (no valid command yet / since a refusal or a resume),
+  TIMEOUT (last command older than ``command_timeout``), STOPPED (``~/stop``
+  until ``~/resume``; commands are validated but not applied while stopped,
+  after a resume the drives wait for the next command). In every state but RUNNING the valves close with the
+  spool dynamics and the actuators hold position;
+* ``/diagnostics`` every ``diagnostics_period`` s.
+"""
+from __future__ import annotations
+
+import enum
+import math
+import sys
+
+import numpy as np
+import yaml
+from boom_core.hydraulics import (
+    CommandStatus,
+    DriveCommand,
+    DriveConfigError,
+    advance,
+    check_command,
+    initial_state,
+    load_drive_params,
+)
+from boom_core.model import JOINT_NAMES, ModelError, load_model
+from boom_ros.joint_msgs import JointMsgError, command_from_msg, joint_state_to_msg
+from boom_ros.node_utils import (
+    ConfigError,
+    Param,
+    declare_parameters,
+    diagnostic_array,
+    run_node,
+)
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+from std_srvs.srv import Trigger
+from trajectory_msgs.msg import JointTrajectory
+
+NODE_NAME = 'hydraulic_drive_sim'
+LOG_THROTTLE = 1.0  # [s] between repeated warnings of one kind
+
+FILE_PARAMS = (
+    Param('robot_file', '', 'robot description YAML (empty: config/boom.yaml)', read_only=True),
+    Param('drives_file', '', 'drive parameters YAML (empty: config/drives.yaml)', read_only=True),
+)
+
+
+def runtime_params(q_home) -> tuple[Param, ...]:
+    """Parameter table; ``initial_positions`` defaults to the model's home."""
+    return (
+        Param('rate', 250.0, 'publish rate of /joint_states (integration runs at 1/integration_step)',
+              'Hz', lo=1.0, hi=1000.0, read_only=True),
+        Param('command_timeout', 0.1, 'hold when the last valid command is older than this (0 disables)',
+              's', lo=0.0, hi=10.0),
+        Param('initial_positions', [float(v) for v in q_home],
+              'initial q, 12 values in eq. 1 order (ignored when scenario_file is set)', 'm | rad',
+              read_only=True),
+        Param('scenario_file', '', 'scenario YAML whose initial_q (list of 12 or {name: value}, '
+              'missing names at home) sets the initial configuration', read_only=True),
+        Param('diagnostics_period', 1.0, 'period of /diagnostics and of the status republish', 's',
+              lo=0.05, hi=60.0),
+        Param('max_catch_up', 0.1, 'largest time integrated in one tick; a later tick skips ahead',
+              's', lo=0.005, hi=10.0),
+    )
+
+
+class DriveMode(enum.Enum):
+    """What the drives do; published on ``~/status``."""
+
+    RUNNING = 'RUNNING'
+    HOLD = 'HOLD'
+    TIMEOUT = 'TIMEOUT'
+    STOPPED = 'STOPPED'
+
+
+def drive_mode(stopped: bool, has_command: bool, command_age: float, timeout: float) -> DriveMode:
+    """STOPPED > HOLD (no valid command) > TIMEOUT (age > timeout > 0) > RUNNING."""
+    if stopped:
+        return DriveMode.STOPPED
+    if not has_command:
+        return DriveMode.HOLD
+    if timeout > 0.0 and command_age > timeout:
+        return DriveMode.TIMEOUT
+    return DriveMode.RUNNING
+
+
+def scenario_initial_q(path: str, q_home) -> np.ndarray:
+    """``initial_q`` of a scenario YAML: a list of 12 values or ``{name: value}``."""
+    try:
+        with open(path, encoding='utf-8') as fh:
+            doc = yaml.safe_load(fh) or {}
+    except (OSError, yaml.YAMLError) as exc:
+        raise ConfigError(f'scenario_file {path!r}: {exc}') from exc
+    value = doc.get('initial_q') if isinstance(doc, dict) else None
+    q = np.array(q_home, dtype=float)
+    if isinstance(value, dict):
+        unknown = sorted(set(value) - set(JOINT_NAMES))
+        if unknown:
+            raise ConfigError(f'scenario_file {path!r}: initial_q: unknown coordinate(s) {unknown}')
+        for name, v in value.items():
+            q[JOINT_NAMES.index(name)] = v
+        return q
+    if isinstance(value, list) and len(value) == len(JOINT_NAMES):
+        return np.array(value, dtype=float)
+    raise ConfigError(f'scenario_file {path!r}: initial_q: expected 12 values or a mapping, got {value!r}')
+
+
+class DriveNode(Node):
+    """Integrates the drive model on a timer and publishes the joint states."""
+
+    def __init__(self):
+        super().__init__(NODE_NAME)
+        files = declare_parameters(self, FILE_PARAMS)
+        try:
+            self.model = load_model(files['robot_file'] or None)
+            self.drives = load_drive_params(files['drives_file'] or None, self.model)
+        except ModelError as exc:  # DriveConfigError is a ModelError
+            raise ConfigError(str(exc)) from exc
+        self.p = declare_parameters(self, runtime_params(self.model.q_home))
+        q0 = (scenario_initial_q(self.p['scenario_file'], self.model.q_home)
+              if self.p['scenario_file'] else self.p['initial_positions'])
+        try:
+            self.state = initial_state(self.drives, q0)
+        except DriveConfigError as exc:
+            raise ConfigError(str(exc)) from exc
+        self.t_anchor = self._now()          # node-clock time of state.t = 0 [s]
+        self.command: DriveCommand | None = None
+        self.command_time = -math.inf
+        self.stopped = False
+        self.mode = DriveMode.HOLD
+        self.counts = {'accepted': 0, 'refused': 0, 'clamped': 0, 'overruns': 0}
+        self.last_problem = ''
+
+        self.pub_js = self.create_publisher(JointState, '/joint_states', 10)
+        self.pub_status = self.create_publisher(
+            String, '~/status', QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.create_subscription(JointTrajectory, '/drive/command', self._on_command, 10)
+        self.create_service(Trigger, '~/stop', self._on_stop)
+        self.create_service(Trigger, '~/resume', self._on_resume)
+        self.create_timer(1.0 / self.p['rate'], self._tick)
+        self.create_timer(self.p['diagnostics_period'], self._publish_diagnostics)
+        self._publish_status()
+        self.get_logger().info(
+            f'drives ready: {len(JOINT_NAMES)} actuators, integration {1.0 / self.drives.dt:.0f} Hz, '
+            f'publishing at {self.p["rate"]:.0f} Hz, command timeout {self.p["command_timeout"]} s')
+
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    # -- inputs ----------------------------------------------------------
+    def _on_command(self, msg: JointTrajectory) -> None:
+        try:
+            sample = command_from_msg(msg)
+        except JointMsgError as exc:
+            self.command = None               # refuse: valves close now
+            self._problem('refused', f'command refused: {exc}')
+            return
+        command = DriveCommand(q=sample.q, qd=sample.qd, qdd=sample.qdd)
+        if check_command(command, self.drives) is CommandStatus.CLAMPED:
+            over = [n for n, v, lo, hi in zip(JOINT_NAMES, sample.q, self.drives.q_min, self.drives.q_max)
+                    if not lo <= v <= hi]
+            self._problem('clamped', f'command positions clamped to the limits: {over}')
+        if self.stopped:
+            return                            # validated, not applied while STOPPED
+        self.counts['accepted'] += 1
+        self.command = command
+        self.command_time = self._now()
+
+    def _problem(self, kind: str, text: str) -> None:
+        self.counts[kind] += 1
+        self.last_problem = text
+        self.get_logger().warn(text, throttle_duration_sec=LOG_THROTTLE)
+
+    def _on_stop(self, _request, response):
+        self.stopped = True
+        self.command = None
+        response.success, response.message = True, 'stopped: valves closed, holding position'
+        self._tick()
+        return response
+
+    def _on_resume(self, _request, response):
+        was = self.stopped
+        self.stopped = False
+        if was:
+            self.command = None
+        response.success = True
+        response.message = 'resumed: holding until a fresh command' if was else 'was not stopped'
+        self._tick()
+        return response
+
+    # -- loop ------------------------------------------------------------
+    def _tick(self) -> None:
+        now = self._now()
+        mode = drive_mode(self.stopped, self.command is not None, now - self.command_time,
+                          self.p['command_timeout'])
+        lag = (now - self.t_anchor) - self.state.t
+        if lag > self.p['max_catch_up']:
+            self.t_anchor += lag - self.p['max_catch_up']
+            self.counts['overruns'] += 1
+            lag = self.p['max_catch_up']
+        self.state = advance(self.state, self.command if mode is DriveMode.RUNNING else None,
+                             self.drives, lag)
+        self.pub_js.publish(joint_state_to_msg(self.t_anchor + self.state.t, self.state.q, self.state.qd))
+        if mode is not self.mode:
+            self.get_logger().info(f'drive state {self.mode.value} -> {mode.value}')
+            self.mode = mode
+            self._publish_status()
+
+    def _publish_status(self) -> None:
+        self.pub_status.publish(String(data=self.mode.value))
+
+    def _publish_diagnostics(self) -> None:
+        level = 'OK' if self.mode in (DriveMode.RUNNING, DriveMode.HOLD) else 'WARN'
+        if self.last_problem:
+            level = 'WARN'
+        values = {'state': self.mode.value, 'sim_time': f'{self.state.t:.3f}',
+                  **{f'commands_{k}' if k != 'overruns' else k: v for k, v in self.counts.items()},
+                  'last_problem': self.last_problem or 'none'}
+        message = self.mode.value + (f'; {self.last_problem}' if self.last_problem else '')
+        self.pub_diag.publish(diagnostic_array(self, level, message, values))
+        self.last_problem = ''
+        self._publish_status()
+
+    def on_shutdown(self) -> None:
+        """Log the final state (the model simply stops being integrated)."""
+        self.get_logger().info(f'shutting down in {self.mode.value} after {self.state.t:.3f} s simulated')
+
+
+def main(args=None) -> int:
+    return run_node(DriveNode, args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,194 @@
+"""hydraulic_drive_sim node as a process: topics, refusal, timeout, stop/resume, exit codes."""
+import pathlib
+import threading
+import time
+
+import numpy as np
+import pytest
+from boom_core.model import JOINT_NAMES, load_model
+from boom_ros.joint_msgs import command_to_msg
+from diagnostic_msgs.msg import DiagnosticArray
+from harness import launch_nodes, launch_nodes_module, ros_node_module  # noqa: F401
+from rclpy.qos import DurabilityPolicy, QoSProfile
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+from std_srvs.srv import Trigger
+
+pytestmark = pytest.mark.graph
+
+PARAMS_FILE = pathlib.Path(__file__).resolve().parents[1] / 'config' / 'hydraulic_drive_sim.yaml'
+MODULE = 'hydraulic_drive_sim.drive_node'
+NODE = '/hydraulic_drive_sim'
+N = len(JOINT_NAMES)
+PERIOD = 0.02  # [s] test-side command period (well inside the 0.1 s timeout)
+LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+@pytest.fixture(scope='module')
+def model():
+    return load_model()
+
+
+@pytest.fixture(scope='module')
+def drive(launch_nodes_module, ros_node_module):  # noqa: F811
+    """The node under test plus the test-side subscriptions."""
+    proc = launch_nodes_module(MODULE, params_file=PARAMS_FILE)
+    node = ros_node_module
+    js = node.subscribe('/joint_states', JointState, qos=10)
+    status = node.subscribe(f'{NODE}/status', String, qos=LATCHED)
+    diag = node.subscribe('/diagnostics', DiagnosticArray, qos=10)
+    js.wait(1, timeout=20.0)
+    node.publisher('/drive/command', type(command_to_msg(0.0, np.zeros(N), np.zeros(N), np.zeros(N))))
+    node._poll('drive subscribes /drive/command',
+               lambda: node.publisher('/drive/command', None).get_subscription_count(),
+               lambda c: c >= 1, 10.0)
+    return {'proc': proc, 'node': node, 'js': js, 'status': status, 'diag': diag}
+
+
+def latest(collector):
+    return collector.items[-1].msg if collector.items else None
+
+
+def q_of(msg):
+    return np.array(msg.position)
+
+
+def publish_until(drive, msg_factory, until, timeout=10.0):
+    """Publish ``msg_factory()`` every PERIOD s until ``until()`` holds."""
+    pub = drive['node'].publisher('/drive/command', None)
+    deadline = time.monotonic() + timeout
+    tick = threading.Event()
+    while not until():
+        if time.monotonic() > deadline:
+            raise AssertionError(f'condition not met within {timeout} s; last state '
+                                 f'{latest(drive["status"]).data}, q {q_of(latest(drive["js"]))}')
+        pub.publish(msg_factory())
+        tick.wait(PERIOD)
+
+
+def wait_status(drive, value, timeout=5.0):
+    drive['status'].wait(lambda items: bool(items) and items[-1].msg.data == value, timeout)
+
+
+def call(drive, service):
+    node = drive['node'].node
+    client = node.create_client(Trigger, f'{NODE}/{service}')
+    assert client.wait_for_service(timeout_sec=10.0)
+    done = threading.Event()
+    future = client.call_async(Trigger.Request())
+    future.add_done_callback(lambda _f: done.set())
+    assert done.wait(10.0), f'{service}: no response'
+    node.destroy_client(client)
+    return future.result()
+
+
+def command(q, qd=None):
+    z = np.zeros(N)
+    return command_to_msg(time.time(), q, z if qd is None else qd, z)
+
+
+def target_near_home(model):
+    delta = np.where([n.startswith('s') for n in JOINT_NAMES], 0.05, 0.1)
+    target = np.asarray(model.q_home) + delta
+    assert model.within_limits(target)
+    return target, delta
+
+
+def settled(drive, n=3):
+    """The last ``n`` joint states have zero velocity and identical positions."""
+    items = drive['js'].items[-n:]
+    return (len(items) == n and all(not np.any(np.array(r.msg.velocity)) for r in items)
+            and all(np.array_equal(q_of(r.msg), q_of(items[0].msg)) for r in items))
+
+
+def test_joint_states_are_published_in_eq1_order_at_home_and_hold_initially(drive, model):
+    items = drive['js'].wait(10)
+    msg = items[-1].msg
+    assert list(msg.name) == list(JOINT_NAMES)
+    np.testing.assert_allclose(q_of(msg), model.q_home, atol=1e-12)
+    np.testing.assert_array_equal(msg.velocity, np.zeros(N))
+    stamps = [r.msg.header.stamp.sec + 1e-9 * r.msg.header.stamp.nanosec for r in items]
+    steps = np.diff(stamps)
+    assert np.all(steps > 0.0)
+    assert 0.002 <= float(np.median(steps)) <= 0.010, 'about 250 Hz on the 1 ms grid'
+    drive['status'].wait(1)
+    assert latest(drive['status']).data in ('HOLD', 'TIMEOUT')
+
+
+def test_commands_move_the_joints_to_the_target_then_timeout_holds_position(drive, model):
+    target, delta = target_near_home(model)
+    start = q_of(latest(drive['js']))
+    publish_until(drive, lambda: command(target),
+                  lambda: np.all(np.abs(q_of(latest(drive['js'])) - target) < 0.2 * delta), 15.0)
+    assert latest(drive['status']).data == 'RUNNING'
+    assert np.all(np.abs(q_of(latest(drive['js'])) - target) < np.abs(start - target))
+    wait_status(drive, 'TIMEOUT', 2.0)
+    drive['js'].wait(lambda _items: settled(drive), 5.0)
+    held = q_of(latest(drive['js']))
+    n = len(drive['js'].items)
+    drive['js'].wait(n + 25)
+    np.testing.assert_array_equal(q_of(latest(drive['js'])), held)
+
+
+def test_nan_or_misnamed_command_is_refused_hold_follows_and_state_stays_finite(drive, model):
+    target, _ = target_near_home(model)
+    publish_until(drive, lambda: command(target), lambda: latest(drive['status']).data == 'RUNNING')
+    bad = command(target)
+    bad.points[0].positions[3] = float('nan')
+    pub = drive['node'].publisher('/drive/command', None)
+    pub.publish(bad)
+    wait_status(drive, 'HOLD', 2.0)
+    renamed = command(target)
+    renamed.joint_names[0] = 'cylinder1'
+    pub.publish(renamed)
+
+    def refused_reported(items):
+        for r in items:
+            for st in r.msg.status:
+                values = {kv.key: kv.value for kv in st.values}
+                if (st.name == NODE and 'command refused' in st.message
+                        and int(values.get('commands_refused', 0)) >= 2):
+                    return True
+        return False
+    drive['diag'].wait(refused_reported, 5.0)
+    n = len(drive['js'].items)
+    for r in drive['js'].wait(n + 20)[-40:]:
+        assert np.all(np.isfinite(r.msg.position)) and np.all(np.isfinite(r.msg.velocity))
+        assert model.within_limits(np.array(r.msg.position))
+    assert latest(drive['status']).data == 'HOLD'
+
+
+def test_stop_service_holds_against_commands_and_resume_waits_for_a_fresh_command(drive, model):
+    far = np.asarray(model.q_home) + 0.5 * (np.asarray(model.q_max) - model.q_home)
+    publish_until(drive, lambda: command(far),
+                  lambda: np.any(np.abs(np.array(latest(drive['js']).velocity)) > 0.05))
+    reply = call(drive, 'stop')
+    assert reply.success
+    wait_status(drive, 'STOPPED', 2.0)
+    # the controller keeps commanding: the drives still hold
+    publish_until(drive, lambda: command(far), lambda: settled(drive, 5), 5.0)
+    held = q_of(latest(drive['js']))
+    n = len(drive['js'].items)
+    publish_until(drive, lambda: command(far), lambda: len(drive['js'].items) > n + 25, 5.0)
+    np.testing.assert_array_equal(q_of(latest(drive['js'])), held)
+    assert call(drive, 'resume').success
+    wait_status(drive, 'HOLD', 2.0)
+    publish_until(drive, lambda: command(far), lambda: latest(drive['status']).data == 'RUNNING')
+    publish_until(drive, lambda: command(far),
+                  lambda: np.any(np.abs(q_of(latest(drive['js'])) - held) > 1e-3))
+
+
+def test_sigint_exits_0_within_the_grace_period(launch_nodes, ros_node_module):  # noqa: F811
+    proc = launch_nodes(MODULE, name='drive_sigint', params_file=PARAMS_FILE)
+    proc.wait_for_output(r'drives ready')
+    assert proc.stop() == 0
+    assert proc.stop_result.escalation == 'SIGINT', 'exited before the SIGTERM escalation (5 s)'
+
+
+def test_initial_positions_outside_the_limits_exit_1_naming_the_coordinate(launch_nodes, model):  # noqa: F811
+    q0 = [float(v) for v in model.q_home]
+    q0[JOINT_NAMES.index('beta1')] = 9.0
+    proc = launch_nodes(MODULE, name='drive_bad', params={'initial_positions': q0},
+                        expected_returncodes=(1,))
+    assert proc.wait_for_exit(20.0) == 1
+    assert 'beta1: 9.0' in proc.stream('stderr')

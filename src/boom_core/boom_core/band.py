@@ -24,11 +24,17 @@ nodes are inserted/deleted so that every spacing stays in ``[min_spacing, max_sp
 from __future__ import annotations
 
 import enum
+import itertools
 from dataclasses import dataclass
 
 import numpy as np
 
-from .distances import PackedObstacles, pack_obstacles, paired_point_distances, point_distances
+from .distances import (
+    PackedObstacles,
+    pack_obstacles,
+    paired_point_distances,
+    point_distances,
+)
 
 
 class BandError(ValueError):
@@ -189,7 +195,7 @@ def respace(nodes: np.ndarray, min_spacing: float, max_spacing: float) -> np.nda
             i if lengths[i - 1] <= lengths[i + 1] else i + 1)
         del pts[drop]
     out = [pts[0]]
-    for a, b in zip(pts[:-1], pts[1:]):
+    for a, b in itertools.pairwise(pts):
         parts = max(1, int(np.ceil(np.linalg.norm(b - a) / max_spacing - 1e-12)))
         out.extend(a + (b - a) * (np.arange(1, parts + 1)[:, None] / parts))
     return np.array(out)

@@ -23,8 +23,8 @@ segment, which :func:`capsule_clearance` relies on.
 """
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import Iterable
 
 import numpy as np
 

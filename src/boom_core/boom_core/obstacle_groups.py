@@ -18,8 +18,17 @@ import os
 import numpy as np
 import yaml
 
-from .obstacles import (Box, Cylinder, ObstacleError, ObstacleSet, Plane, Pose, Primitive,
-                        Sphere, as_vector3)
+from .obstacles import (
+    Box,
+    Cylinder,
+    ObstacleError,
+    ObstacleSet,
+    Plane,
+    Pose,
+    Primitive,
+    Sphere,
+    as_vector3,
+)
 
 
 def rotation_from_z_axis(axis, what: str = 'axis') -> np.ndarray:
@@ -125,8 +134,8 @@ def primitives_from_entry(entry: dict, index: int = 0) -> tuple[Primitive, ...]:
                             float(entry.get('yaw', 0.0)), group, bool(entry.get('ground', True)))
         if kind == 'power_line':
             return (power_line(oid, entry['start'], entry['end'], entry['radius'], group),)
-        common = dict(id=oid, group=group, pose=_entry_pose(entry, label),
-                      velocity=entry.get('velocity'))
+        common = {'id': oid, 'group': group, 'pose': _entry_pose(entry, label),
+                  'velocity': entry.get('velocity')}
         if kind == 'sphere':
             return (Sphere(radius=entry['radius'], **common),)
         if kind == 'cylinder':

@@ -20,8 +20,8 @@ rotations, unit quaternions within :data:`QUATERNION_NORM_TOL`) and raises
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
-from typing import Iterable, Iterator
 
 import numpy as np
 
@@ -122,7 +122,7 @@ class Pose:
         object.__setattr__(self, 'rotation', _readonly(r))
 
     @staticmethod
-    def from_orientation(position, orientation=None) -> 'Pose':
+    def from_orientation(position, orientation=None) -> Pose:
         """Pose from a position and an orientation given as a quaternion (x, y, z, w),
         a rotation matrix (3,3) or ``None`` (identity)."""
         if orientation is None:
@@ -182,7 +182,7 @@ class Primitive:
     def _validate_size(self) -> None:
         raise NotImplementedError
 
-    def moved(self, pose: Pose, velocity=None) -> 'Primitive':
+    def moved(self, pose: Pose, velocity=None) -> Primitive:
         """A copy at a new pose (and velocity, ``None`` keeps the old one)."""
         return dataclasses.replace(self, pose=pose,
                                    velocity=self.velocity if velocity is None else velocity)
@@ -301,7 +301,7 @@ class ObstacleSet:
             raise ObstacleError(f'obstacle id {obstacle_id!r} is not in the obstacle set '
                                 f'(ids: {sorted(self._items)})') from None
 
-    def copy(self) -> 'ObstacleSet':
+    def copy(self) -> ObstacleSet:
         """Shallow copy (primitives are immutable)."""
         return ObstacleSet(self._items.values())
 

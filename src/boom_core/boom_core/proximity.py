@@ -22,8 +22,8 @@ outside it points at the obstacle, inside (penetration) towards the nearest surf
 from __future__ import annotations
 
 import enum
+from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import Iterable
 
 import fcl
 import numpy as np
@@ -137,7 +137,7 @@ class ProximityWorld:
         self._revision = revision
 
     def _drop(self, oid: int) -> None:
-        prim, obj = self._entries.pop(oid)
+        _, obj = self._entries.pop(oid)
         self._geom_to_id = {g: i for g, i in self._geom_to_id.items() if i != oid}
         self._manager.unregisterObject(obj)
 

@@ -1,7 +1,8 @@
 """``joy_teleop``: publishes sensor_msgs/Joy on /joy from a joystick, the keyboard or a timeline.
 
 Source ``auto`` picks a readable ``/dev/input/js*`` device, else the keyboard
-when stdin is a terminal, else the timeline when ``timeline_file`` is set.
+when stdin is a terminal (and no ``timeline_file`` is set), else the timeline
+when ``timeline_file`` is set, else publishes the all-zero state.
 Axes are zeroed unless the deadman button is held. On exit one all-zero Joy
 is published (axes and buttons), so a controller in manual mode stops.
 """
@@ -50,6 +51,19 @@ def joy_message(state: JoyState, stamp, frame_id: str = 'joy') -> Joy:
     return msg
 
 
+class _Idle:
+    """Source of the all-zero state (no input device available)."""
+
+    def __init__(self, n_axes: int, n_buttons: int):
+        self.state = JoyState.zero(n_axes, n_buttons)
+
+    def poll(self) -> JoyState:
+        return self.state
+
+    def close(self) -> None:
+        pass
+
+
 class JoyTeleop(Node):
     """Samples the selected input source at ``rate`` and publishes /joy."""
 
@@ -77,6 +91,9 @@ class JoyTeleop(Node):
             self.source_name = 'keyboard (w/s a/d r/f i/k j/l u/o, space toggles deadman)'
             return Keyboard(n_axes, n_buttons, self.p['deadman_button'])
         if not self.p['timeline_file']:
+            if source == 'auto':  # nothing to read: publish the released (all-zero) state
+                self.source_name = 'none (no joystick, terminal or timeline): zero input'
+                return _Idle(n_axes, n_buttons)
             raise ConfigError('timeline_file: empty, and no joystick or terminal is available')
         try:
             with open(self.p['timeline_file'], encoding='utf-8') as f:

@@ -1,0 +1,13 @@
+# Parameters of the boom_teleop nodes (ROS params-file format).
+joy_teleop:
+  ros__parameters:
+    source: auto            # auto | joystick | keyboard | timeline
+    device: /dev/input/js0
+    rate: 50.0              # Hz
+    n_axes: 6
+    n_buttons: 8
+    deadman_button: 4       # -1 disables the deadman gate
+obstacle_publisher:
+  ros__parameters:
+    rate: 2.0               # Hz, periodic republish (plus on every change)
+    frame_id: world

@@ -180,7 +180,7 @@ def check_command(command: DriveCommand | None, params: DriveParams) -> CommandS
         return CommandStatus.WRONG_SHAPE
     if not all(np.isfinite(a).all() for a in arrays):
         return CommandStatus.NON_FINITE
-    if np.any(arrays[0] < params.q_min) or np.any(arrays[0] > params.q_max):
+    if (arrays[0] < params.q_min).any() or (arrays[0] > params.q_max).any():
         return CommandStatus.CLAMPED
     return CommandStatus.OK
 
@@ -199,7 +199,7 @@ def feedforward(command: DriveCommand | None, params: DriveParams) -> tuple[np.n
     ff = np.asarray(command.qd, dtype=float)
     if params.accel_feedforward:
         ff = ff + params.tau * np.asarray(command.qdd, dtype=float)
-    q_cmd = np.clip(q, params.q_min, params.q_max)
+    q_cmd = np.maximum(np.minimum(q, params.q_max), params.q_min)
     if status is CommandStatus.CLAMPED:
         ff = np.where(q_cmd != q, 0.0, ff)
     return q_cmd, ff
@@ -226,12 +226,12 @@ def _substeps(q: np.ndarray, x: np.ndarray, target: tuple[np.ndarray, np.ndarray
               params: DriveParams, n: int, dt: float, alpha: np.ndarray, weight: np.ndarray) -> None:
     """``n`` integration steps of length ``dt``, in place on ``q`` and ``x``."""
     db = params.deadband
-    has_db = bool(np.any(db > 0.0))
+    has_db = bool((db > 0.0).any())
     inv_vsat = 1.0 / params.v_sat
     gain = params.kp * inv_vsat
     flow_gain = dt * params.v_sat / (1.0 - db)
     drift = dt * params.leak
-    has_leak = bool(np.any(drift != 0.0))
+    has_leak = bool(drift.any())
     u = np.zeros_like(q)
     if target is not None:
         q_cmd, ff = target
@@ -242,7 +242,8 @@ def _substeps(q: np.ndarray, x: np.ndarray, target: tuple[np.ndarray, np.ndarray
         if target is not None:
             np.multiply(gain, q, out=u)
             np.subtract(bias, u, out=u)
-            np.clip(u, -1.0, 1.0, out=u)
+            np.minimum(u, 1.0, out=u)
+            np.maximum(u, -1.0, out=u)
         np.subtract(x, u, out=dx)
         np.multiply(dx, weight, out=xbar)
         xbar += u
@@ -257,7 +258,8 @@ def _substeps(q: np.ndarray, x: np.ndarray, target: tuple[np.ndarray, np.ndarray
         q += xbar
         if has_leak:
             q += drift
-        np.clip(q, params.q_min, params.q_max, out=q)
+        np.minimum(q, params.q_max, out=q)
+        np.maximum(q, params.q_min, out=q)
 
 
 def step(state: DriveState, command: DriveCommand | None, params: DriveParams,

@@ -1,0 +1,216 @@
+"""TCP trajectory samples <-> ``trajectory_msgs/MultiDOFJointTrajectory`` (the /tcp/trajectory topic).
+
+Convention (.team/API.md): ``joint_names = ['tcp']``, ``header.frame_id = "world"``,
+``header.stamp`` = trajectory start time t0 [s]; point k carries, all in "world":
+
+===================  ===============================  ==============
+field                meaning                          units
+===================  ===============================  ==============
+transforms[0]        TCP pose: translation, rotation  m, unit quat (x, y, z, w)
+velocities[0]        twist: linear, angular           m/s, rad/s
+accelerations[0]     linear, angular                  m/s^2, rad/s^2
+time_from_start      t_k - t0, strictly increasing    s (ns resolution)
+===================  ===============================  ==============
+
+This is the vector :math:`\\hat w_{tcp} = [w, \\dot w, \\ddot w]` of paper Fig. 9 at the
+sample times. :class:`TcpPoints` is the array view of one message (the data on the wire,
+nothing interpolated); :func:`points_to_msg` / :func:`points_from_msg` round-trip it exactly
+(times to the nanosecond); :func:`sample_times` and :func:`points_from_samples` build the
+points from a trajectory sampled on a time grid. Decoding validates joint names, frame, counts, finiteness,
+unit quaternions and increasing times and raises :class:`TrajectoryMsgError` naming the
+field, point index and value; nothing non-finite is ever encoded.
+"""
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from builtin_interfaces.msg import Duration
+from geometry_msgs.msg import Transform, Twist
+from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
+
+from boom_ros.joint_msgs import JointMsgError, sec_to_stamp, stamp_to_sec
+
+FRAME_ID = 'world'
+JOINT_NAMES_TCP = ('tcp',)
+#: Largest accepted deviation of a quaternion norm from 1 (decoding and encoding).
+QUAT_NORM_TOL = 1e-6
+
+_ARRAYS = {'position': 3, 'quaternion': 4, 'velocity': 3, 'angular_velocity': 3,
+           'acceleration': 3, 'angular_acceleration': 3}
+
+
+class TrajectoryMsgError(ValueError):
+    """A /tcp/trajectory message (or the data to encode) is malformed; names the field and value."""
+
+
+@dataclass(frozen=True)
+class TcpPoints:
+    """Samples of a TCP trajectory, all in "world", n >= 1 points, arrays read-only.
+
+    ``t0`` [s] start time (header.stamp); ``time_from_start`` (n,) [s] strictly increasing, >= 0;
+    ``position`` (n,3) [m]; ``quaternion`` (n,4) unit (x, y, z, w); ``velocity`` (n,3) [m/s];
+    ``angular_velocity`` (n,3) [rad/s]; ``acceleration`` (n,3) [m/s^2];
+    ``angular_acceleration`` (n,3) [rad/s^2]. Validated on construction.
+    """
+
+    t0: float
+    time_from_start: np.ndarray
+    position: np.ndarray
+    quaternion: np.ndarray
+    velocity: np.ndarray
+    angular_velocity: np.ndarray
+    acceleration: np.ndarray
+    angular_acceleration: np.ndarray
+
+    def __post_init__(self):
+        if not (isinstance(self.t0, (int, float)) and math.isfinite(self.t0) and self.t0 >= 0.0):
+            raise TrajectoryMsgError(f't0: expected a finite start time >= 0 s, got {self.t0!r}')
+        object.__setattr__(self, 't0', float(self.t0))
+        t = np.array(self.time_from_start, dtype=float)
+        n = t.shape[0] if t.ndim == 1 else -1
+        if n < 1:
+            raise TrajectoryMsgError(f'time_from_start: expected shape (n >= 1,), got {t.shape}')
+        _check_times(t)
+        t.setflags(write=False)
+        object.__setattr__(self, 'time_from_start', t)
+        for name, width in _ARRAYS.items():
+            arr = np.array(getattr(self, name), dtype=float)
+            if arr.shape != (n, width):
+                raise TrajectoryMsgError(f'{name}: expected shape ({n}, {width}), got {arr.shape}')
+            bad = ~np.all(np.isfinite(arr), axis=1)
+            if bad.any():
+                k = int(np.argmax(bad))
+                raise TrajectoryMsgError(f'{name}[{k}]: must be finite, got {arr[k].tolist()}')
+            arr.setflags(write=False)
+            object.__setattr__(self, name, arr)
+        dev = np.abs(np.linalg.norm(self.quaternion, axis=1) - 1.0)
+        if dev.max() > QUAT_NORM_TOL:
+            k = int(np.argmax(dev))
+            raise TrajectoryMsgError(f'quaternion[{k}]: expected a unit quaternion, got '
+                                     f'{self.quaternion[k].tolist()} (norm '
+                                     f'{float(np.linalg.norm(self.quaternion[k]))!r})')
+
+    @property
+    def times(self) -> np.ndarray:
+        """Absolute sample times t0 + time_from_start (n,) [s]."""
+        return self.t0 + self.time_from_start
+
+    def __len__(self) -> int:
+        return int(self.time_from_start.shape[0])
+
+
+def _check_times(t: np.ndarray) -> None:
+    bad = ~np.isfinite(t)
+    if bad.any():
+        k = int(np.argmax(bad))
+        raise TrajectoryMsgError(f'time_from_start[{k}]: must be finite, got {float(t[k])!r}')
+    if t[0] < 0.0:
+        raise TrajectoryMsgError(f'time_from_start[0]: must be >= 0 s, got {float(t[0])!r}')
+    dt = np.diff(t)
+    if dt.size and dt.min() <= 0.0:
+        k = int(np.argmin(dt)) + 1
+        raise TrajectoryMsgError(f'time_from_start[{k}]: times must strictly increase, got '
+                                 f'{float(t[k - 1])!r} then {float(t[k])!r} s')
+
+
+def _duration(t: float) -> Duration:
+    """Seconds (>= 0) -> Duration, rounded to the nanosecond."""
+    ns = round(t * 1e9)
+    return Duration(sec=int(ns // 1_000_000_000), nanosec=int(ns % 1_000_000_000))
+
+
+def _seconds(d: Duration) -> float:
+    return d.sec + 1e-9 * d.nanosec
+
+
+def points_to_msg(points: TcpPoints) -> MultiDOFJointTrajectory:
+    """Encode ``points`` (already validated by :class:`TcpPoints`) as a /tcp/trajectory message.
+
+    Times are rounded to the nanosecond (Duration resolution); rounding that would make two
+    times equal raises :class:`TrajectoryMsgError`.
+    """
+    msg = MultiDOFJointTrajectory()
+    try:
+        msg.header.stamp = sec_to_stamp(points.t0)
+    except JointMsgError as exc:
+        raise TrajectoryMsgError(f't0: {exc}') from None
+    msg.header.frame_id = FRAME_ID
+    msg.joint_names = list(JOINT_NAMES_TCP)
+    durations = [_duration(float(t)) for t in points.time_from_start]
+    ns = [d.sec * 1_000_000_000 + d.nanosec for d in durations]
+    if any(b <= a for a, b in itertools.pairwise(ns)):
+        raise TrajectoryMsgError('time_from_start: samples closer than 1 ns collapse in the message')
+    pts = []
+    for k, dur in enumerate(durations):
+        p, q = points.position[k].tolist(), points.quaternion[k].tolist()
+        tf = Transform()
+        tf.translation.x, tf.translation.y, tf.translation.z = p
+        tf.rotation.x, tf.rotation.y, tf.rotation.z, tf.rotation.w = q
+        vel, acc = Twist(), Twist()
+        vel.linear.x, vel.linear.y, vel.linear.z = points.velocity[k].tolist()
+        vel.angular.x, vel.angular.y, vel.angular.z = points.angular_velocity[k].tolist()
+        acc.linear.x, acc.linear.y, acc.linear.z = points.acceleration[k].tolist()
+        acc.angular.x, acc.angular.y, acc.angular.z = points.angular_acceleration[k].tolist()
+        pts.append(MultiDOFJointTrajectoryPoint(transforms=[tf], velocities=[vel],
+                                                accelerations=[acc], time_from_start=dur))
+    msg.points = pts
+    return msg
+
+
+def _vec(v) -> list[float]:
+    return [v.x, v.y, v.z]
+
+
+def points_from_msg(msg: MultiDOFJointTrajectory) -> TcpPoints:
+    """Decode and validate a /tcp/trajectory message; raises :class:`TrajectoryMsgError`."""
+    if list(msg.joint_names) != list(JOINT_NAMES_TCP):
+        raise TrajectoryMsgError(f'joint_names: expected {list(JOINT_NAMES_TCP)}, got {list(msg.joint_names)}')
+    if msg.header.frame_id != FRAME_ID:
+        raise TrajectoryMsgError(f'header.frame_id: expected {FRAME_ID!r}, got {msg.header.frame_id!r}')
+    if len(msg.points) == 0:
+        raise TrajectoryMsgError('points: expected at least 1 point, got 0')
+    cols = {name: [] for name in _ARRAYS}
+    times = []
+    for k, pt in enumerate(msg.points):
+        for field in ('transforms', 'velocities', 'accelerations'):
+            if len(getattr(pt, field)) != 1:
+                raise TrajectoryMsgError(f'points[{k}].{field}: expected exactly 1 entry (joint "tcp"), '
+                                         f'got {len(getattr(pt, field))}')
+        tf, vel, acc = pt.transforms[0], pt.velocities[0], pt.accelerations[0]
+        r = tf.rotation
+        cols['position'].append(_vec(tf.translation))
+        cols['quaternion'].append([r.x, r.y, r.z, r.w])
+        cols['velocity'].append(_vec(vel.linear))
+        cols['angular_velocity'].append(_vec(vel.angular))
+        cols['acceleration'].append(_vec(acc.linear))
+        cols['angular_acceleration'].append(_vec(acc.angular))
+        times.append(_seconds(pt.time_from_start))
+    return TcpPoints(t0=stamp_to_sec(msg.header.stamp), time_from_start=np.array(times),
+                     **{name: np.array(v) for name, v in cols.items()})
+
+
+def sample_times(t0: float, t_end: float, dt: float) -> np.ndarray:
+    """Grid t0, t0 + dt, ... with t_end always the last sample (n >= 2 unless t_end == t0) [s]."""
+    if not (math.isfinite(dt) and dt > 0.0):
+        raise TrajectoryMsgError(f'dt: expected a finite sample period > 0 s, got {dt!r}')
+    span = t_end - t0
+    if not (math.isfinite(span) and span >= 0.0):
+        raise TrajectoryMsgError(f't_end: expected a finite end time >= t0 = {t0!r}, got {t_end!r}')
+    if span == 0.0:
+        return np.array([float(t0)])
+    count = max(1, math.ceil(span / dt - 1e-3))     # a last step shorter than dt/1000 is merged
+    rel = np.append(np.arange(count) * dt, span)
+    return t0 + rel
+
+
+def points_from_samples(t0: float, times: np.ndarray, position, rotation, velocity,
+                        angular_velocity, acceleration, angular_acceleration) -> TcpPoints:
+    """Build :class:`TcpPoints` from absolute times (n,) [s] and rotation matrices (n,3,3)."""
+    from boom_core.orientation import matrix_to_quat
+    return TcpPoints(t0=t0, time_from_start=np.asarray(times, dtype=float) - t0, position=position,
+                     quaternion=matrix_to_quat(np.asarray(rotation, dtype=float)), velocity=velocity,
+                     angular_velocity=angular_velocity, acceleration=acceleration,
+                     angular_acceleration=angular_acceleration)

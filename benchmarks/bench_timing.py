@@ -16,7 +16,6 @@ import logging
 
 import numpy as np
 from benchutil import machine_line, report, time_calls
-
 from boom_core.spline import BezierSpline
 from boom_core.timing import LimitMode, TcpLimits, plan_time_law
 
@@ -25,7 +24,7 @@ def toppra_duration_and_solver(spline: BezierSpline, angle: float, limits: TcpLi
     """(duration [s], solve()) of TOPP-RA with per-axis box limits on [r(mu), dbeta mu]."""
     import toppra
     import toppra.algorithm as algo
-    import toppra.constraint as constraint
+    from toppra import constraint
     from toppra.interpolator import AbstractGeometricPath
 
     logging.getLogger('toppra').setLevel(logging.ERROR)

@@ -6,7 +6,13 @@ import sys
 import numpy as np
 import pytest
 from boom_core.spline import BezierSpline, SplineKind
-from boom_core.timing import LimitMode, TcpLimits, TimeLawError, path_velocity_acceleration, plan_time_law
+from boom_core.timing import (
+    LimitMode,
+    TcpLimits,
+    TimeLawError,
+    path_velocity_acceleration,
+    plan_time_law,
+)
 
 _BENCH = pathlib.Path(__file__).resolve().parents[1] / 'benchmarks' / 'bench_timing.py'
 sys.path.insert(0, str(_BENCH.parent))            # the TOPP-RA reference problem lives in the benchmark
@@ -91,9 +97,9 @@ def test_mu_is_monotone_and_meets_the_boundary_conditions():
     t = np.linspace(law.t0, law.t_end, 20001)
     mu, md, _ = law.evaluate(t)
     assert np.all(np.diff(mu) >= 0.0) and np.all(md >= 0.0)
-    m0, md0, mdd0 = law.evaluate(law.t0)
+    m0, md0, _ = law.evaluate(law.t0)
     m1, md1, mdd1 = law.evaluate(law.t_end)
-    assert (m0, md0) == (0.0, 0.0) and m1 == pytest.approx(1.0, abs=1e-14) and md1 == 0.0
+    assert (m0, md0) == (0.0, 0.0) and (m1, md1, mdd1) == (1.0, 0.0, 0.0)
     mu_out, md_out, mdd_out = law.evaluate(np.array([law.t0 - 1.0, law.t_end + 1.0]))
     assert list(mu_out) == [0.0, 1.0] and np.all(md_out == 0.0) and np.all(mdd_out == 0.0)
 

@@ -227,7 +227,7 @@ def plan_time_law(spline: BezierSpline, limits: TcpLimits, angle: float = 0.0, t
         hi = cap_l[i]
         for p, q in zip(p_back[i], q_back[i]):
             v = p * hn + q
-            if v < hi:
+            if v < hi:  # noqa: PLR1730 (inner loop: cheaper than a min() call)
                 hi = v
         h[i] = hn = hi
     x0 = mu_dot0 * mu_dot0
@@ -244,7 +244,7 @@ def plan_time_law(spline: BezierSpline, limits: TcpLimits, angle: float = 0.0, t
         ui = (h[i + 1] - xc) / two_d
         for a_, b_ in zip(upa[i], upb[i]):
             v = a_ + b_ * xc
-            if v < ui:
+            if v < ui:  # noqa: PLR1730 (inner loop: cheaper than a min() call)
                 ui = v
         xn = xc + two_d * ui
         if xn < 0.0:

@@ -67,7 +67,7 @@ chain:
 tcp: {link: brush, offset: [0.35, 0.0, 0.0]}
 
 # Cartesian TCP limits for the planner's time law.
-tcp_limits: {vel: 0.25, acc: 0.15, ang_vel: 0.30, ang_acc: 0.30}
+tcp_limits: {vel: 0.5, acc: 0.25, ang_vel: 0.30, ang_acc: 0.30}
 
 # Proximity sensors: a point on a link (offset in the link frame, on the link axis),
 # three on each macro arm element and one on the wrist. Distance to an obstacle

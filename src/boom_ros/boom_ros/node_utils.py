@@ -18,6 +18,7 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
@@ -47,7 +48,10 @@ class Param:
         text = self.description + (f' [{self.units}]' if self.units else '')
         if self.choices:
             text += ' (one of: ' + ', '.join(self.choices) + ')'
-        d = ParameterDescriptor(description=text, read_only=self.read_only)
+        # float parameters accept integers too ("rate: 200" in a params file);
+        # the bounds are then enforced by check() rather than by rclpy
+        d = ParameterDescriptor(description=text, read_only=self.read_only,
+                                dynamic_typing=isinstance(self.default, float))
         if isinstance(self.default, bool):
             return d
         if isinstance(self.default, int) and (self.lo is not None or self.hi is not None):
@@ -89,7 +93,10 @@ def declare_parameters(node: Node, table: Sequence[Param],
     rows = {p.name: p for p in table}
     values = {}
     for p in table:
-        value = node.declare_parameter(p.name, p.default, p.descriptor()).value
+        try:
+            value = node.declare_parameter(p.name, p.default, p.descriptor()).value
+        except (InvalidParameterValueException, InvalidParameterTypeException) as exc:
+            raise ConfigError(f'{p.name}: {exc}') from None
         if isinstance(p.default, float) and isinstance(value, int) and not isinstance(value, bool):
             value = float(value)
         reason = p.check(value)
@@ -106,7 +113,7 @@ def declare_parameters(node: Node, table: Sequence[Param],
             reason = row.check(prm.value)
             if reason:
                 return SetParametersResult(successful=False, reason=reason)
-            changed[prm.name] = prm.value
+            changed[prm.name] = float(prm.value) if isinstance(row.default, float) else prm.value
         values.update(changed)
         if on_change and changed:
             on_change(changed)

@@ -1,0 +1,80 @@
+"""What a run of the scenario leaves behind, whichever way it ran.
+
+The lockstep simulation (:mod:`boom_core.sim`) fills a :class:`RunLog`
+directly; ``boom report`` fills one from an MCAP recording of the real node
+graph. :mod:`boom_core.metrics` computes the acceptance figures from it, so
+both paths are judged by the same code.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .obstacles import ObstacleSet
+
+
+@dataclass
+class RunLog:
+    """Time series of one run (times in seconds on one clock, arrays in SI units).
+
+    ``t_state``, ``q``, ``qd``: the measured joint states (n,), (n, 12), (n, 12);
+    ``trajectories``: ``(t_received, TcpTrajectory)`` in arrival order;
+    ``bands``: ``(t, nodes (m, 3))``; ``obstacles``: ``(t, ObstacleSet)`` whenever it changed;
+    ``statuses``: ``(t, source, text)`` status changes (controller, planner, drive).
+    """
+
+    scenario: str = ''
+    t_state: list = field(default_factory=list)
+    q: list = field(default_factory=list)
+    qd: list = field(default_factory=list)
+    trajectories: list = field(default_factory=list)
+    bands: list = field(default_factory=list)
+    obstacles: list = field(default_factory=list)
+    statuses: list = field(default_factory=list)
+
+    def add_state(self, t: float, q: np.ndarray, qd: np.ndarray) -> None:
+        """Append one joint state sample."""
+        self.t_state.append(float(t))
+        self.q.append(np.array(q, dtype=float))
+        self.qd.append(np.array(qd, dtype=float))
+
+    def add_status(self, t: float, source: str, text: str) -> None:
+        """Append a status when it differs from that source's previous one."""
+        for _, src, prev in reversed(self.statuses):
+            if src == source:
+                if prev == text:
+                    return
+                break
+        self.statuses.append((float(t), source, str(text)))
+
+    def add_obstacles(self, t: float, world: ObstacleSet) -> None:
+        """Append an obstacle snapshot (the set is copied)."""
+        self.obstacles.append((float(t), world.copy()))
+
+    def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(t (n,), q (n, 12), qd (n, 12))`` as arrays, sorted by time."""
+        t = np.asarray(self.t_state, dtype=float)
+        order = np.argsort(t, kind='stable')
+        return t[order], np.asarray(self.q, dtype=float).reshape(-1, 12)[order], \
+            np.asarray(self.qd, dtype=float).reshape(-1, 12)[order]
+
+    def obstacles_at(self, t: float) -> ObstacleSet:
+        """The last obstacle snapshot at or before ``t`` (empty set before the first)."""
+        best = ObstacleSet()
+        for ts, world in self.obstacles:
+            if ts <= t:
+                best = world
+            else:
+                break
+        return best
+
+    def trajectory_at(self, t: float):
+        """The trajectory the controller follows at ``t``: the last one received by then."""
+        best = None
+        for ts, traj in self.trajectories:
+            if ts <= t:
+                best = traj
+            else:
+                break
+        return best

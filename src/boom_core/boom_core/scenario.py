@@ -1,0 +1,248 @@
+"""Scenarios: start and goal of a task, the obstacles and their timeline of changes.
+
+A scenario YAML file (``config/scenarios/<name>.yaml``) has the keys
+
+``name``, ``description``
+``duration`` [s]: how long the demo runs the task (>= the planned motion plus settling)
+``start: {q: [12 floats]}``: start configuration (eq. 1 order); the start pose is its FK
+``goal: {q: [12 floats]}`` or ``goal: {position: [3], orientation: [x, y, z, w]}``
+``safety_margin`` [m]: the smallest admissible whole-boom clearance
+``obstacles``: list of obstacle entries (schema of :mod:`boom_core.obstacle_groups`)
+``obstacle_timeline`` (optional): commands applied in time order, each one of
+  ``{t, op: move, id, position: [3], duration: T}``: the obstacle moves on a straight
+  line from where it is to ``position`` at constant speed in ``T`` seconds (T = 0 or
+  absent: it jumps); its velocity is set while it moves (moving obstacle, paper sec. 4);
+  ``{t, op: add, id, type, ...}``: a new obstacle entry (obstacle schema) appears;
+  ``{t, op: remove, id}``: the primitive with that id disappears.
+``expect`` (optional): ``reach_goal: true|false`` (false: the goal is unreachable and
+  the task must end in a safe stop).
+
+:func:`load_scenario` validates the file and raises :class:`ScenarioError`
+naming the field. :func:`obstacles_at` gives the obstacle set at any time.
+"""
+from __future__ import annotations
+
+import math
+import os
+import pathlib
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import yaml
+
+from .model import BoomModel, default_config_dir
+from .obstacle_groups import obstacles_from_config, primitives_from_entry
+from .obstacles import ObstacleError, ObstacleSet, Pose
+
+
+TIMELINE_OPS = ('add', 'move', 'remove')
+
+
+class ScenarioError(ValueError):
+    """Invalid scenario file; the message names the field and value."""
+
+
+@dataclass(frozen=True)
+class TimelineEvent:
+    """One change of the obstacle set at time ``t`` [s]: move, add or remove."""
+
+    t: float
+    action: str
+    obstacle_id: int
+    position: np.ndarray | None = None
+    duration: float = 0.0
+    entry: dict | None = None
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario (see the module docstring for the file format)."""
+
+    name: str
+    description: str
+    duration: float
+    q_start: np.ndarray
+    q_goal: np.ndarray | None
+    goal_position: np.ndarray | None
+    goal_orientation: np.ndarray | None
+    safety_margin: float
+    obstacles: ObstacleSet
+    timeline: tuple[TimelineEvent, ...] = ()
+    reach_goal: bool = True
+    source: str = ''
+    raw: dict = field(default_factory=dict, repr=False)
+
+
+def _floats(value: Any, n: int, where: str) -> np.ndarray:
+    try:
+        arr = np.array(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise ScenarioError(f'{where}: expected {n} numbers, got {value!r}') from None
+    if arr.shape != (n,) or not np.all(np.isfinite(arr)):
+        raise ScenarioError(f'{where}: expected {n} finite numbers, got {value!r}')
+    arr.setflags(write=False)
+    return arr
+
+
+def _number(doc: dict, key: str, where: str, default: float | None = None, positive: bool = False) -> float:
+    if key not in doc:
+        if default is None:
+            raise ScenarioError(f'{where}.{key}: missing')
+        return default
+    value = doc[key]
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ScenarioError(f'{where}.{key}: expected a finite number, got {value!r}')
+    if positive and value <= 0:
+        raise ScenarioError(f'{where}.{key}: must be > 0, got {value!r}')
+    return float(value)
+
+
+def _configuration(doc: dict, key: str, model: BoomModel) -> np.ndarray:
+    q = _floats(doc['q'], 12, f'{key}.q')
+    bad = np.flatnonzero((q < model.q_min) | (q > model.q_max))
+    if bad.size:
+        i = int(bad[0])
+        raise ScenarioError(f'{key}.q[{i}] = {q[i]!r} outside the limits [{model.q_min[i]}, {model.q_max[i]}]')
+    return q
+
+
+def _timeline(doc: Any) -> tuple[TimelineEvent, ...]:
+    if doc is None:
+        return ()
+    if not isinstance(doc, list):
+        raise ScenarioError(f'obstacle_timeline: expected a list, got {doc!r}')
+    events = []
+    for i, e in enumerate(doc):
+        where = f'obstacle_timeline[{i}]'
+        if not isinstance(e, dict) or e.get('op') not in TIMELINE_OPS:
+            raise ScenarioError(f'{where}: expected a mapping with op in {list(TIMELINE_OPS)}, got {e!r}')
+        t = _number(e, 't', where)
+        if t < 0:
+            raise ScenarioError(f'{where}.t: expected a time >= 0 s, got {t!r}')
+        oid = e.get('id')
+        if isinstance(oid, bool) or not isinstance(oid, int):
+            raise ScenarioError(f'{where}.id: expected an obstacle id, got {oid!r}')
+        op = e['op']
+        if op == 'add':
+            entry = {k: v for k, v in e.items() if k not in ('op', 't')}
+            try:
+                primitives_from_entry(entry, i)
+            except ObstacleError as exc:
+                raise ScenarioError(f'{where}: {exc}') from None
+            events.append(TimelineEvent(t, 'add', oid, entry=entry))
+        elif op == 'remove':
+            events.append(TimelineEvent(t, 'remove', oid))
+        else:
+            duration = _number(e, 'duration', where, default=0.0)
+            if duration < 0:
+                raise ScenarioError(f'{where}.duration: must be >= 0, got {duration!r}')
+            events.append(TimelineEvent(t, 'move', oid, position=_floats(e.get('position'), 3, f'{where}.position'),
+                                        duration=duration))
+    return tuple(sorted(events, key=lambda ev: ev.t))
+
+
+def scenario_from_dict(doc: Any, model: BoomModel, source: str = '<dict>') -> Scenario:
+    """Build and validate a :class:`Scenario`; obstacle ids in the timeline must exist."""
+    if not isinstance(doc, dict):
+        raise ScenarioError(f'{source}: expected a mapping at top level')
+    for key in ('name', 'start', 'goal', 'obstacles'):
+        if key not in doc:
+            raise ScenarioError(f'{source}: {key}: missing')
+    if not isinstance(doc['start'], dict) or 'q' not in doc['start']:
+        raise ScenarioError('start: expected {q: [12 numbers]}')
+    q_start = _configuration(doc['start'], 'start', model)
+    goal = doc['goal']
+    q_goal = goal_p = goal_r = None
+    if isinstance(goal, dict) and 'q' in goal:
+        q_goal = _configuration(goal, 'goal', model)
+    elif isinstance(goal, dict) and 'position' in goal and 'orientation' in goal:
+        goal_p = _floats(goal['position'], 3, 'goal.position')
+        quat = _floats(goal['orientation'], 4, 'goal.orientation')
+        if abs(np.linalg.norm(quat) - 1.0) > 1e-3:
+            raise ScenarioError(f'goal.orientation: not a unit quaternion, norm {np.linalg.norm(quat):.6f}')
+        goal_r = quat / np.linalg.norm(quat)
+    else:
+        raise ScenarioError(f'goal: expected {{q: [...]}} or {{position, orientation}}, got {goal!r}')
+    try:
+        obstacles = obstacles_from_config(doc['obstacles'])
+    except ObstacleError as exc:
+        raise ScenarioError(str(exc)) from None
+    timeline = _timeline(doc.get('obstacle_timeline'))
+    known = set(obstacles.ids) | {ev.obstacle_id for ev in timeline if ev.action == 'add'}
+    for i, ev in enumerate(timeline):
+        if ev.action in ('move', 'remove') and ev.obstacle_id not in known:
+            raise ScenarioError(f'obstacle_timeline: {ev.action} of unknown obstacle id {ev.obstacle_id}')
+    expect = doc.get('expect') or {}
+    return Scenario(
+        name=str(doc['name']), description=str(doc.get('description', '')),
+        duration=_number(doc, 'duration', 'scenario', positive=True),
+        q_start=q_start, q_goal=q_goal, goal_position=goal_p, goal_orientation=goal_r,
+        safety_margin=_number(doc, 'safety_margin', 'scenario', default=0.1),
+        obstacles=obstacles, timeline=timeline, reach_goal=bool(expect.get('reach_goal', True)),
+        source=source, raw=dict(doc))
+
+
+def scenario_path(name_or_path: str | os.PathLike) -> pathlib.Path:
+    """``config/scenarios/<name>.yaml`` for a bare name, else the path itself."""
+    p = pathlib.Path(name_or_path)
+    if p.suffix in ('.yaml', '.yml') or p.exists():
+        return p
+    return default_config_dir() / 'scenarios' / f'{name_or_path}.yaml'
+
+
+def load_scenario(name_or_path: str | os.PathLike, model: BoomModel) -> Scenario:
+    """Load and validate a scenario by name (``config/scenarios``) or path."""
+    path = scenario_path(name_or_path)
+    try:
+        with open(path, encoding='utf-8') as fh:
+            doc = yaml.safe_load(fh)
+    except OSError as exc:
+        raise ScenarioError(f'cannot read scenario {path}: {exc}') from None
+    return scenario_from_dict(doc, model, source=str(path))
+
+
+def list_scenarios() -> list[str]:
+    """Names of the scenarios shipped in ``config/scenarios``."""
+    return sorted(p.stem for p in (default_config_dir() / 'scenarios').glob('*.yaml'))
+
+
+def obstacles_at(scenario: Scenario, t: float) -> ObstacleSet:
+    """The obstacle set at time ``t`` [s] after applying the timeline.
+
+    A ``move`` with duration T interpolates the position linearly over
+    ``[t_e, t_e + T]`` and sets the obstacle's velocity to
+    ``(target - origin) / T`` during the motion, zero afterwards.
+    """
+    world = scenario.obstacles.copy()
+    for ev in scenario.timeline:
+        if ev.t > t:
+            break
+        if ev.action == 'add':
+            for prim in primitives_from_entry(ev.entry):
+                world.put(prim)
+        elif ev.action == 'remove':
+            if ev.obstacle_id in world:
+                world.remove(ev.obstacle_id)
+        elif ev.obstacle_id in world:
+            prim = world.get(ev.obstacle_id)
+            origin = np.asarray(prim.pose.position, dtype=float)
+            target = np.asarray(ev.position, dtype=float)
+            if ev.duration <= 0.0 or t >= ev.t + ev.duration:
+                position, velocity = target, np.zeros(3)
+            else:
+                frac = (t - ev.t) / ev.duration
+                position = origin + frac * (target - origin)
+                velocity = (target - origin) / ev.duration
+            world.move(ev.obstacle_id, Pose(position, prim.pose.rotation), velocity)
+    return world
+
+
+def change_times(scenario: Scenario) -> list[float]:
+    """Times at which the obstacle set changes (event starts and ends of moves)."""
+    times = set()
+    for ev in scenario.timeline:
+        times.add(ev.t)
+        if ev.action == 'move' and ev.duration > 0:
+            times.add(ev.t + ev.duration)
+    return sorted(times)

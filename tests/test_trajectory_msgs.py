@@ -3,13 +3,14 @@ import math
 
 import numpy as np
 import pytest
+from boom_core.tcp_trajectory import TcpTrajectory
 from boom_ros.trajectory_msgs import (
     TcpPoints,
     TrajectoryMsgError,
     points_from_msg,
-    points_from_samples,
     points_to_msg,
-    sample_times,
+    trajectory_from_msg,
+    trajectory_to_msg,
 )
 from rclpy.serialization import deserialize_message, serialize_message
 from scipy.spatial.transform import Rotation
@@ -17,8 +18,7 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 
 def _random_points(rng, n=7, t0=12.25):
-    q = rng.standard_normal((n, 4))
-    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    q = Rotation.from_rotvec(np.cumsum(0.3 * rng.standard_normal((n, 3)), axis=0)).as_quat()
     dt = rng.uniform(0.01, 0.2, n)
     t = np.cumsum(dt) - dt[0]
     t = np.round(t * 1e9) * 1e-9          # on the nanosecond grid of Duration
@@ -67,22 +67,26 @@ def test_message_layout_follows_the_convention(rng):
     assert p.accelerations[0].linear.x == pts.acceleration[1, 0]
 
 
-def test_samples_from_rotation_matrices_match_scipy_quaternions(rng):
-    rots = Rotation.random(4, random_state=3)
-    z = np.zeros((4, 3))
-    pts = points_from_samples(1.0, 1.0 + np.arange(4) * 0.1, z, rots.as_matrix(), z, z, z, z)
-    want = rots.as_quat()
-    want *= np.where(want[:, 3:4] < 0, -1.0, 1.0)
-    np.testing.assert_allclose(pts.quaternion, want, atol=1e-12)
-    np.testing.assert_allclose(pts.time_from_start, np.arange(4) * 0.1, atol=1e-15)
+def test_tcp_trajectory_round_trips_and_samples_identically(rng):
+    pts = _random_points(rng, n=5)
+    traj = TcpTrajectory(t0=pts.t0, times=pts.time_from_start, positions=pts.position,
+                         quaternions=pts.quaternion, velocities=pts.velocity,
+                         accelerations=pts.acceleration, angular_velocities=pts.angular_velocity,
+                         angular_accelerations=pts.angular_acceleration)
+    back = trajectory_from_msg(_wire(trajectory_to_msg(traj)))
+    assert back.t0 == traj.t0
+    np.testing.assert_array_equal(back.positions, traj.positions)
+    np.testing.assert_array_equal(back.quaternions, traj.quaternions)
+    t_mid = traj.t0 + 0.5 * (traj.times[1] + traj.times[2])
+    for got, want in zip(back.sample(t_mid), traj.sample(t_mid)):
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-9)
 
 
-def test_sample_times_end_exactly_at_the_end():
-    t = sample_times(2.0, 2.25, 0.1)
-    np.testing.assert_allclose(t, [2.0, 2.1, 2.2, 2.25])
-    assert sample_times(2.0, 2.0, 0.1).tolist() == [2.0]
-    with pytest.raises(TrajectoryMsgError, match='dt'):
-        sample_times(0.0, 1.0, 0.0)
+def test_trajectory_must_start_at_its_stamp(rng):
+    msg = _wire(points_to_msg(_random_points(rng)))
+    msg.points = msg.points[1:]
+    with pytest.raises(TrajectoryMsgError, match=r'time_from_start\[0\]'):
+        trajectory_from_msg(msg)
 
 
 @pytest.mark.parametrize('edit, field', [
@@ -109,8 +113,10 @@ def test_non_finite_or_non_unit_data_is_never_encoded(rng):
     with pytest.raises(TrajectoryMsgError, match=r'velocity\[1\]'):
         TcpPoints(good.t0, good.time_from_start, good.position, good.quaternion, vel,
                   good.angular_velocity, good.acceleration, good.angular_acceleration)
-    with pytest.raises(TrajectoryMsgError, match=r'quaternion\[0\]'):
-        TcpPoints(good.t0, good.time_from_start, good.position, 1.1 * good.quaternion, good.velocity,
+    quat = np.array(good.quaternion)
+    quat[1] *= 1.1
+    with pytest.raises(TrajectoryMsgError, match=r'quaternion\[1\]'):
+        TcpPoints(good.t0, good.time_from_start, good.position, quat, good.velocity,
                   good.angular_velocity, good.acceleration, good.angular_acceleration)
     with pytest.raises(TrajectoryMsgError, match='strictly increase'):
         TcpPoints(good.t0, good.time_from_start[::-1], good.position, good.quaternion, good.velocity,

@@ -15,8 +15,9 @@ time_from_start      t_k - t0, strictly increasing    s (ns resolution)
 This is the vector :math:`\\hat w_{tcp} = [w, \\dot w, \\ddot w]` of paper Fig. 9 at the
 sample times. :class:`TcpPoints` is the array view of one message (the data on the wire,
 nothing interpolated); :func:`points_to_msg` / :func:`points_from_msg` round-trip it exactly
-(times to the nanosecond); :func:`sample_times` and :func:`points_from_samples` build the
-points from a trajectory sampled on a time grid. Decoding validates joint names, frame, counts, finiteness,
+(times to the nanosecond). :func:`trajectory_to_msg` / :func:`trajectory_from_msg` do the same
+for :class:`boom_core.tcp_trajectory.TcpTrajectory` (the same samples; the controller samples it
+between the points). Decoding validates joint names, frame, counts, finiteness,
 unit quaternions and increasing times and raises :class:`TrajectoryMsgError` naming the
 field, point index and value; nothing non-finite is ever encoded.
 """
@@ -27,6 +28,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from boom_core.tcp_trajectory import TcpTrajectory
 from builtin_interfaces.msg import Duration
 from geometry_msgs.msg import Transform, Twist
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
@@ -192,25 +194,29 @@ def points_from_msg(msg: MultiDOFJointTrajectory) -> TcpPoints:
                      **{name: np.array(v) for name, v in cols.items()})
 
 
-def sample_times(t0: float, t_end: float, dt: float) -> np.ndarray:
-    """Grid t0, t0 + dt, ... with t_end always the last sample (n >= 2 unless t_end == t0) [s]."""
-    if not (math.isfinite(dt) and dt > 0.0):
-        raise TrajectoryMsgError(f'dt: expected a finite sample period > 0 s, got {dt!r}')
-    span = t_end - t0
-    if not (math.isfinite(span) and span >= 0.0):
-        raise TrajectoryMsgError(f't_end: expected a finite end time >= t0 = {t0!r}, got {t_end!r}')
-    if span == 0.0:
-        return np.array([float(t0)])
-    count = max(1, math.ceil(span / dt - 1e-3))     # a last step shorter than dt/1000 is merged
-    rel = np.append(np.arange(count) * dt, span)
-    return t0 + rel
+def trajectory_to_msg(trajectory: TcpTrajectory) -> MultiDOFJointTrajectory:
+    """Encode the samples of a :class:`TcpTrajectory` (t0 = header.stamp); validates like :class:`TcpPoints`."""
+    tr = trajectory
+    return points_to_msg(TcpPoints(
+        t0=tr.t0, time_from_start=tr.times, position=tr.positions, quaternion=tr.quaternions,
+        velocity=tr.velocities, angular_velocity=tr.angular_velocities, acceleration=tr.accelerations,
+        angular_acceleration=tr.angular_accelerations))
 
 
-def points_from_samples(t0: float, times: np.ndarray, position, rotation, velocity,
-                        angular_velocity, acceleration, angular_acceleration) -> TcpPoints:
-    """Build :class:`TcpPoints` from absolute times (n,) [s] and rotation matrices (n,3,3)."""
-    from boom_core.orientation import matrix_to_quat
-    return TcpPoints(t0=t0, time_from_start=np.asarray(times, dtype=float) - t0, position=position,
-                     quaternion=matrix_to_quat(np.asarray(rotation, dtype=float)), velocity=velocity,
-                     angular_velocity=angular_velocity, acceleration=acceleration,
-                     angular_acceleration=angular_acceleration)
+def trajectory_from_msg(msg: MultiDOFJointTrajectory) -> TcpTrajectory:
+    """Decode and validate a /tcp/trajectory message into a :class:`TcpTrajectory`.
+
+    The first point must have ``time_from_start = 0`` (the trajectory starts at header.stamp).
+    Raises :class:`TrajectoryMsgError` naming the field.
+    """
+    pts = points_from_msg(msg)
+    if pts.time_from_start[0] != 0.0:
+        raise TrajectoryMsgError(f'time_from_start[0]: expected 0 (start at header.stamp), got '
+                                 f'{float(pts.time_from_start[0])!r} s')
+    try:
+        return TcpTrajectory(
+            t0=pts.t0, times=pts.time_from_start, positions=pts.position, quaternions=pts.quaternion,
+            velocities=pts.velocity, accelerations=pts.acceleration,
+            angular_velocities=pts.angular_velocity, angular_accelerations=pts.angular_acceleration)
+    except ValueError as exc:
+        raise TrajectoryMsgError(str(exc)) from None

@@ -7,6 +7,9 @@ from boom_core.orientation import (
     log_so3,
     matrix_to_quat,
     quat_to_matrix,
+    right_jacobian,
+    right_jacobian_dot,
+    right_jacobian_inv,
     rotation_tensor,
     skew,
 )
@@ -128,3 +131,27 @@ def test_invalid_rotation_is_rejected_with_the_field_name():
         Geodesic.between(np.eye(3), 2.0 * np.eye(3))
     with pytest.raises(ValueError, match='quat'):
         quat_to_matrix(np.zeros(4))
+
+
+def test_right_jacobian_maps_rotation_vector_rates_to_body_angular_velocity():
+    rng = np.random.default_rng(21)
+    r0 = _random_rotation(rng)
+    for scale in [1e-8, 0.05, 0.15, 0.3, 1.2]:                 # both sides of the series switches
+        a, b, c = rng.normal(size=(3, 3)) * scale
+
+        def phi(t, a=a, b=b, c=c):
+            return a + b * t + c * t * t
+
+        t, h = 0.4, 1e-6
+        r = r0 @ exp_so3(phi(t))
+        dr = (r0 @ exp_so3(phi(t + h)) - r0 @ exp_so3(phi(t - h))) / (2 * h)
+        w_skew = r.T @ dr
+        w_body = np.array([w_skew[2, 1], w_skew[0, 2], w_skew[1, 0]])
+        pd, pdd = b + 2 * c * t, 2 * c
+        np.testing.assert_allclose(right_jacobian(phi(t)) @ pd, w_body, atol=1e-9)
+        np.testing.assert_allclose(right_jacobian_inv(phi(t)) @ right_jacobian(phi(t)), np.eye(3), atol=1e-14)
+        # body angular acceleration = J_r phi_ddot + (d/dt J_r) phi_dot; compare with d/dt of J_r phi_dot
+        wd_fd = (right_jacobian(phi(t + h)) @ (b + 2 * c * (t + h))
+                 - right_jacobian(phi(t - h)) @ (b + 2 * c * (t - h))) / (2 * h)
+        np.testing.assert_allclose(right_jacobian(phi(t)) @ pdd + right_jacobian_dot(phi(t), pd), wd_fd,
+                                   atol=1e-9 * max(1.0, scale ** 2))

@@ -85,9 +85,9 @@ def log_so3(rot: np.ndarray) -> np.ndarray:
     th = np.arctan2(s, c)
     # regular and small angles: phi = w * theta / sin(theta)
     small = th < SMALL_ANGLE
-    scale = np.where(small, 1.0 + th * th / 6.0, th / np.where(small, 1.0, s))
-    phi = w * scale[..., None]
     near = th > NEAR_PI_ANGLE
+    scale = np.where(small, 1.0 + th * th / 6.0, th / np.where(small | near, 1.0, s))
+    phi = w * scale[..., None]
     if np.any(near):
         phi = np.array(phi, copy=True)
         rn, cn, wn, thn = r[near], c[near], w[near], th[near]
@@ -98,6 +98,66 @@ def log_so3(rot: np.ndarray) -> np.ndarray:
         sign = np.where(np.sum(u * wn, axis=-1) < 0.0, -1.0, 1.0)
         phi[near] = u * (sign * thn)[:, None]
     return phi
+
+
+def _jacobian_coeffs(th2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(1 - cos t)/t^2 and (t - sin t)/t^3 with their series below SMALL_ANGLE."""
+    th = np.sqrt(th2)
+    small = th < SMALL_ANGLE
+    ts = np.where(small, 1.0, th)
+    a = np.where(small, 0.5 - th2 / 24.0, (1.0 - np.cos(ts)) / (ts * ts))
+    b = np.where(small, 1.0 / 6.0 - th2 / 120.0, (ts - np.sin(ts)) / (ts * ts * ts))
+    return a, b
+
+
+def right_jacobian(rotvec: np.ndarray) -> np.ndarray:
+    r"""Right Jacobian of SO(3): body angular velocity of :math:`R_0\exp(\phi(t))` is
+    :math:`J_r(\phi)\dot\phi`, :math:`J_r = I - \frac{1-\cos\theta}{\theta^2}\tilde\phi
+    + \frac{\theta-\sin\theta}{\theta^3}\tilde\phi^2`; (..., 3) -> (..., 3, 3)."""
+    phi = np.asarray(rotvec, dtype=float)
+    a, b = _jacobian_coeffs(np.sum(phi * phi, axis=-1))
+    k = skew(phi)
+    return np.eye(3) - a[..., None, None] * k + b[..., None, None] * (k @ k)
+
+
+def right_jacobian_inv(rotvec: np.ndarray) -> np.ndarray:
+    r"""Inverse of :func:`right_jacobian`: :math:`I + \tfrac12\tilde\phi
+    + (\frac{1}{\theta^2} - \frac{1+\cos\theta}{2\theta\sin\theta})\tilde\phi^2`
+    (singular at theta = 2 pi; used for theta < pi/2); (..., 3) -> (..., 3, 3)."""
+    phi = np.asarray(rotvec, dtype=float)
+    th2 = np.sum(phi * phi, axis=-1)
+    th = np.sqrt(th2)
+    small = th < SMALL_ANGLE
+    ts = np.where(small, 1.0, th)
+    c = np.where(small, 1.0 / 12.0 + th2 / 720.0,
+                 1.0 / (ts * ts) - (1.0 + np.cos(ts)) / (2.0 * ts * np.sin(ts)))
+    k = skew(phi)
+    return np.eye(3) + 0.5 * k + c[..., None, None] * (k @ k)
+
+
+def right_jacobian_dot(rotvec: np.ndarray, rate: np.ndarray) -> np.ndarray:
+    r"""Rate term :math:`\dot J_r(\phi)\,\dot\phi` for :math:`\phi(t)` with :math:`\dot\phi` = rate, (..., 3).
+
+    With :math:`J_r = I - a(\theta^2)\tilde\phi + b(\theta^2)\tilde\phi^2` and
+    :math:`\tilde{\dot\phi}\dot\phi = 0`: :math:`\dot J_r\dot\phi = 2(\phi\cdot\dot\phi)(-a'\tilde\phi + b'\tilde\phi^2)\dot\phi
+    + b\,\tilde{\dot\phi}\tilde\phi\dot\phi` (a', b' derivatives in theta^2; series below 0.2 rad).
+    """
+    phi = np.asarray(rotvec, dtype=float)
+    pd = np.asarray(rate, dtype=float)
+    th2 = np.sum(phi * phi, axis=-1)
+    th = np.sqrt(th2)
+    small = th < 0.2
+    ts = np.where(small, 1.0, th)
+    sn, cs = np.sin(ts), np.cos(ts)
+    da = np.where(small, -1 / 24 + th2 / 360 - th2 ** 2 / 13440 + th2 ** 3 / 907200,
+                  (ts * sn - 2.0 + 2.0 * cs) / (2.0 * ts ** 4))
+    db = np.where(small, -1 / 120 + th2 / 2520 - th2 ** 2 / 120960 + th2 ** 3 / 9979200,
+                  (ts * (1.0 - cs) - 3.0 * ts + 3.0 * sn) / (2.0 * ts ** 5))
+    _, b = _jacobian_coeffs(th2)
+    k_pd = np.cross(phi, pd)
+    k2_pd = np.cross(phi, k_pd)
+    dot = 2.0 * np.sum(phi * pd, axis=-1)
+    return (dot * -da)[..., None] * k_pd + (dot * db)[..., None] * k2_pd + b[..., None] * np.cross(pd, k_pd)
 
 
 def matrix_to_quat(rot: np.ndarray) -> np.ndarray:

@@ -1,0 +1,205 @@
+r"""Time-stamped TCP trajectory [w, wd, wdd] published by the planner and sampled by the controller.
+
+Samples k = 0..n-1 at times ``t0 + times[k]`` carry the pose (position, quaternion xyzw), linear
+velocity/acceleration and angular velocity/acceleration, all in WORLD. Between samples
+:meth:`TcpTrajectory.sample` interpolates so that velocity and acceleration are continuous and
+the sample values are reproduced exactly:
+
+* position: quintic Hermite through (p, v, a) at both ends of the interval;
+* orientation: :math:`R(\tau) = R_k \exp(\phi(\tau))` with a quintic Hermite body rotation vector
+  :math:`\phi`: :math:`\phi(0) = 0`, :math:`\phi(h) = \log(R_k^T R_{k+1})`, and rates from
+  :math:`\omega_b = J_r(\phi)\dot\phi`, :math:`\dot\omega_b = J_r\ddot\phi + \dot J_r\dot\phi`
+  (body rates :math:`\omega_b = R^T\omega`, :math:`\dot\omega_b = R^T\dot\omega`).
+
+Outside the samples (documented safe holds): before the first sample the FIRST pose is held at
+rest (velocity and acceleration 0, even if the first sample moves); after the last sample the
+FINAL pose is held with zero velocity and acceleration.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from boom_core.orientation import (
+    Geodesic,
+    exp_so3,
+    log_so3,
+    matrix_to_quat,
+    quat_to_matrix,
+    right_jacobian,
+    right_jacobian_dot,
+    right_jacobian_inv,
+)
+from boom_core.spline import BezierSpline
+from boom_core.timing import TimeLaw, path_velocity_acceleration
+
+#: Largest rotation between consecutive samples [rad] (J_r^-1 stays well conditioned below it).
+MAX_SAMPLE_ROTATION = 0.5 * np.pi
+
+
+def quintic_hermite(p0, v0, a0, p1, v1, a1, h: float, tau):
+    r"""Quintic through (p, v, a) at tau = 0 and tau = h; returns (p, dp/dtau, d2p/dtau2) at tau.
+
+    :math:`p = \sum_j c_j\tau^j` with c0 = p0, c1 = v0, c2 = a0/2 and c3..c5 from the end conditions.
+    """
+    dp = p1 - p0
+    c3 = (20.0 * dp - (8.0 * v1 + 12.0 * v0) * h - (3.0 * a0 - a1) * h * h) / (2.0 * h ** 3)
+    c4 = (-30.0 * dp + (14.0 * v1 + 16.0 * v0) * h + (3.0 * a0 - 2.0 * a1) * h * h) / (2.0 * h ** 4)
+    c5 = (12.0 * dp - 6.0 * (v1 + v0) * h - (a0 - a1) * h * h) / (2.0 * h ** 5)
+    c2 = 0.5 * a0
+    p = p0 + tau * (v0 + tau * (c2 + tau * (c3 + tau * (c4 + tau * c5))))
+    v = v0 + tau * (2.0 * c2 + tau * (3.0 * c3 + tau * (4.0 * c4 + tau * 5.0 * c5)))
+    a = 2.0 * c2 + tau * (6.0 * c3 + tau * (12.0 * c4 + tau * 20.0 * c5))
+    return p, v, a
+
+
+@dataclass(frozen=True)
+class TcpState:
+    """One setpoint in world: p (3,) [m], R (3,3), v [m/s], a [m/s^2], omega [rad/s], omega_dot [rad/s^2]."""
+
+    t: float
+    p: np.ndarray
+    R: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    omega: np.ndarray
+    omega_dot: np.ndarray
+
+
+def _as_array(name: str, value, shape: tuple) -> np.ndarray:
+    arr = np.array(value, dtype=float)
+    if arr.shape != shape or not np.all(np.isfinite(arr)):
+        raise ValueError(f'{name}: expected a finite array of shape {shape}, got shape {arr.shape}'
+                         + ('' if arr.shape != shape else ' with non-finite values'))
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True)
+class TcpTrajectory:
+    """Samples of the TCP motion; ``times`` (n,) [s] relative to ``t0`` [s], starting at 0, increasing.
+
+    positions (n,3) [m], quaternions (n,4) xyzw, velocities (n,3) [m/s], accelerations (n,3) [m/s^2],
+    angular_velocities (n,3) [rad/s], angular_accelerations (n,3) [rad/s^2], all world frame.
+    """
+
+    t0: float
+    times: np.ndarray
+    positions: np.ndarray
+    quaternions: np.ndarray
+    velocities: np.ndarray
+    accelerations: np.ndarray
+    angular_velocities: np.ndarray
+    angular_accelerations: np.ndarray
+
+    def __post_init__(self):
+        t = np.array(self.times, dtype=float)
+        n = t.shape[0] if t.ndim == 1 else -1
+        if n < 1 or not np.all(np.isfinite(t)) or t[0] != 0.0 or np.any(np.diff(t) <= 0.0):
+            raise ValueError(f'times: expected a finite increasing (n >= 1,) array starting at 0, got {t!r}')
+        if not np.isfinite(self.t0):
+            raise ValueError(f't0: expected a finite start time, got {self.t0!r}')
+        t.setflags(write=False)
+        object.__setattr__(self, 'times', t)
+        object.__setattr__(self, 't0', float(self.t0))
+        for name, width in (('positions', 3), ('quaternions', 4), ('velocities', 3), ('accelerations', 3),
+                            ('angular_velocities', 3), ('angular_accelerations', 3)):
+            object.__setattr__(self, name, _as_array(name, getattr(self, name), (n, width)))
+        rots = quat_to_matrix(self.quaternions)
+        phi = log_so3(np.swapaxes(rots[:-1], -1, -2) @ rots[1:])
+        big = np.linalg.norm(phi, axis=-1) > MAX_SAMPLE_ROTATION
+        if np.any(big):
+            raise ValueError(f'quaternions: rotation between samples {np.flatnonzero(big)[:5]} exceeds '
+                             f'{MAX_SAMPLE_ROTATION:.3f} rad; sample more densely')
+        # per-interval Hermite data of the body rotation vector (see module docstring)
+        wb = np.einsum('nji,nj->ni', rots, self.angular_velocities)
+        wdb = np.einsum('nji,nj->ni', rots, self.angular_accelerations)
+        jinv = right_jacobian_inv(phi)
+        phid1 = np.einsum('nij,nj->ni', jinv, wb[1:])
+        phidd1 = np.einsum('nij,nj->ni', jinv, wdb[1:] - right_jacobian_dot(phi, phid1))
+        for name, val in (('_rots', rots), ('_phi1', phi), ('_phid1', phid1), ('_phidd1', phidd1),
+                          ('_wb', wb), ('_wdb', wdb)):
+            val.setflags(write=False)
+            object.__setattr__(self, name, val)
+
+    @property
+    def n(self) -> int:
+        """Number of samples."""
+        return self.times.size
+
+    @property
+    def duration(self) -> float:
+        """times[-1] [s]."""
+        return float(self.times[-1])
+
+    def _sample_state(self, k: int) -> TcpState:
+        return TcpState(self.t0 + float(self.times[k]), self.positions[k].copy(), self._rots[k].copy(),
+                        self.velocities[k].copy(), self.accelerations[k].copy(),
+                        self.angular_velocities[k].copy(), self.angular_accelerations[k].copy())
+
+    def state_at(self, t: float) -> TcpState:
+        """Interpolated setpoint at absolute time t [s] (module docstring; holds outside the samples)."""
+        tt = float(t) - self.t0
+        z = np.zeros(3)
+        if tt < 0.0 or tt > self.times[-1]:              # hold first / final pose at rest
+            s = self._sample_state(0 if tt < 0.0 else self.n - 1)
+            return TcpState(float(t), s.p, s.R, z, z.copy(), z.copy(), z.copy())
+        if tt == self.times[-1]:
+            return self._sample_state(self.n - 1)
+        k = int(np.searchsorted(self.times, tt, side='right')) - 1
+        h = float(self.times[k + 1] - self.times[k])
+        tau = tt - float(self.times[k])
+        p, v, a = quintic_hermite(self.positions[k], self.velocities[k], self.accelerations[k],
+                                  self.positions[k + 1], self.velocities[k + 1], self.accelerations[k + 1], h, tau)
+        phi, phid, phidd = quintic_hermite(z, self._wb[k], self._wdb[k], self._phi1[k], self._phid1[k],
+                                           self._phidd1[k], h, tau)
+        rot = self._rots[k] @ exp_so3(phi)
+        w_body = right_jacobian(phi) @ phid
+        wd_body = right_jacobian(phi) @ phidd + right_jacobian_dot(phi, phid)
+        return TcpState(float(t), p, rot, v, a, rot @ w_body, rot @ wd_body)
+
+    def sample(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(p, R, v, a, omega, omega_dot) at absolute time t [s]; see :meth:`state_at`."""
+        s = self.state_at(t)
+        return s.p, s.R, s.v, s.a, s.omega, s.omega_dot
+
+    def from_state_at(self, t: float) -> TcpTrajectory:
+        """The rest of this trajectory from absolute time t: first sample = the setpoint at t (t0 = t)."""
+        tt = float(t) - self.t0
+        s = self.state_at(t)
+        keep = np.flatnonzero(self.times > tt + 1e-9)
+        times = np.concatenate([[0.0], self.times[keep] - tt])
+        return TcpTrajectory(
+            t0=float(t), times=times,
+            positions=np.vstack([s.p, self.positions[keep]]),
+            quaternions=np.vstack([matrix_to_quat(s.R), self.quaternions[keep]]),
+            velocities=np.vstack([s.v, self.velocities[keep]]),
+            accelerations=np.vstack([s.a, self.accelerations[keep]]),
+            angular_velocities=np.vstack([s.omega, self.angular_velocities[keep]]),
+            angular_accelerations=np.vstack([s.omega_dot, self.angular_accelerations[keep]]))
+
+    @classmethod
+    def from_plan(cls, spline: BezierSpline, law: TimeLaw, geodesic: Geodesic, dt: float) -> TcpTrajectory:
+        """Sample w(t) = (r(mu(t)), R(mu(t))) with eq. 16-18 and 26-27 from law.t0 to law.t_end.
+
+        Uniform spacing duration / ceil(duration / dt) <= dt [s] (no short last interval, whose
+        quintic would carry a large jerk); the last sample is at t_end exactly (at rest).
+        """
+        if not (np.isfinite(dt) and dt > 0.0):
+            raise ValueError(f'dt: expected a sample period > 0 s, got {dt!r}')
+        n = max(int(np.ceil(law.duration / dt - 1e-9)), 1)
+        times = np.linspace(0.0, law.duration, n + 1) if law.duration > 0.0 else np.zeros(1)
+        mu, mu_dot, mu_ddot = law.evaluate(law.t0 + times)
+        vel, acc = path_velocity_acceleration(spline, mu, mu_dot, mu_ddot)
+        return cls(t0=law.t0, times=times, positions=spline(mu), quaternions=matrix_to_quat(geodesic.rotation(mu)),
+                   velocities=vel, accelerations=acc, angular_velocities=geodesic.angular_velocity(mu_dot),
+                   angular_accelerations=geodesic.angular_acceleration(mu_ddot))
+
+    @classmethod
+    def hold(cls, t0: float, position: np.ndarray, rotation: np.ndarray) -> TcpTrajectory:
+        """A single-sample trajectory holding a pose at rest from t0."""
+        z = np.zeros((1, 3))
+        return cls(t0=t0, times=np.zeros(1), positions=np.reshape(position, (1, 3)),
+                   quaternions=matrix_to_quat(np.asarray(rotation, dtype=float)[None]),
+                   velocities=z, accelerations=z, angular_velocities=z, angular_accelerations=z)

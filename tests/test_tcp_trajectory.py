@@ -1,0 +1,130 @@
+"""TcpTrajectory: exact at samples, C1 velocity/acceleration between samples (finite differences), holds."""
+import numpy as np
+import pytest
+from boom_core.orientation import Geodesic, log_so3
+from boom_core.spline import BezierSpline
+from boom_core.tcp_trajectory import TcpTrajectory, quintic_hermite
+from boom_core.timing import TcpLimits, plan_time_law
+from scipy.spatial.transform import Rotation
+
+RNG = np.random.default_rng(8)
+
+
+def _plan(dt=0.05, t0=2.0):
+    th = np.linspace(0.0, 1.5, 8)
+    nodes = np.stack([2 * np.cos(th), 2 * np.sin(th), 0.4 * th], 1)
+    spline = BezierSpline.from_nodes(nodes)
+    geo = Geodesic.between(Rotation.from_rotvec([0.1, 0.2, 0.3]).as_matrix(),
+                           Rotation.from_rotvec([1.5, -0.4, 0.8]).as_matrix())
+    law = plan_time_law(spline, TcpLimits(0.8, 1.0, 0.6, 0.8), geo.angle, t0=t0)
+    return spline, law, geo, TcpTrajectory.from_plan(spline, law, geo, dt)
+
+
+def _rates_fd(traj, t, h=1e-5):
+    """World v, a, omega, omega_dot at t by central differences of the sampled pose and rates."""
+    sp, sm = traj.state_at(t + h), traj.state_at(t - h)
+    s = traj.state_at(t)
+    w_skew = s.R.T @ (sp.R - sm.R) / (2 * h)
+    omega = s.R @ np.array([w_skew[2, 1], w_skew[0, 2], w_skew[1, 0]])
+    return ((sp.p - sm.p) / (2 * h), (sp.v - sm.v) / (2 * h), omega, (sp.omega - sm.omega) / (2 * h))
+
+
+def test_quintic_hermite_meets_its_six_end_conditions():
+    p0, v0, a0, p1, v1, a1 = RNG.normal(size=(6, 3))
+    h = 0.37
+    for tau, ref in ((0.0, (p0, v0, a0)), (h, (p1, v1, a1))):
+        for got, want in zip(quintic_hermite(p0, v0, a0, p1, v1, a1, h, tau), ref):
+            np.testing.assert_allclose(got, want, atol=1e-12)
+
+
+def test_sample_is_exact_at_sample_times():
+    _, _, _, traj = _plan()
+    for k in [0, 1, 7, traj.n // 2, traj.n - 1]:
+        p, rot, v, a, w, wd = traj.sample(traj.t0 + traj.times[k])
+        np.testing.assert_allclose(p, traj.positions[k], atol=1e-12)
+        np.testing.assert_allclose(Rotation.from_matrix(rot).as_quat(canonical=True),
+                                   Rotation.from_quat(traj.quaternions[k]).as_quat(canonical=True), atol=1e-12)
+        for got, want in ((v, traj.velocities), (a, traj.accelerations), (w, traj.angular_velocities),
+                          (wd, traj.angular_accelerations)):
+            np.testing.assert_allclose(got, want[k], atol=1e-12)
+
+
+def test_interpolated_rates_are_the_derivatives_of_the_interpolated_motion():
+    _, _, _, traj = _plan(dt=0.1)
+    ts = traj.t0 + RNG.uniform(0.02, traj.duration - 0.02, 40)
+    for t in ts:
+        s = traj.state_at(t)
+        v_fd, a_fd, w_fd, wd_fd = _rates_fd(traj, t)
+        np.testing.assert_allclose(s.v, v_fd, atol=1e-7)
+        np.testing.assert_allclose(s.a, a_fd, atol=1e-6)
+        np.testing.assert_allclose(s.omega, w_fd, atol=1e-7)
+        np.testing.assert_allclose(s.omega_dot, wd_fd, atol=1e-6)
+
+
+def test_velocity_and_acceleration_are_continuous_across_samples():
+    _, _, _, traj = _plan(dt=0.1)
+    eps = 1e-9
+    for k in range(1, traj.n - 1, 3):
+        t = traj.t0 + traj.times[k]
+        left, right = traj.state_at(t - eps), traj.state_at(t + eps)
+        for name in ('p', 'v', 'a', 'omega', 'omega_dot'):
+            np.testing.assert_allclose(getattr(left, name), getattr(right, name), atol=1e-7, err_msg=name)
+        np.testing.assert_allclose(left.R, right.R, atol=1e-8)
+
+
+def test_interpolation_stays_close_to_the_planned_motion_between_samples():
+    spline, law, geo, traj = _plan(dt=0.02)
+    t = traj.t0 + np.linspace(0.0, traj.duration, 997)
+    mu, _, _ = law.evaluate(t)
+    for tk, mk in zip(t, mu):
+        s = traj.state_at(tk)
+        assert np.linalg.norm(s.p - spline(mk)) < 1e-5
+        assert np.linalg.norm(log_so3(geo.rotation(mk).T @ s.R)) < 1e-5
+
+
+def test_holds_final_pose_at_rest_after_the_end_and_first_pose_at_rest_before_the_start():
+    _, _, _, traj = _plan()
+    after = traj.state_at(traj.t0 + traj.duration + 5.0)
+    np.testing.assert_allclose(after.p, traj.positions[-1], atol=0)
+    for name in ('v', 'a', 'omega', 'omega_dot'):
+        assert np.all(getattr(after, name) == 0.0)
+    moving = traj.from_state_at(traj.t0 + 0.5 * traj.duration)
+    assert np.linalg.norm(moving.velocities[0]) > 0.1
+    before = moving.state_at(moving.t0 - 1.0)
+    np.testing.assert_allclose(before.p, moving.positions[0], atol=0)
+    assert np.all(before.v == 0.0) and np.all(before.a == 0.0) and np.all(before.omega == 0.0)
+
+
+def test_from_state_at_continues_the_same_motion():
+    _, _, _, traj = _plan(dt=0.05)
+    t_cut = traj.t0 + 1.234
+    rest = traj.from_state_at(t_cut)
+    assert rest.t0 == t_cut and rest.times[0] == 0.0
+    for t in t_cut + np.array([0.0, 0.01, 0.3, 2.0, rest.duration]):
+        a, b = traj.state_at(t), rest.state_at(t)
+        np.testing.assert_allclose(b.p, a.p, atol=1e-6)
+        np.testing.assert_allclose(b.v, a.v, atol=1e-5)
+        np.testing.assert_allclose(b.R, a.R, atol=1e-6)
+
+
+def test_builder_samples_uniformly_at_most_dt_apart_and_ends_at_rest_at_the_law_end():
+    _, law, _, traj = _plan(dt=0.05)
+    assert traj.t0 == law.t0 and traj.duration == pytest.approx(law.duration, abs=1e-12)
+    spacing = np.diff(traj.times)
+    np.testing.assert_allclose(spacing, spacing[0], atol=1e-12)
+    assert 0.05 * traj.n / (traj.n + 1) < spacing[0] <= 0.05
+    assert np.all(traj.velocities[-1] == 0.0) and np.all(traj.angular_velocities[-1] == 0.0)
+
+
+def test_invalid_samples_are_rejected_with_the_field_name():
+    _, _, _, traj = _plan()
+    kw = {f: getattr(traj, f) for f in ('t0', 'times', 'positions', 'quaternions', 'velocities', 'accelerations',
+                                         'angular_velocities', 'angular_accelerations')}
+    bad = dict(kw, positions=np.where(np.arange(traj.n)[:, None] == 3, np.nan, traj.positions))
+    with pytest.raises(ValueError, match='positions'):
+        TcpTrajectory(**bad)
+    with pytest.raises(ValueError, match='times'):
+        TcpTrajectory(**dict(kw, times=traj.times[::-1]))
+    with pytest.raises(ValueError, match='quaternions'):
+        TcpTrajectory(**dict(kw, quaternions=np.tile([0, 0, 0, 1.0], (traj.n, 1)) * (np.arange(traj.n) % 2)[:, None]
+                             + np.tile([1.0, 0, 0, 0], (traj.n, 1)) * (1 - np.arange(traj.n) % 2)[:, None]))

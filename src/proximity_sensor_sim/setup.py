@@ -15,5 +15,6 @@ setup(
     zip_safe=True,
     license='Apache-2.0',
     entry_points={'console_scripts': [
+        'proximity_node = proximity_sensor_sim.proximity_node:main',
     ]},
 )

@@ -1,0 +1,248 @@
+"""``proximity_sensor_sim``: simulated proximity sensors on the boom as a node.
+
+Thin wrapper: kinematics (:class:`boom_core.kinematics.Kinematics`), distances
+(:class:`boom_core.proximity.ProximityWorld`), imperfections
+(:mod:`proximity_sensor_sim.sensor_faults`), wire format (:mod:`boom_ros.proximity_msgs`).
+
+* subscribes ``/joint_states`` (malformed messages are refused, counted, logged
+  throttled) and ``/obstacles`` (MarkerArray, reliable + transient-local depth 1 like
+  the obstacle publisher, so a late joiner gets the current world; markers are applied
+  in order with RViz semantics by :func:`boom_ros.obstacle_msgs.apply_marker_array`,
+  the publisher's arrays start with DELETEALL; an invalid marker is rejected with a
+  warning naming its ns and id and the rest of the array is applied);
+* publishes ``/proximity`` (PointCloud2, one point per sensor) at ``rate``, computed
+  from the latest joint state (``header.stamp`` = its stamp). Before the first valid
+  joint state nothing is published. When the last one was *received* more than
+  ``joint_state_timeout`` s ago, every point is published stale: last known sensor
+  point, zero vector, ``distance = sensing_range``, ``flags = 1 | 4`` -- distances of an
+  old configuration are never published;
+* ``/visualization`` (MarkerArray: sensor points, distance arrows) at ``visualization_rate``;
+* ``/diagnostics`` at ``diagnostics_rate``: obstacle count, min distance, stale flag,
+  rejected markers / joint states.
+"""
+from __future__ import annotations
+
+import math
+import sys
+import time
+
+import numpy as np
+from boom_core.kinematics import Kinematics
+from boom_core.model import ModelError, load_model
+from boom_core.obstacles import ObstacleSet
+from boom_core.proximity import ProximityFlag, ProximityWorld
+from boom_ros.joint_msgs import JointMsgError, joint_state_from_msg
+from boom_ros.node_utils import (
+    ConfigError,
+    Param,
+    declare_parameters,
+    diagnostic_array,
+    run_node,
+)
+from boom_ros.obstacle_msgs import apply_marker_array
+from boom_ros.proximity_msgs import ProximityMsgError, proximity_to_msg
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState, PointCloud2
+from visualization_msgs.msg import MarkerArray
+
+from proximity_sensor_sim.markers import proximity_markers
+from proximity_sensor_sim.sensor_faults import (
+    FaultConfig,
+    FaultConfigError,
+    SensorFaults,
+    parse_sensor_list,
+    stale_reading,
+)
+
+NODE_NAME = 'proximity_sensor_sim'
+LOG_THROTTLE = 1.0  # [s] between repeated warnings of one kind
+OBSTACLES_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+PARAMS = (
+    Param('robot_file', '', 'robot description YAML (empty: config/boom.yaml)', read_only=True),
+    Param('rate', 100.0, 'publish rate of /proximity', 'Hz', lo=1.0, hi=1000.0, read_only=True),
+    Param('sensing_range', 2.0, 'obstacles farther than this are reported as "no obstacle in range"',
+          'm', lo=0.01, hi=50.0),
+    Param('joint_state_timeout', 0.1, 'publish every sensor stale when the last /joint_states was '
+          'received longer ago than this (0 disables)', 's', lo=0.0, hi=10.0),
+    Param('visualization_rate', 10.0, 'publish rate of the /visualization markers (0 disables)', 'Hz',
+          lo=0.0, hi=100.0, read_only=True),
+    Param('diagnostics_rate', 1.0, 'publish rate of /diagnostics', 'Hz', lo=0.01, hi=100.0,
+          read_only=True),
+    Param('noise_std', 0.0, 'standard deviation of gaussian noise on measured distances', 'm',
+          lo=0.0, hi=1.0),
+    Param('dropout_probability', 0.0, 'probability per sensor and update of a dropout '
+          '(reported as no obstacle in range)', lo=0.0, hi=1.0),
+    Param('frozen_sensors', '', 'stuck sensors (names or indices, comma separated): they repeat '
+          'their first reading forever'),
+    Param('seed', 0, 'seed of the noise / dropout generator', lo=0, hi=2**31 - 1, read_only=True),
+)
+
+
+class ProximitySensorSim(Node):
+    """See the module docstring."""
+
+    def __init__(self):
+        super().__init__(NODE_NAME)
+        self.p = declare_parameters(self, PARAMS, on_change=self._on_params)
+        try:
+            self.model = load_model(self.p['robot_file'] or None)
+        except (OSError, ModelError) as exc:
+            raise ConfigError(f'robot_file {self.p["robot_file"]!r}: {exc}') from exc
+        self.kin = Kinematics(self.model)
+        self.ns = len(self.model.sensor_names)
+        try:
+            self.faults = SensorFaults(self._fault_config(self.p), self.p['seed'])
+        except FaultConfigError as exc:
+            raise ConfigError(str(exc)) from exc
+        self.world = ProximityWorld()
+        self.obstacles = ObstacleSet()
+        self.obstacle_rev = 0
+        self.rejected_last: list[str] = []
+        self.rejected_total = 0
+        self.js_errors = 0
+        self.js_seq = 0
+        self.js_sample = None
+        self.js_received = -math.inf   # time.monotonic() of the last valid joint state
+        self.points = None             # (ns,3) of the latest configuration
+        self.cache_key = None
+        self.truth = None              # SensorDistances of (js_seq, obstacle_rev, range)
+        self.last = None               # (points, SensorDistances, stamp msg) last published
+        self.published = 0
+        self._warned: dict[str, float] = {}
+
+        self.pub = self.create_publisher(PointCloud2, '/proximity', 10)
+        self.viz_pub = self.create_publisher(MarkerArray, '/visualization', 10)
+        self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.create_subscription(JointState, '/joint_states', self._on_joint_state, 10)
+        self.create_subscription(MarkerArray, '/obstacles', self._on_obstacles, OBSTACLES_QOS)
+        self.create_timer(1.0 / self.p['rate'], self._tick)
+        if self.p['visualization_rate'] > 0.0:
+            self.create_timer(1.0 / self.p['visualization_rate'], self._publish_markers)
+        self.create_timer(1.0 / self.p['diagnostics_rate'], self._publish_diagnostics)
+
+    # -- parameters -------------------------------------------------------
+    def _fault_config(self, values: dict) -> FaultConfig:
+        frozen = parse_sensor_list(values['frozen_sensors'], self.model.sensor_names)
+        return FaultConfig(values['noise_std'], values['dropout_probability'], frozen)
+
+    def _on_params(self, changed: dict) -> None:
+        if {'noise_std', 'dropout_probability', 'frozen_sensors'} & changed.keys():
+            try:
+                self.faults.configure(self._fault_config(self.p))
+            except FaultConfigError as exc:
+                self.get_logger().error(f'fault options unchanged: {exc}')
+
+    def _warn(self, kind: str, text: str) -> None:
+        now = time.monotonic()
+        if now - self._warned.get(kind, -math.inf) >= LOG_THROTTLE:
+            self._warned[kind] = now
+            self.get_logger().warning(text)
+
+    # -- inputs -----------------------------------------------------------
+    def _on_joint_state(self, msg: JointState) -> None:
+        try:
+            sample = joint_state_from_msg(msg, require_velocity=False)
+        except JointMsgError as exc:
+            self.js_errors += 1
+            self._warn('joint_state', f'/joint_states refused: {exc}')
+            return
+        if sample.stamp < 0.0:
+            self.js_errors += 1
+            self._warn('joint_state', f'/joint_states refused: negative header.stamp {sample.stamp!r} s')
+            return
+        self.js_sample, self.js_received = sample, time.monotonic()
+        self.js_seq += 1
+
+    def _on_obstacles(self, msg: MarkerArray) -> None:
+        obstacles, errors = apply_marker_array(self.obstacles, msg)
+        for e in errors:
+            self.get_logger().warning(f'/obstacles marker rejected: {e}')
+        self.rejected_last = [str(e) for e in errors]
+        self.rejected_total += len(errors)
+        self.obstacles = obstacles
+        self.obstacle_rev += 1
+
+    # -- outputs ----------------------------------------------------------
+    def _stale(self) -> bool:
+        timeout = self.p['joint_state_timeout']
+        return timeout > 0.0 and time.monotonic() - self.js_received > timeout
+
+    def _true_reading(self):
+        """Sensor points and true distances of the latest configuration (cached)."""
+        key = (self.js_seq, self.obstacle_rev, self.p['sensing_range'])
+        if key != self.cache_key:
+            if self.js_seq != (self.cache_key or (None,))[0]:
+                self.kin.update(self.js_sample.q)
+                self.points = self.kin.sensor_points()
+            self.world.sync(self.obstacles)
+            self.truth = self.world.sensor_distances(self.points, self.p['sensing_range'])
+            self.cache_key = key
+        return self.points, self.truth
+
+    def _tick(self) -> None:
+        if self.js_sample is None:
+            return
+        rng = self.p['sensing_range']
+        if self._stale():
+            points, sd = self.points, stale_reading(self.ns, rng)
+            if points is None:
+                return
+        else:
+            points, truth = self._true_reading()
+            sd = self.faults.apply(truth, rng)
+        try:
+            msg = proximity_to_msg(self.js_sample.stamp, points, sd)
+        except ProximityMsgError as exc:  # never publish non-finite values
+            self._warn('encode', f'/proximity not published: {exc}')
+            points, sd = np.nan_to_num(points), stale_reading(self.ns, rng)
+            msg = proximity_to_msg(self.js_sample.stamp, points, sd)
+        self.pub.publish(msg)
+        self.published += 1
+        self.last = (points, sd, msg.header.stamp)
+
+    def _publish_markers(self) -> None:
+        if self.last is not None:
+            points, sd, stamp = self.last
+            self.viz_pub.publish(proximity_markers(points, sd, stamp, self.p['sensing_range']))
+
+    def _publish_diagnostics(self) -> None:
+        stale = self._stale()
+        seen = None
+        if self.last is not None:
+            flags = self.last[1].flags
+            ok = (flags & int(ProximityFlag.NO_OBSTACLE_IN_RANGE | ProximityFlag.STALE_STATE)) == 0
+            seen = float(self.last[1].distance[ok].min()) if ok.any() else None
+        age = time.monotonic() - self.js_received
+        if self.js_sample is None:
+            level, text = 'WARN', 'waiting for /joint_states (nothing published)'
+        elif stale:
+            level, text = 'WARN', f'stale /joint_states ({age:.3f} s old): all sensors flagged stale'
+        elif self.rejected_last:
+            level, text = 'WARN', f'{len(self.rejected_last)} obstacle marker(s) rejected'
+        else:
+            level, text = 'OK', 'publishing'
+        values = {
+            'obstacle_count': len(self.obstacles),
+            'min_distance': f'{seen:.4f}' if seen is not None else 'none in range',
+            'stale': stale,
+            'joint_state_age': f'{age:.4f}' if math.isfinite(age) else 'never',
+            'rejected_markers': len(self.rejected_last),
+            'rejected_markers_total': self.rejected_total,
+            'rejected_markers_last': '; '.join(self.rejected_last),
+            'rejected_joint_states': self.js_errors,
+            'published': self.published,
+            'sensing_range': self.p['sensing_range'],
+        }
+        self.diag_pub.publish(diagnostic_array(self, level, text, values))
+
+
+def main(args=None) -> int:
+    return run_node(ProximitySensorSim, args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

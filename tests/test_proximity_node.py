@@ -1,0 +1,348 @@
+"""proximity_sensor_sim: sensor imperfections (pure) and the node as a process.
+
+Oracles: sensor points from :class:`boom_core.kinematics.Kinematics` at the published
+configuration and the closed-form point-sphere distance |p - c| - r (not the node's
+fcl code path); statistics of seeded noise / dropout against their nominal values.
+"""
+import pathlib
+import threading
+import time
+
+import numpy as np
+import pytest
+from boom_core.kinematics import Kinematics
+from boom_core.model import load_model
+from boom_core.obstacles import ObstacleSet, Pose, Sphere
+from boom_core.proximity import SensorDistances
+from boom_ros.joint_msgs import joint_state_to_msg
+from boom_ros.obstacle_msgs import obstacles_to_marker_array
+from boom_ros.proximity_msgs import proximity_from_msg
+from diagnostic_msgs.msg import DiagnosticArray
+from harness import launch_nodes, launch_nodes_module, ros_node, ros_node_module  # noqa: F401
+from proximity_sensor_sim.sensor_faults import (
+    FaultConfig,
+    FaultConfigError,
+    SensorFaults,
+    add_noise,
+    parse_sensor_list,
+    stale_reading,
+)
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import PointCloud2
+from visualization_msgs.msg import Marker, MarkerArray
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+PARAMS_FILE = ROOT / 'config' / 'proximity_sensor_sim.yaml'
+MODULE = 'proximity_sensor_sim.proximity_node'
+RANGE = 2.0        # [m] sensing_range of the params file
+TIMEOUT = 0.1      # [s] joint_state_timeout of the params file
+RATE = 100.0       # [Hz] rate of the params file
+JS_PERIOD = 0.02   # [s] test-side joint state period
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+SENSOR = 4          # sensor the test sphere is placed near
+RADIUS = 0.3        # [m]
+GAP = 0.45          # [m] sphere surface -> sensor SENSOR
+
+
+@pytest.fixture(scope='module')
+def model():
+    return load_model()
+
+
+@pytest.fixture(scope='module')
+def home_points(model):
+    kin = Kinematics(model)
+    kin.update(np.asarray(model.q_home))
+    return kin.sensor_points()
+
+
+# -- pure: imperfections -------------------------------------------------------
+
+def _truth(rng, ns=16, sensing_range=RANGE):
+    """A plausible reading: outward normals n, vector = -d n; a few sensors see nothing."""
+    n = rng.standard_normal((ns, 3))
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    d = rng.uniform(0.3, 1.5, ns)
+    flags = np.zeros(ns, dtype=int)
+    d[:3], flags[:3] = sensing_range, 1
+    vector = -d[:, None] * n
+    vector[:3] = 0.0
+    return SensorDistances(d, vector, np.where(flags == 1, -1, 5), flags)
+
+
+def test_noise_has_the_configured_std_and_keeps_the_vector_on_its_line():
+    rng = np.random.default_rng(3)
+    truth = _truth(rng)
+    faults = SensorFaults(FaultConfig(noise_std=0.02), seed=42)
+    errs = []
+    for _ in range(400):
+        sd = faults.apply(truth, RANGE)
+        seen = truth.flags == 0
+        errs.append(sd.distance[seen] - truth.distance[seen])
+        np.testing.assert_allclose(np.linalg.norm(sd.vector[seen], axis=1), np.abs(sd.distance[seen]))
+        cross = np.cross(sd.vector[seen], truth.vector[seen])
+        np.testing.assert_allclose(cross, 0.0, atol=1e-12)
+        np.testing.assert_array_equal(sd.distance[~seen], RANGE)   # nothing seen: untouched
+        np.testing.assert_array_equal(sd.flags[~seen], 1)
+    errs = np.concatenate(errs)
+    n = errs.size
+    assert abs(errs.mean()) < 5 * 0.02 / np.sqrt(n)
+    assert abs(errs.std() / 0.02 - 1.0) < 5 / np.sqrt(2 * n)
+
+
+def test_noise_sequence_is_fixed_by_the_seed():
+    truth = _truth(np.random.default_rng(0))
+    a = [SensorFaults(FaultConfig(noise_std=0.05), seed=9).apply(truth, RANGE).distance for _ in range(2)]
+    b = SensorFaults(FaultConfig(noise_std=0.05), seed=10).apply(truth, RANGE).distance
+    np.testing.assert_array_equal(a[0], a[1])
+    assert not np.array_equal(a[0], b)
+
+
+def test_noise_beyond_the_range_or_below_zero_changes_the_flags():
+    truth = SensorDistances(np.array([RANGE - 1e-3, 1e-3]), np.array([[0, 0, RANGE - 1e-3], [1e-3, 0, 0]]),
+                            np.array([1, 2]), np.zeros(2, dtype=int))
+    rng = np.random.default_rng(1)
+    out = add_noise(truth, 1.0, RANGE, rng)
+    eps = np.random.default_rng(1).normal(0.0, 1.0, 2)       # the same draw
+    for i in range(2):
+        d = truth.distance[i] + eps[i]
+        if d > RANGE:
+            assert out.flags[i] == 1 and out.distance[i] == RANGE and not out.vector[i].any()
+            assert out.obstacle_id[i] == -1
+        else:
+            assert out.distance[i] == pytest.approx(d) and out.flags[i] == (2 if d < 0 else 0)
+
+
+def test_dropout_rate_matches_the_probability_and_reports_no_obstacle():
+    truth = _truth(np.random.default_rng(5))
+    p = 0.3
+    faults = SensorFaults(FaultConfig(dropout_probability=p), seed=1)
+    seen = truth.flags == 0
+    lost = 0
+    trials = 500
+    for _ in range(trials):
+        sd = faults.apply(truth, RANGE)
+        drop = seen & (sd.flags == 1)
+        assert np.all(sd.distance[drop] == RANGE) and not sd.vector[drop].any()
+        np.testing.assert_array_equal(sd.distance[seen & ~drop], truth.distance[seen & ~drop])
+        lost += int(drop.sum())
+    n = trials * int(seen.sum())
+    assert abs(lost / n - p) < 5 * np.sqrt(p * (1 - p) / n)
+
+
+def test_frozen_sensors_repeat_their_first_reading_until_released():
+    rng = np.random.default_rng(8)
+    first, second = _truth(rng), _truth(rng)
+    faults = SensorFaults(FaultConfig(frozen=(4, 7)))
+    faults.apply(first, RANGE)
+    out = faults.apply(second, RANGE)
+    for i in range(16):
+        src = first if i in (4, 7) else second
+        assert out.distance[i] == src.distance[i] and out.flags[i] == src.flags[i]
+        np.testing.assert_array_equal(out.vector[i], src.vector[i])
+    faults.configure(FaultConfig(frozen=(7,)))
+    out = faults.apply(second, RANGE)
+    assert out.distance[4] == second.distance[4] and out.distance[7] == first.distance[7]
+
+
+def test_stale_reading_is_range_with_flags_no_obstacle_and_stale():
+    sd = stale_reading(5, 1.5)
+    np.testing.assert_array_equal(sd.distance, 1.5)
+    np.testing.assert_array_equal(sd.flags, 1 | 4)
+    assert not sd.vector.any()
+
+
+def test_sensor_list_accepts_names_and_indices_and_rejects_unknown(model):
+    names = model.sensor_names
+    assert parse_sensor_list(f'{names[0]}, 3 15', names) == (0, 3, 15)
+    assert parse_sensor_list('', names) == ()
+    with pytest.raises(FaultConfigError, match="'nosuch' is neither a sensor name"):
+        parse_sensor_list('nosuch', names)
+    with pytest.raises(FaultConfigError, match='index 16 outside 0..15'):
+        parse_sensor_list('16', names)
+    with pytest.raises(FaultConfigError, match='dropout_probability'):
+        FaultConfig(dropout_probability=1.5)
+
+
+# -- node as a process ----------------------------------------------------------
+
+class JointStream:
+    """Publishes the home configuration on /joint_states every JS_PERIOD s from a thread."""
+
+    def __init__(self, node, q):
+        self.node, self.q = node, np.asarray(q, dtype=float)
+        self.stamps: list[float] = []
+        self.last_wall = None
+        self._stop = threading.Event()
+        self._thread = None
+
+    def start(self):
+        self._stop.clear()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def _run(self):
+        pub = self.node.publisher('/joint_states', type(joint_state_to_msg(0.0, self.q, self.q)))
+        while not self._stop.is_set():
+            stamp = 100.0 + 0.5 * len(self.stamps)      # distinct, exactly representable
+            pub.publish(joint_state_to_msg(stamp, self.q, np.zeros_like(self.q)))
+            self.stamps.append(stamp)
+            self.last_wall = time.monotonic()
+            self._stop.wait(JS_PERIOD)
+
+    def stop(self):
+        self._stop.set()
+        self._thread.join(timeout=5.0)
+
+
+def sphere_array(home_points, extra=()):
+    """MarkerArray (the obstacle publisher's encoder) with one sphere GAP from sensor SENSOR,
+    pushed outwards in z, plus ``extra`` raw markers."""
+    centre = home_points[SENSOR] + np.array([0.0, 0.0, GAP + RADIUS])
+    world = ObstacleSet([Sphere(id=3, pose=Pose.from_orientation(centre), radius=RADIUS)])
+    msg = obstacles_to_marker_array(world, Marker().header.stamp)
+    msg.markers.extend(extra)
+    return msg, centre
+
+
+def bad_markers():
+    nan_pose = Marker(ns='obstacles', id=7, type=Marker.CUBE, action=Marker.ADD)
+    nan_pose.header.frame_id = 'world'
+    nan_pose.scale.x = nan_pose.scale.y = nan_pose.scale.z = 1.0
+    nan_pose.pose.position.x = float('nan')
+    nan_pose.pose.orientation.w = 1.0
+    unknown = Marker(ns='obstacles', id=8, type=Marker.TEXT_VIEW_FACING, action=Marker.ADD)
+    unknown.header.frame_id = 'world'
+    unknown.scale.x = unknown.scale.y = unknown.scale.z = 1.0
+    unknown.pose.orientation.w = 1.0
+    return [nan_pose, unknown]
+
+
+def expected_sphere_reading(points, centre):
+    """Closed form: d_i = |c - p_i| - r, vector = (c - p_i) d_i / |c - p_i|; range cut-off."""
+    offset = centre - points
+    norm = np.linalg.norm(offset, axis=1)
+    d = norm - RADIUS
+    vec = offset * (d / norm)[:, None]
+    far = d > RANGE
+    d[far], vec[far] = RANGE, 0.0
+    return d, vec, np.where(far, 1, 0)
+
+
+@pytest.fixture(scope='module')
+def sim(launch_nodes_module, ros_node_module, model, home_points):  # noqa: F811
+    node = ros_node_module
+    proc = launch_nodes_module(MODULE, params_file=PARAMS_FILE)
+    prox = node.subscribe('/proximity', PointCloud2, qos=10)
+    diag = node.subscribe('/diagnostics', DiagnosticArray, qos=10)
+    viz = node.subscribe('/visualization', MarkerArray, qos=10)
+    node.wait_for_subscribers('/joint_states', 1, timeout=20.0)
+    msg, centre = sphere_array(home_points, bad_markers())
+    node.publish('/obstacles', msg, qos=LATCHED)
+    stream = JointStream(node, model.q_home)
+    stream.start()
+    prox.wait(1, timeout=20.0)
+    yield {'proc': proc, 'node': node, 'prox': prox, 'diag': diag, 'viz': viz,
+           'stream': stream, 'centre': centre}
+    stream.stop()
+
+
+def reading_of(item):
+    return proximity_from_msg(item.msg, n_sensors=16)
+
+
+def test_distances_equal_the_closed_form_sphere_distance_at_the_sensor_points(sim, home_points):
+    want_d, want_v, want_f = expected_sphere_reading(home_points, sim['centre'])
+    assert want_d[SENSOR] == pytest.approx(GAP) and want_f[SENSOR] == 0
+    assert (want_f == 1).any(), 'the test world should leave some sensors out of range'
+
+    def sphere_seen(items):
+        return any((reading_of(r).flags == want_f).all() for r in items[-5:])
+
+    items = sim['prox'].wait(sphere_seen, timeout=10.0)
+    r = next(reading_of(i) for i in reversed(items) if (reading_of(i).flags == want_f).all())
+    np.testing.assert_allclose(r.points, home_points, atol=1e-9)
+    np.testing.assert_allclose(r.distance, want_d, atol=1e-6)
+    np.testing.assert_allclose(r.vector, want_v, atol=1e-6)
+    assert r.stamp in sim['stream'].stamps
+    assert items[-1].msg.header.frame_id == 'world'
+
+
+def test_invalid_markers_are_rejected_by_id_while_the_valid_sphere_counts(sim):
+    sim['proc'].wait_for_output(r'marker rejected.*\b7\b', timeout=10.0)
+    sim['proc'].wait_for_output(r'marker rejected.*\b8\b', timeout=10.0)
+
+    def reported(items):
+        return any({kv.key: kv.value for kv in s.values}.get('rejected_markers') == '2'
+                   for i in items for s in i.msg.status if s.name.endswith('proximity_sensor_sim'))
+
+    items = sim['diag'].wait(reported, timeout=5.0)
+    status = next(s for i in reversed(items) for s in i.msg.status if s.name.endswith('proximity_sensor_sim'))
+    values = {kv.key: kv.value for kv in status.values}
+    assert values['obstacle_count'] == '1'
+    assert float(values['min_distance']) == pytest.approx(GAP, abs=1e-4)
+
+
+def test_publish_rate_is_roughly_the_configured_rate(sim):
+    start = len(sim['prox'].items)
+    items = sim['prox'].wait(start + 40, timeout=10.0)[start:]
+    span = items[-1].t - items[0].t
+    rate = (len(items) - 1) / span
+    assert rate >= 0.3 * RATE, f'{rate:.1f} Hz'
+
+
+def test_arrows_on_visualization_point_from_the_sensor_to_the_sphere(sim, home_points):
+    _, want_v, want_f = expected_sphere_reading(home_points, sim['centre'])
+    items = sim['viz'].wait(lambda it: any(len(i.msg.markers) == 17 for i in it), timeout=5.0)
+    arrows = {m.id: m for m in items[-1].msg.markers if m.ns == 'proximity'}
+    a = arrows[SENSOR]
+    assert a.type == Marker.ARROW and a.action == Marker.ADD
+    tip = np.array([a.points[1].x, a.points[1].y, a.points[1].z])
+    np.testing.assert_allclose(tip, home_points[SENSOR] + want_v[SENSOR], atol=1e-6)
+    assert all(arrows[i].action == Marker.DELETE for i in np.flatnonzero(want_f == 1))
+
+
+def test_stopped_joint_states_flag_every_sensor_stale_within_the_timeout(sim):
+    stream = sim['stream']
+    stream.stop()
+    last_stamp, t_stop = stream.stamps[-1], stream.last_wall
+
+    def stale(items):
+        return bool(items) and (reading_of(items[-1]).flags & 4).all()
+
+    items = sim['prox'].wait(stale, timeout=5.0)
+    first = next(i for i in items if i.t > t_stop and (reading_of(i).flags & 4).all())
+    assert first.t - t_stop <= TIMEOUT + 0.5
+    r = reading_of(first)
+    np.testing.assert_array_equal(r.flags, 1 | 4)
+    np.testing.assert_array_equal(r.distance, RANGE)
+    assert not r.vector.any()
+    assert r.stamp == last_stamp
+    # no fresh-looking reading after the stale one while joint states stay away
+    later = sim['prox'].wait(len(items) + 5, timeout=5.0)[len(items):]
+    assert all((reading_of(i).flags & 4).all() for i in later)
+    stream.start()
+    sim['prox'].wait(lambda it: not (reading_of(it[-1]).flags & 4).any(), timeout=5.0)
+
+
+def test_nothing_is_published_before_the_first_joint_state_and_sigint_exits_0(launch_nodes, ros_node):  # noqa: F811
+    # own node name and topics: the module's node and joint state stream are still running
+    proc = launch_nodes(MODULE, name='proximity_fresh', params={'diagnostics_rate': 20.0},
+                        remaps={'/joint_states': '/fresh/joint_states', '/proximity': '/fresh/proximity'})
+    prox = ros_node.subscribe('/fresh/proximity', PointCloud2, qos=10)
+    diag = ros_node.subscribe('/diagnostics', DiagnosticArray, qos=10)
+
+    def waiting(items):
+        mine = [s for i in items for s in i.msg.status if s.name == '/proximity_fresh']
+        return len(mine) >= 5 and all('waiting for /joint_states' in s.message for s in mine)
+
+    diag.wait(waiting, timeout=20.0)   # >= 0.2 s of node life: ~20 /proximity periods
+    assert not prox.items
+    assert proc.stop() == 0
+
+
+def test_unknown_frozen_sensor_is_a_configuration_error_exit_1(launch_nodes):  # noqa: F811
+    proc = launch_nodes(MODULE, params={'frozen_sensors': 'nosuch'}, expected_returncodes=(1,))
+    assert proc.wait_for_exit(20.0) == 1
+    assert "'nosuch' is neither a sensor name" in proc.output

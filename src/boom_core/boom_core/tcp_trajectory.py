@@ -155,8 +155,9 @@ class TcpTrajectory:
         phi, phid, phidd = quintic_hermite(z, self._wb[k], self._wdb[k], self._phi1[k], self._phid1[k],
                                            self._phidd1[k], h, tau)
         rot = self._rots[k] @ exp_so3(phi)
-        w_body = right_jacobian(phi) @ phid
-        wd_body = right_jacobian(phi) @ phidd + right_jacobian_dot(phi, phid)
+        jr = right_jacobian(phi)
+        w_body = jr @ phid
+        wd_body = jr @ phidd + right_jacobian_dot(phi, phid)
         return TcpState(float(t), p, rot, v, a, rot @ w_body, rot @ wd_body)
 
     def sample(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

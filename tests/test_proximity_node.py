@@ -326,6 +326,30 @@ def test_stopped_joint_states_flag_every_sensor_stale_within_the_timeout(sim):
     sim['prox'].wait(lambda it: not (reading_of(it[-1]).flags & 4).any(), timeout=5.0)
 
 
+def set_parameter(node, target, name, value):
+    """``ros2 param set`` through the SetParameters service; the SetParametersResult."""
+    from rcl_interfaces.srv import SetParameters
+    from rclpy.parameter import Parameter
+    client = node.node.create_client(SetParameters, f'{target}/set_parameters')
+    assert client.wait_for_service(timeout_sec=10.0)
+    done = threading.Event()
+    future = client.call_async(SetParameters.Request(parameters=[Parameter(name, value=value).to_parameter_msg()]))
+    future.add_done_callback(lambda _f: done.set())
+    assert done.wait(10.0), 'set_parameters: no response'
+    node.node.destroy_client(client)
+    return future.result().results[0]
+
+
+def test_runtime_frozen_sensor_list_is_checked_against_the_sensor_names(sim, model):
+    bad = set_parameter(sim['node'], '/proximity_sensor_sim', 'frozen_sensors', 'nosuch, 3')
+    assert not bad.successful and "'nosuch' is neither a sensor name" in bad.reason
+    good = set_parameter(sim['node'], '/proximity_sensor_sim', 'frozen_sensors', model.sensor_names[SENSOR])
+    assert good.successful
+    out_of_range = set_parameter(sim['node'], '/proximity_sensor_sim', 'noise_std', 5.0)
+    assert not out_of_range.successful and 'noise_std' in out_of_range.reason
+    assert set_parameter(sim['node'], '/proximity_sensor_sim', 'frozen_sensors', '').successful
+
+
 def test_nothing_is_published_before_the_first_joint_state_and_sigint_exits_0(launch_nodes, ros_node):  # noqa: F811
     # own node name and topics: the module's node and joint state stream are still running
     proc = launch_nodes(MODULE, name='proximity_fresh', params={'diagnostics_rate': 20.0},

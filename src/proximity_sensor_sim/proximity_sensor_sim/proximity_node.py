@@ -42,6 +42,7 @@ from boom_ros.node_utils import (
 from boom_ros.obstacle_msgs import apply_marker_array
 from boom_ros.proximity_msgs import ProximityMsgError, proximity_to_msg
 from diagnostic_msgs.msg import DiagnosticArray
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState, PointCloud2
@@ -98,6 +99,7 @@ class ProximitySensorSim(Node):
             self.faults = SensorFaults(self._fault_config(self.p), self.p['seed'])
         except FaultConfigError as exc:
             raise ConfigError(str(exc)) from exc
+        self.add_on_set_parameters_callback(self._check_sensor_list)
         self.world = ProximityWorld()
         self.obstacles = ObstacleSet()
         self.obstacle_rev = 0
@@ -128,6 +130,16 @@ class ProximitySensorSim(Node):
     def _fault_config(self, values: dict) -> FaultConfig:
         frozen = parse_sensor_list(values['frozen_sensors'], self.model.sensor_names)
         return FaultConfig(values['noise_std'], values['dropout_probability'], frozen)
+
+    def _check_sensor_list(self, params) -> SetParametersResult:
+        """Refuse a run-time ``frozen_sensors`` naming an unknown sensor (runs before the table's check)."""
+        for prm in params:
+            if prm.name == 'frozen_sensors' and isinstance(prm.value, str):
+                try:
+                    parse_sensor_list(prm.value, self.model.sensor_names)
+                except FaultConfigError as exc:
+                    return SetParametersResult(successful=False, reason=str(exc))
+        return SetParametersResult(successful=True)
 
     def _on_params(self, changed: dict) -> None:
         if {'noise_std', 'dropout_probability', 'frozen_sensors'} & changed.keys():

@@ -1,0 +1,188 @@
+"""Acceptance figures of a run (lockstep simulation or recorded graph), from a RunLog.
+
+Definitions (all in "world", SI units; angles reported in degrees):
+
+* boom clearance :math:`c(t) = \\min_{l,k} sd_k(\\text{capsule}_l(q(t)))` (signed,
+  :func:`boom_core.distances.capsule_clearance`), sampled at ``clearance_rate``;
+  a collision is a sample with :math:`c < ` the scenario's safety margin;
+* TCP tracking error :math:`e(t) = \\|p(q(t)) - p_{sp}(t)\\|` against the setpoint of
+  the trajectory the controller followed at t; orientation error
+  :math:`\\angle(R_{sp}^T R)`; both over the motion window;
+* goal error at the end: position and angle between the final TCP pose and the goal;
+  *reached* when within ``goal_tol_m`` / ``goal_tol_deg`` and the TCP is at rest;
+* duration: from the first trajectory's start to the first time after which the
+  TCP stays at the goal within tolerance; the time-optimal reference is the time
+  law (:func:`boom_core.timing.plan_time_law`, within 1 % of TOPP-RA) on the
+  executed setpoint path from rest to rest under the same limits.
+"""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from .distances import capsule_clearance
+from .kinematics import Kinematics
+from .model import BoomModel
+from .orientation import Geodesic, log_so3
+from .runlog import RunLog
+from .spline import BezierSpline
+from .timing import TcpLimits, plan_time_law
+
+
+@dataclass(frozen=True)
+class RunSummary:
+    """The figures of one run; :meth:`as_dict` for JSON."""
+
+    scenario: str
+    goal_reached: bool
+    final_position_error_m: float
+    final_orientation_error_deg: float
+    final_tcp_speed_mps: float
+    min_boom_clearance_m: float
+    min_clearance_time_s: float
+    min_clearance_link: str
+    min_clearance_obstacle: int
+    safety_margin_m: float
+    collision_samples: int
+    tracking_rms_m: float
+    tracking_max_m: float
+    orientation_tracking_rms_deg: float
+    orientation_tracking_max_deg: float
+    motion_start_s: float
+    goal_time_s: float
+    duration_s: float
+    optimal_duration_s: float
+    duration_ratio: float
+    trajectories_received: int
+    statuses: dict
+
+    def as_dict(self) -> dict:
+        """Plain-Python dict (JSON-serializable)."""
+        d = asdict(self)
+        return {k: (float(v) if isinstance(v, (np.floating,)) else v) for k, v in d.items()}
+
+
+def tcp_poses(model: BoomModel, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """TCP positions (n, 3) and rotations (n, 3, 3) for configurations (n, 12)."""
+    kin = Kinematics(model)
+    pos = np.empty((len(q), 3))
+    rot = np.empty((len(q), 3, 3))
+    for i, qi in enumerate(q):
+        kin.update(qi)
+        pos[i], rot[i] = kin.tcp_position(), kin.tcp_rotation()
+    return pos, rot
+
+
+def rotation_angle(r_a: np.ndarray, r_b: np.ndarray) -> float:
+    """Angle [rad] of the relative rotation :math:`R_a^T R_b`."""
+    return float(np.linalg.norm(log_so3(r_a.T @ r_b)))
+
+
+def boom_clearance_series(model: BoomModel, log: RunLog, rate: float) -> tuple[np.ndarray, np.ndarray, list]:
+    """Whole-boom clearance sampled at ``rate`` [Hz]: (times, clearance, (link, obstacle) per sample)."""
+    t, q, _ = log.arrays()
+    if not len(t):
+        return np.zeros(0), np.zeros(0), []
+    kin = Kinematics(model)
+    sample_t = np.arange(t[0], t[-1] + 1e-9, 1.0 / rate)
+    idx = np.minimum(np.searchsorted(t, sample_t), len(t) - 1)
+    out, where = np.empty(len(idx)), []
+    for j, i in enumerate(idx):
+        kin.update(q[i])
+        seg, radii = kin.link_capsules()
+        c = capsule_clearance(seg, radii, log.obstacles_at(t[i]))
+        out[j] = c.minimum
+        where.append((model.link_names[c.link] if c.link >= 0 else '', c.obstacle_id))
+    return t[idx], out, where
+
+
+def optimal_duration(model: BoomModel, positions: np.ndarray, angle: float, spacing: float = 0.25) -> float:
+    """Time-optimal rest-to-rest duration [s] along a sampled path under the model's TCP limits.
+
+    The path (k, 3) is resampled to nodes ``spacing`` apart and interpolated by the C2 spline.
+    """
+    keep = [positions[0]]
+    for p in positions[1:]:
+        if np.linalg.norm(p - keep[-1]) >= spacing:
+            keep.append(p)
+    if np.linalg.norm(positions[-1] - keep[-1]) > 1e-6:
+        keep.append(positions[-1])
+    if len(keep) < 2:
+        return 0.0
+    lim = model.tcp_limits
+    limits = TcpLimits.from_norm_limits(lim['vel'], lim['acc'], lim['ang_vel'], lim['ang_acc'])
+    spline = BezierSpline.from_nodes(np.array(keep))
+    return float(plan_time_law(spline, limits, angle=min(angle, np.pi)).duration)
+
+
+def summarize(model: BoomModel, log: RunLog, goal_position: np.ndarray, goal_rotation: np.ndarray,
+              safety_margin: float, clearance_rate: float = 10.0, goal_tol_m: float = 1e-3,
+              goal_tol_deg: float = 0.1, rest_speed: float = 1e-3) -> RunSummary:
+    """Compute the :class:`RunSummary` of ``log`` against the goal pose."""
+    t, q, qd = log.arrays()
+    pos, rot = tcp_poses(model, q)
+    kin = Kinematics(model)
+    speeds = np.empty(len(t))
+    for i in range(len(t)):
+        kin.update(q[i])
+        speeds[i] = np.linalg.norm(kin.jacobian_tcp()[:3] @ qd[i])
+    pos_err = np.linalg.norm(pos - goal_position, axis=1)
+    ang_err = np.degrees([rotation_angle(goal_rotation, r) for r in rot])
+    at_goal = (pos_err <= goal_tol_m) & (ang_err <= goal_tol_deg)
+    # first time after which the TCP stays at the goal
+    not_at_goal = np.flatnonzero(~at_goal)
+    goal_index = (not_at_goal[-1] + 1) if len(not_at_goal) else 0
+    reached = bool(len(t) and at_goal[-1] and speeds[-1] <= rest_speed)
+    motion_start = log.trajectories[0][1].t0 if log.trajectories else (t[0] if len(t) else 0.0)
+    goal_time = float(t[goal_index]) if reached and goal_index < len(t) else float('nan')
+
+    # tracking against the followed setpoint, during the motion window
+    e_pos, e_ang, sp_pos = [], [], []
+    end = goal_time if reached else (t[-1] if len(t) else 0.0)
+    for i in range(len(t)):
+        if t[i] < motion_start or t[i] > end:
+            continue
+        traj = log.trajectory_at(t[i])
+        if traj is None:
+            continue
+        p_sp, r_sp = traj.sample(t[i])[:2]
+        sp_pos.append(p_sp)
+        e_pos.append(np.linalg.norm(pos[i] - p_sp))
+        e_ang.append(np.degrees(rotation_angle(r_sp, rot[i])))
+    e_pos, e_ang = np.asarray(e_pos), np.asarray(e_ang)
+
+    ct, clr, where = boom_clearance_series(model, log, clearance_rate)
+    k = int(np.argmin(clr)) if len(clr) else -1
+    if len(sp_pos) >= 2 and len(t):
+        angle = rotation_angle(rot[0], goal_rotation)
+        t_opt = optimal_duration(model, np.asarray(sp_pos), angle)
+    else:
+        t_opt = float('nan')
+    duration = goal_time - motion_start if reached else float('nan')
+    counts: dict = {}
+    for _, src, text in log.statuses:
+        counts.setdefault(src, {}).setdefault(text, 0)
+        counts[src][text] += 1
+    return RunSummary(
+        scenario=log.scenario, goal_reached=reached,
+        final_position_error_m=float(pos_err[-1]) if len(t) else float('nan'),
+        final_orientation_error_deg=float(ang_err[-1]) if len(t) else float('nan'),
+        final_tcp_speed_mps=float(speeds[-1]) if len(t) else float('nan'),
+        min_boom_clearance_m=float(clr[k]) if k >= 0 else float('inf'),
+        min_clearance_time_s=float(ct[k]) if k >= 0 else float('nan'),
+        min_clearance_link=where[k][0] if k >= 0 else '', min_clearance_obstacle=int(where[k][1]) if k >= 0 else -1,
+        safety_margin_m=float(safety_margin), collision_samples=int(np.sum(clr < safety_margin)),
+        tracking_rms_m=float(np.sqrt(np.mean(e_pos ** 2))) if len(e_pos) else float('nan'),
+        tracking_max_m=float(e_pos.max()) if len(e_pos) else float('nan'),
+        orientation_tracking_rms_deg=float(np.sqrt(np.mean(e_ang ** 2))) if len(e_ang) else float('nan'),
+        orientation_tracking_max_deg=float(e_ang.max()) if len(e_ang) else float('nan'),
+        motion_start_s=float(motion_start), goal_time_s=goal_time, duration_s=float(duration),
+        optimal_duration_s=float(t_opt), duration_ratio=float(duration / t_opt) if t_opt and reached else float('nan'),
+        trajectories_received=len(log.trajectories), statuses=counts)
+
+
+def geodesic_reference(rot_start: np.ndarray, rot_goal: np.ndarray, mu: np.ndarray) -> np.ndarray:
+    """Rotations (n, 3, 3) along the geodesic at path parameters ``mu`` (Fig. 8 reference)."""
+    geo = Geodesic.between(rot_start, rot_goal)
+    return np.array([geo.rotation(m) for m in np.atleast_1d(mu)])

@@ -1,0 +1,469 @@
+r"""Planner orchestration (paper sec. 3-4): global path -> elastic band -> spline -> time law -> TCP trajectory.
+
+Pure core (no ROS). One :class:`Planner` per task:
+
+1. Global path (sec. 5): the shortest path in joint space, the straight line
+   :math:`q(s) = q_0 + s(q_E - q_0)`, :math:`s\in[0,1]`, mapped through the forward kinematics
+   (:func:`initial_band_from_joint_line`), or any given TCP polyline.
+2. Every :meth:`Planner.update` relaxes the band (eq. 5-10, :func:`boom_core.band.relax`) against
+   the obstacles AS THEY ARE NOW, with a bounded number of iterations (continuous relaxation;
+   moving obstacles get the larger influence distance :math:`d_0 + k_v|v|`, sec. 4).
+3. When the band moved by more than ``replan_tolerance`` (largest node-to-polyline distance
+   between the current band and the band of the last published trajectory,
+   :func:`band_deviation`), a new trajectory is built that starts at
+   :math:`t_s = t_{now} + ` ``lead_time`` from the setpoint the active trajectory commands at
+   :math:`t_s`: the band is cut there (:func:`remaining_band`, first node = setpoint position), the
+   spline's start tangent is set along the setpoint velocity :math:`v_s` (clamped interpolating
+   spline, or a first approximating-spline node along :math:`v_s`), and the time law starts at
+   :math:`\dot\mu_0 = |v_s| / |r'(0)|` (eq. 17: :math:`\dot w(t_s) = r'(0)\dot\mu_0 = v_s`), so
+   position and linear velocity are continuous. Orientation: the geodesic (eq. 19-27) from the
+   setpoint orientation to the goal orientation.
+4. No collision-free band (the goal lies within ``safety_margin`` of an obstacle, or the relaxed
+   band still passes within it after converging or after ``patience_updates`` updates): BLOCKED,
+   and a stop trajectory is published: along the band up to the last point before the first
+   conflict with clearance >= margin (:func:`stop_point`), ending there at rest; its time law
+   respects the acceleration limit (it raises if the stop cannot be made, then the path is
+   extended node by node and the reason says so).
+
+Units SI; positions in "world". The update never raises: problems become a status and a reason.
+"""
+from __future__ import annotations
+
+import dataclasses
+import enum
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .band import (
+    BandParams,
+    BandState,
+    BandStatus,
+    band_clearance,
+    initial_band,
+    relax,
+    respace,
+)
+from .distances import pack_obstacles, point_distances
+from .kinematics import Kinematics
+from .model import BoomModel
+from .obstacles import ObstacleSet, Pose
+from .orientation import Geodesic
+from .spline import BezierSpline, SplineKind
+from .tcp_trajectory import TcpState, TcpTrajectory
+from .timing import TcpLimits, TimeLawError, plan_time_law
+
+
+class PlannerError(ValueError):
+    """Invalid planner parameters or task; the message names the field and value."""
+
+
+class PlanStatus(enum.Enum):
+    """Planner state after an update."""
+
+    PLANNING = 'planning'      # no trajectory yet, or the band is being relaxed out of a conflict
+    OK = 'ok'                  # the active trajectory goes to the goal and is collision free
+    REPLANNED = 'replanned'    # a new goal trajectory was published in this update
+    BLOCKED = 'blocked'        # no collision-free band; the active trajectory stops safely
+    DONE = 'done'              # the goal trajectory has ended
+
+
+@dataclass(frozen=True)
+class PlannerParams:
+    """Planner parameters (SI units); band fields as in :class:`boom_core.band.BandParams`.
+
+    TCP limits ``vel`` [m/s], ``acc`` [m/s^2], ``ang_vel`` [rad/s], ``ang_acc`` [rad/s^2] are norms
+    (default: the model's ``tcp_limits``, see :meth:`from_dict`).
+    """
+
+    c_int: float = 1.0                  # [N] band tension, eq. 5
+    c_ext: float = 10.0                 # [N/m] repulsion, eq. 7
+    d0: float = 1.0                     # [m] influence distance of static obstacles
+    k_v: float = 0.5                    # [s] moving-obstacle gain: d0_eff = d0 + k_v |v| (sec. 4)
+    alpha: float = 0.05                 # [m/N] step gain, eq. 10
+    max_step: float = 0.05              # [m] step cap per node and iteration
+    min_spacing: float = 0.2            # [m] node spacing bounds
+    max_spacing: float = 0.5            # [m]
+    tolerance: float = 0.02             # [N] band converged when max |f| < tolerance
+    iterations_per_update: int = 30     # band iterations per update call
+    patience_updates: int = 10          # updates before an unconverged band counts as settled/blocked
+    spline_kind: str = 'interpolating'  # 'interpolating' | 'approximating'
+    vel: float = 0.5                    # [m/s]
+    acc: float = 0.25                   # [m/s^2]
+    ang_vel: float = 0.3                # [rad/s]
+    ang_acc: float = 0.3                # [rad/s^2]
+    sample_dt: float = 0.1              # [s] trajectory sample period
+    replan_tolerance: float = 0.05      # [m] band deviation that triggers a new trajectory
+    safety_margin: float = 0.1          # [m] smallest admissible TCP clearance (< d0)
+    lead_time: float = 0.2              # [s] a new trajectory starts at t_now + lead_time
+    conflict_horizon: float = 5.0       # [s] stop at once if the active trajectory conflicts this soon
+
+    def __post_init__(self):
+        for name in ('c_int', 'c_ext', 'd0', 'alpha', 'max_step', 'min_spacing', 'max_spacing',
+                     'tolerance', 'vel', 'acc', 'ang_vel', 'ang_acc', 'sample_dt', 'replan_tolerance',
+                     'safety_margin', 'conflict_horizon'):
+            _check_number(name, getattr(self, name), positive=True)
+        for name in ('k_v', 'lead_time'):
+            _check_number(name, getattr(self, name), positive=False)
+        for name in ('iterations_per_update', 'patience_updates'):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise PlannerError(f'{name}: expected an integer >= 1, got {v!r}')
+        if self.spline_kind not in [k.value for k in SplineKind]:
+            raise PlannerError(f'spline_kind: expected one of {[k.value for k in SplineKind]}, '
+                               f'got {self.spline_kind!r}')
+        if self.safety_margin >= self.d0:
+            raise PlannerError(f'safety_margin: must be < d0 = {self.d0!r} m (the band only repels '
+                               f'within d0), got {self.safety_margin!r}')
+        if self.max_spacing < 2.0 * self.min_spacing:
+            raise PlannerError(f'max_spacing: must be >= 2 min_spacing = {2 * self.min_spacing!r} m, '
+                               f'got {self.max_spacing!r}')
+
+    @classmethod
+    def from_dict(cls, values: dict, model: BoomModel | None = None) -> PlannerParams:
+        """Parameters from a mapping; unknown keys are refused; missing TCP limits come from
+        ``model.tcp_limits`` (else the class defaults)."""
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(values) - names)
+        if unknown:
+            raise PlannerError(f'unknown planner parameter(s) {unknown}; valid: {sorted(names)}')
+        merged = dict(model.tcp_limits) if model is not None else {}
+        merged.update(values)
+        for f in dataclasses.fields(cls):
+            if f.type == 'float' and isinstance(merged.get(f.name), int) and not isinstance(merged[f.name], bool):
+                merged[f.name] = float(merged[f.name])
+        return cls(**merged)
+
+    def band_params(self) -> BandParams:
+        """The :class:`BandParams` of these parameters (clearance margin = safety_margin)."""
+        return BandParams(c_int=self.c_int, c_ext=self.c_ext, d0=self.d0, k_v=self.k_v, alpha=self.alpha,
+                          max_step=self.max_step, min_spacing=self.min_spacing,
+                          max_spacing=self.max_spacing, tolerance=self.tolerance,
+                          clearance_margin=self.safety_margin)
+
+    def tcp_limits(self) -> TcpLimits:
+        """Norm limits as :class:`TcpLimits` (acceleration box acc / sqrt(3) implies the norm)."""
+        return TcpLimits.from_norm_limits(self.vel, self.acc, self.ang_vel, self.ang_acc)
+
+
+def _check_number(name: str, v, positive: bool) -> None:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) \
+            or (v <= 0 if positive else v < 0):
+        raise PlannerError(f'{name}: expected a finite number {"> 0" if positive else ">= 0"}, got {v!r}')
+
+
+@dataclass(frozen=True)
+class PlanUpdate:
+    """Result of :meth:`Planner.update`.
+
+    ``band_nodes`` (m,3) [m] current band; ``trajectory`` the NEW trajectory to publish (None when
+    the active one stays); ``clearance`` [m] min signed distance of the band nodes to the
+    obstacles (inf without obstacles); ``trajectory_clearance`` [m] the same over the samples of
+    the new trajectory (nan when none); ``reason`` human-readable explanation.
+    """
+
+    status: PlanStatus
+    band_nodes: np.ndarray
+    trajectory: TcpTrajectory | None
+    clearance: float
+    reason: str
+    trajectory_clearance: float = float('nan')
+
+
+# ---------------------------------------------------------------- pure helpers
+
+def initial_band_from_joint_line(model: BoomModel, q_start: np.ndarray, q_goal: np.ndarray,
+                                 n_nodes: int) -> np.ndarray:
+    r"""TCP positions (n_nodes, 3) [m] of the joint-space straight line (sec. 5's global path).
+
+    :math:`r_i = f_{tcp}(q_0 + s_i (q_E - q_0))`, :math:`s_i = i/(n-1)`; q (12,) within the limits.
+    """
+    q0 = _joints('q_start', q_start, model)
+    qe = _joints('q_goal', q_goal, model)
+    if isinstance(n_nodes, bool) or not isinstance(n_nodes, (int, np.integer)) or n_nodes < 2:
+        raise PlannerError(f'n_nodes: expected an integer >= 2, got {n_nodes!r}')
+    kin = Kinematics(model)
+    out = np.empty((int(n_nodes), 3))
+    for i, s in enumerate(np.linspace(0.0, 1.0, int(n_nodes))):
+        kin.update(q0 + s * (qe - q0))
+        out[i] = kin.tcp_position()
+    return out
+
+
+def _joints(name: str, q, model: BoomModel) -> np.ndarray:
+    arr = np.asarray(q, dtype=float)
+    if arr.shape != (12,) or not np.all(np.isfinite(arr)):
+        raise PlannerError(f'{name}: expected 12 finite joint values, got {q!r}')
+    bad = np.flatnonzero((arr < model.q_min - 1e-12) | (arr > model.q_max + 1e-12))
+    if bad.size:
+        i = int(bad[0])
+        raise PlannerError(f'{name}[{i}] = {arr[i]!r} outside the limits [{model.q_min[i]}, {model.q_max[i]}]')
+    return arr
+
+
+def project_on_polyline(nodes: np.ndarray, point: np.ndarray) -> tuple[int, float, float]:
+    """Nearest point of the polyline nodes (m,3) to point (3,): (segment k, fraction in [0,1], distance [m])."""
+    a, b = nodes[:-1], nodes[1:]
+    ab = b - a
+    den = np.maximum(np.einsum('ij,ij->i', ab, ab), 1e-300)
+    s = np.clip(np.einsum('ij,ij->i', point - a, ab) / den, 0.0, 1.0)
+    d = np.linalg.norm(a + s[:, None] * ab - point, axis=1)
+    k = int(np.argmin(d))
+    return k, float(s[k]), float(d[k])
+
+
+def _points_to_polyline(points: np.ndarray, nodes: np.ndarray) -> np.ndarray:
+    """Distance of each point (n,3) to the polyline nodes (m,3), (n,) [m]."""
+    a, ab = nodes[:-1], np.diff(nodes, axis=0)
+    rel = points[:, None, :] - a[None]
+    s = np.clip(np.einsum('nki,ki->nk', rel, ab) / np.maximum(np.einsum('ki,ki->k', ab, ab), 1e-300), 0.0, 1.0)
+    return np.linalg.norm(rel - s[..., None] * ab[None], axis=2).min(axis=1)
+
+
+def band_deviation(a: np.ndarray, b: np.ndarray) -> float:
+    """Symmetric largest node-to-polyline distance between bands a (m,3) and b (k,3) [m]."""
+    return float(max(_points_to_polyline(a, b).max(), _points_to_polyline(b, a).max()))
+
+
+def remaining_band(nodes: np.ndarray, point: np.ndarray) -> np.ndarray:
+    """The band from its nearest point to ``point`` on: [point, nodes after that point...] (m',3)."""
+    k, _, _ = project_on_polyline(nodes, point)
+    return np.vstack([point, nodes[k + 1:]])
+
+
+def stop_point(a: np.ndarray, b: np.ndarray, obstacles, margin: float, iterations: int = 40) -> np.ndarray:
+    """Last point of segment a -> b with clearance >= margin, by bisection (clearance(a) >= margin).
+
+    The signed distance is continuous, so the bisection brackets the first crossing from a
+    when the clearance along the segment is unimodal (true for the convex primitives).
+    """
+    lo, hi = 0.0, 1.0
+    for _ in range(iterations):
+        mid = 0.5 * (lo + hi)
+        if band_clearance((a + mid * (b - a))[None], obstacles)[0] >= margin:
+            lo = mid
+        else:
+            hi = mid
+    return a + lo * (b - a)
+
+
+def trajectory_clearance(trajectory: TcpTrajectory, obstacles, t_from: float = -math.inf,
+                         t_to: float = math.inf) -> tuple[float, float]:
+    """(min signed distance [m] of the samples with t_from <= t <= t_to, time [s] of that sample);
+    (inf, nan) without obstacles or samples in the window."""
+    t = trajectory.t0 + trajectory.times
+    sel = (t >= t_from) & (t <= t_to)
+    packed = pack_obstacles(obstacles)
+    if packed.count == 0 or not sel.any():
+        return float('inf'), float('nan')
+    dist = point_distances(trajectory.positions[sel], packed)[0].min(axis=1)
+    k = int(np.argmin(dist))
+    return float(dist[k]), float(t[sel][k])
+
+
+def build_trajectory(t0: float, nodes: np.ndarray, velocity: np.ndarray, rot_start: np.ndarray,
+                     rot_goal: np.ndarray, params: PlannerParams) -> TcpTrajectory:
+    r"""Spline over nodes (m,3) starting with velocity (3,) [m/s] at t0, geodesic rot_start -> rot_goal.
+
+    The spline's start tangent is parallel to the velocity (see module docstring) and the time law
+    starts at :math:`\dot\mu_0 = |v|/|r'(0)|`; ends at rest at nodes[-1]. Raises TimeLawError /
+    ValueError when impossible.
+    """
+    nodes = np.array(nodes, dtype=float)
+    v = np.asarray(velocity, dtype=float)
+    speed = float(np.linalg.norm(v))
+    kind = SplineKind(params.spline_kind)
+    tangent = None
+    if speed > 1e-12:
+        direction = v / speed
+        if kind is SplineKind.INTERPOLATING:
+            # same parametric speed as the natural spline (uniform knots: ~ (m-1) x local spacing)
+            tangent = direction * float(BezierSpline.from_nodes(nodes, kind).speed(0.0))
+        else:  # approximating: r'(0) = (m-1)(r_2 - r_1); put r_2 along v
+            first = max(float(np.linalg.norm(nodes[1] - nodes[0])), 1e-6)
+            nodes = np.vstack([nodes[:1], nodes[:1] + direction * min(first, params.min_spacing), nodes[1:]])
+    spline = BezierSpline.from_nodes(nodes, kind, start_tangent=tangent)
+    mu_dot0 = speed / max(float(spline.speed(0.0)), 1e-300) if speed > 1e-12 else 0.0
+    geo = Geodesic.between(rot_start, rot_goal)
+    law = plan_time_law(spline, params.tcp_limits(), angle=geo.angle, t0=t0, mu_dot0=mu_dot0)
+    return TcpTrajectory.from_plan(spline, law, geo, params.sample_dt)
+
+
+# ---------------------------------------------------------------- the planner
+
+class Planner:
+    """Stateful planner of one task; see the module docstring. ``update`` never raises."""
+
+    def __init__(self, model: BoomModel, params: PlannerParams):
+        self.model = model
+        self.params = params
+        self._band_params = params.band_params()
+        self._task = None
+
+    # -- task
+    def set_task(self, start_pose: Pose, goal_pose: Pose, initial_nodes: np.ndarray) -> None:
+        """Start a task from start_pose (at rest) to goal_pose along the polyline initial_nodes (P,3);
+        its ends are replaced by the start and goal positions. Raises PlannerError."""
+        p = np.asarray(initial_nodes, dtype=float)
+        if p.ndim != 2 or p.shape[1] != 3 or p.shape[0] < 1 or not np.all(np.isfinite(p)):
+            raise PlannerError(f'initial_nodes: expected a finite (P >= 1, 3) array, got shape {p.shape}')
+        pts = np.vstack([start_pose.position, p[1:-1], goal_pose.position]) if p.shape[0] > 2 else \
+            np.vstack([start_pose.position, goal_pose.position])
+        if np.linalg.norm(pts[-1] - pts[0]) < 1e-9:
+            raise PlannerError('goal_pose: the goal position equals the start position')
+        self._task = (start_pose, goal_pose)
+        self._band = initial_band(pts, self._band_params)
+        self._trajectory = None          # active (last published) trajectory
+        self._kind = None                # 'goal' or 'stop'
+        self._published_band = None
+        self._updates = 0
+        self._conflict_updates = 0
+        self._done = False
+
+    @property
+    def band_nodes(self) -> np.ndarray:
+        """Current band nodes (m,3) [m] (empty (0,3) without a task)."""
+        return np.zeros((0, 3)) if self._task is None else self._band.nodes
+
+    @property
+    def trajectory(self) -> TcpTrajectory | None:
+        """The active (last published) trajectory."""
+        return None if self._task is None else self._trajectory
+
+    # -- update
+    def update(self, t_now: float, obstacles: ObstacleSet, current_setpoint_state: TcpState | None = None) -> PlanUpdate:
+        """Relax the band and publish a new trajectory when needed (module docstring).
+
+        current_setpoint_state: the setpoint the new trajectory must start from; None = the
+        active trajectory's setpoint at t_now + lead_time (the start at rest before the first one).
+        """
+        if self._task is None:
+            return PlanUpdate(PlanStatus.PLANNING, self.band_nodes, None, float('inf'), 'no task set')
+        try:
+            packed = pack_obstacles(obstacles)
+        except (ValueError, TypeError) as exc:
+            return self._result(PlanStatus.PLANNING, float('nan'), f'bad obstacle set: {exc}')
+        active = self._trajectory
+        if self._done or (active is not None and self._kind == 'goal'
+                          and t_now >= active.t0 + active.duration):
+            self._done = True
+            return self._result(PlanStatus.DONE, band_clearance(self._band.nodes, packed)[0], 'goal reached')
+        state, report = relax(self._band, packed, self._band_params, self.params.iterations_per_update)
+        self._updates += 1
+        if report.status is BandStatus.INVALID:
+            return self._result(self._hold_status(), report.clearance, 'band relaxation produced non-finite '
+                                'values; band kept')
+        self._band = state
+        margin = self.params.safety_margin
+        goal = np.asarray(self._task[1].position, dtype=float)
+        goal_clear, goal_id = band_clearance(goal[None], packed)
+        conflict = None
+        if goal_clear < margin:
+            conflict = (f'goal inside obstacle id {goal_id}: clearance {goal_clear:.3f} m < margin {margin} m')
+        elif not report.collision_free:
+            conflict = (f'band passes through obstacle id {report.nearest_obstacle_id}: clearance '
+                        f'{report.clearance:.3f} m < margin {margin} m')
+        self._conflict_updates = self._conflict_updates + 1 if conflict else 0
+        settled = report.status is BandStatus.CONVERGED or self._updates >= self.params.patience_updates
+        t_start = float(t_now) + self.params.lead_time
+        setpoint = current_setpoint_state or self._setpoint(t_start)
+        deviated = self._published_band is None or band_deviation(
+            self._published_band, self._band.nodes) > self.params.replan_tolerance
+        if conflict:
+            blocked = goal_clear < margin or report.status is BandStatus.CONVERGED \
+                or self._conflict_updates >= self.params.patience_updates
+            if not blocked:
+                danger = active is not None and self._kind == 'goal' and trajectory_clearance(
+                    active, packed, t_start, t_start + self.params.conflict_horizon)[0] < margin
+                if not danger:
+                    return self._result(self._hold_status(), report.clearance, f'relaxing: {conflict}')
+                conflict = f'{conflict} (conflict within {self.params.conflict_horizon} s, stopping)'
+            if active is None and not settled and goal_clear >= margin:
+                return self._result(PlanStatus.PLANNING, report.clearance, f'relaxing: {conflict}')
+            if active is not None and self._kind == 'stop' and not deviated:
+                return self._result(PlanStatus.BLOCKED, report.clearance, conflict)
+            return self._publish_stop(setpoint, packed, report.clearance, conflict)
+        if active is None and not settled:
+            return self._result(PlanStatus.PLANNING, report.clearance, 'relaxing the initial band')
+        if active is not None and self._kind == 'goal' and not deviated:
+            return self._result(PlanStatus.OK, report.clearance, 'trajectory active')
+        return self._publish_goal(setpoint, packed, report.clearance)
+
+    # -- internals
+    def _hold_status(self) -> PlanStatus:
+        return {None: PlanStatus.PLANNING, 'goal': PlanStatus.OK, 'stop': PlanStatus.BLOCKED}[self._kind]
+
+    def _result(self, status, clearance, reason, trajectory=None, traj_clear=float('nan')) -> PlanUpdate:
+        return PlanUpdate(status, self._band.nodes, trajectory, float(clearance), reason, float(traj_clear))
+
+    def _setpoint(self, t: float) -> TcpState:
+        if self._trajectory is not None:
+            return self._trajectory.state_at(t)
+        start = self._task[0]
+        z = np.zeros(3)
+        return TcpState(t, np.asarray(start.position, dtype=float), np.asarray(start.rotation, dtype=float),
+                        z, z, z, z)
+
+    def _cut(self, setpoint: TcpState) -> np.ndarray:
+        nodes = remaining_band(self._band.nodes, np.asarray(setpoint.p, dtype=float))
+        nodes = respace(nodes, self.params.min_spacing, self.params.max_spacing) if nodes.shape[0] > 2 else nodes
+        self._band = BandState(nodes)
+        return nodes
+
+    def _adopt(self, traj, kind, nodes, status, clearance, reason, packed) -> PlanUpdate:
+        self._trajectory, self._kind, self._published_band = traj, kind, np.array(nodes)
+        return self._result(status, clearance, reason, traj, trajectory_clearance(traj, packed)[0])
+
+    def _publish_goal(self, setpoint: TcpState, packed, clearance: float) -> PlanUpdate:
+        nodes = self._cut(setpoint)
+        try:
+            traj = build_trajectory(setpoint.t, nodes, setpoint.v, setpoint.R, self._task[1].rotation, self.params)
+        except (TimeLawError, ValueError) as exc:
+            return self._result(self._hold_status(), clearance, f'no trajectory: {exc}')
+        clear, t_clear = trajectory_clearance(traj, packed)
+        if clear < self.params.safety_margin:
+            return self._result(self._hold_status(), clearance, f'trajectory samples within the margin '
+                                f'({clear:.3f} m at t = {t_clear:.2f} s); relaxing further')
+        status = PlanStatus.OK if self._trajectory is None else PlanStatus.REPLANNED
+        return self._adopt(traj, 'goal', nodes, status, clearance, 'trajectory to the goal', packed)
+
+    def _publish_stop(self, setpoint: TcpState, packed, clearance: float, conflict: str) -> PlanUpdate:
+        nodes = self._cut(setpoint)
+        margin = self.params.safety_margin
+        dist = point_distances(nodes, packed)[0].min(axis=1) if packed.count else np.full(len(nodes), np.inf)
+        bad = np.flatnonzero(dist < margin)
+        j = int(bad[0]) if bad.size else nodes.shape[0]
+        if j == 0:
+            return self._result(PlanStatus.BLOCKED, clearance, f'{conflict}; the setpoint itself is within '
+                                'the margin: active trajectory kept')
+        safe = nodes[:j] if j == nodes.shape[0] else np.vstack([nodes[:j], stop_point(nodes[j - 1], nodes[j],
+                                                                                       packed, margin)])
+        # candidates: the safe prefix, shortened while its samples dip below the margin, then
+        # (when the stop is too short for the deceleration limit) extended node by node
+        candidates = [(safe[:k], '') for k in range(safe.shape[0], 1, -1)]
+        candidates += [(np.vstack([safe, nodes[j:j + e]]), (f'cannot stop before the margin: stop extended '
+                        f'by {e} node(s)')) for e in range(1, nodes.shape[0] - j + 1)]
+        geo = Geodesic.between(setpoint.R, self._task[1].rotation)
+        full_len = max(_length(nodes), 1e-12)
+        for path, note in candidates:
+            if _length(path) < 1e-6:
+                if np.linalg.norm(setpoint.v) < 1e-9:
+                    traj = TcpTrajectory.hold(setpoint.t, setpoint.p, setpoint.R)
+                    return self._adopt(traj, 'stop', nodes, PlanStatus.BLOCKED, clearance,
+                                       f'{conflict}; holding at rest', packed)
+                continue
+            try:
+                traj = build_trajectory(setpoint.t, path, setpoint.v, setpoint.R,
+                                        geo.rotation(min(_length(path) / full_len, 1.0)), self.params)
+            except (TimeLawError, ValueError):
+                continue
+            if not note and trajectory_clearance(traj, packed)[0] < margin and path.shape[0] > 2:
+                continue
+            return self._adopt(traj, 'stop', nodes, PlanStatus.BLOCKED, clearance,
+                               f'{conflict}; stopping{": " + note if note else ""}', packed)
+        return self._result(PlanStatus.BLOCKED, clearance, f'{conflict}; no stop trajectory found')
+
+
+def _length(nodes: np.ndarray) -> float:
+    return float(np.sum(np.linalg.norm(np.diff(nodes, axis=0), axis=1)))

@@ -96,7 +96,7 @@ def test_sphere_on_the_path_is_avoided_by_band_and_trajectory(model, task):
     obstacles = ObstacleSet([Sphere(id=4, pose=Pose(mid + [0.0, 0.0, 0.2]), radius=0.7)])
     params = PlannerParams.from_dict({}, model)
     planner = _planner(model, task)
-    _, published, last = _run(planner, obstacles, updates=60)
+    _, _, last = _run(planner, obstacles, updates=60)
     assert last.status in (PlanStatus.OK, PlanStatus.REPLANNED), last.reason
     assert last.clearance >= params.d0 - 0.05
     traj = planner.trajectory

@@ -3,6 +3,7 @@
 Tolerances: replayed inter-message intervals match the recorded ones within
 20 ms each and 5 ms in the median (2 shared cores, DDS + Python scheduling).
 """
+import itertools
 import statistics
 import sys
 import threading
@@ -93,7 +94,8 @@ def test_recording_reads_back_identically_with_mcap_ros2_and_rosbags(ros_node, t
             [(i, 1000 * i) for i in range(40)]
         assert [d.data for d in by_topic['/t_str']] == [s.data for s in strings]
         (marker_arr,) = by_topic['/t_markers']
-        assert marker_arr.markers[0].id == 7 and marker_arr.markers[0].pose.position.x == 1.25
+        assert marker_arr.markers[0].id == arr.markers[0].id == 7
+        assert marker_arr.markers[0].pose.position.x == arr.markers[0].pose.position.x
         times = [t for _, t, _ in got]
         assert times == sorted(times)
 
@@ -142,8 +144,8 @@ def test_record_replay_record_keeps_sequence_and_timing(ros_node, tmp_path):  # 
         rec.stop()
     second = [(d.data, t) for _, t, d in _read_mcap(second_path)]
     assert [d for d, _ in second] == [d for d, _ in first] == [str(i) for i in range(25)]
-    d1 = [(b - a) / 1e9 for (_, a), (_, b) in zip(first, first[1:])]
-    d2 = [(b - a) / 1e9 for (_, a), (_, b) in zip(second, second[1:])]
+    d1 = [(b - a) / 1e9 for (_, a), (_, b) in itertools.pairwise(first)]
+    d2 = [(b - a) / 1e9 for (_, a), (_, b) in itertools.pairwise(second)]
     errors = [abs(x - y) for x, y in zip(d1, d2)]
     assert max(errors) < 0.020, errors
     assert statistics.median(errors) < 0.005, errors

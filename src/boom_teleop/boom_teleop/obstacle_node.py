@@ -2,7 +2,8 @@
 
 Reads ``obstacles`` and ``obstacle_timeline`` from ``scenario_file``; publishes
 the complete set (MarkerArray, transient-local, reliable, depth 1) on every
-change and at ``rate`` Hz; applies timeline commands at their times (clock
+change and at ``rate`` Hz (boom_ros.obstacle_msgs convention, DELETEALL first: each
+array is the complete set); applies timeline commands at their times (clock
 starts when /obstacles has ``wait_for_subscribers`` subscribers) and commands
 received on ``~/command`` (std_msgs/String, JSON or YAML, see
 boom_teleop.obstacle_edit). A bad command is logged and ignored.
@@ -16,13 +17,13 @@ import yaml
 from boom_core.obstacle_groups import obstacles_from_config
 from boom_core.obstacles import ObstacleError, ObstacleSet
 from boom_ros.node_utils import ConfigError, Param, declare_parameters, run_node
+from boom_ros.obstacle_msgs import obstacles_to_marker_array
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
 from boom_teleop.obstacle_edit import apply_command, parse_command_text, parse_timeline
-from boom_teleop.obstacle_markers import marker_array
 
 OBSTACLES_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                            durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -63,7 +64,7 @@ class ObstaclePublisher(Node):
         self.get_logger().info(f'{len(self.obstacles)} obstacles, {len(self.timeline.times)} timeline events')
 
     def publish(self) -> None:
-        self.pub.publish(marker_array(self.obstacles, self.get_clock().now().to_msg(), self.p['frame_id']))
+        self.pub.publish(obstacles_to_marker_array(self.obstacles, self.get_clock().now().to_msg(), self.p['frame_id']))
 
     def _apply(self, commands, origin: str) -> None:
         changed = False

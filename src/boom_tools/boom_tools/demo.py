@@ -1,16 +1,30 @@
-"""``boom demo``: the main job.
+"""``boom demo``: the main job - the whole node graph on a scenario, recorded and reported.
 
-Until the full graph exists this prints the robot model and the TCP pose at
-the home configuration.
+1. ``boom launch --scenario NAME --duration D -o bags/NAME_<time>.mcap`` starts every
+   node as its own process and records every topic to MCAP;
+2. a monitor node in this process prints live progress once a second: time,
+   planner phase, controller status, whole-boom clearance, TCP distance to the goal;
+3. when the launch ends, ``boom report`` analyses the recording: the summary
+   (goal reached, min boom clearance, tracking RMS/max, orientation error,
+   duration against the time-optimal duration) and the PNG of Fig. 6-8.
+
+``--sim`` also runs the deterministic lockstep simulation of the same scenario
+first (no ROS; same functions as the nodes) and reports it the same way.
+``--describe`` only prints the robot model and the TCP pose at home.
 """
 from __future__ import annotations
 
 import argparse
+import json
+import pathlib
+import subprocess
 import sys
+import threading
+import time
 
 import numpy as np
 from boom_core.kinematics import Kinematics
-from boom_core.model import JOINT_NAMES, load_model
+from boom_core.model import JOINT_NAMES, default_config_dir, load_model
 from scipy.spatial.transform import Rotation
 
 
@@ -35,12 +49,161 @@ def describe_model(path: str | None = None) -> str:
     return '\n'.join(lines)
 
 
+class Monitor:
+    """Test-side style rclpy node in a private context that prints live progress."""
+
+    def __init__(self, model, scenario, goal_p):
+        import rclpy
+        from boom_core.obstacles import ObstacleSet
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+        from sensor_msgs.msg import JointState
+        from std_msgs.msg import String
+        from visualization_msgs.msg import MarkerArray
+        self.model, self.scenario, self.goal_p = model, scenario, goal_p
+        self.kin = Kinematics(model)
+        self.ctx = Context()
+        rclpy.init(context=self.ctx, args=[])
+        self.node = rclpy.create_node('boom_demo_monitor', context=self.ctx)
+        self.q = None
+        self.world = ObstacleSet()
+        self.status = {'controller': '-', 'planner': '-'}
+        latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                             reliability=ReliabilityPolicy.RELIABLE)
+        self.node.create_subscription(JointState, '/joint_states', self._on_js, 10)
+        self.node.create_subscription(String, '/boom_controller/status',
+                                      lambda m: self.status.__setitem__('controller', m.data), 10)
+        self.node.create_subscription(String, '/planner/status',
+                                      lambda m: self.status.__setitem__('planner', m.data), latched)
+        self.node.create_subscription(MarkerArray, '/obstacles', self._on_obstacles, latched)
+        self.executor = SingleThreadedExecutor(context=self.ctx)
+        self.executor.add_node(self.node)
+        self.stop = threading.Event()
+        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread.start()
+
+    def _spin(self):
+        while not self.stop.is_set() and self.ctx.ok():
+            self.executor.spin_once(timeout_sec=0.1)
+
+    def _on_js(self, msg):
+        from boom_ros.joint_msgs import JointMsgError, joint_state_from_msg
+        try:
+            self.q = joint_state_from_msg(msg).q
+        except JointMsgError:
+            pass
+
+    def _on_obstacles(self, msg):
+        from boom_ros.obstacle_msgs import apply_marker_array
+        self.world, _ = apply_marker_array(self.world, msg)
+
+    def line(self, t: float) -> str:
+        from boom_core.distances import capsule_clearance
+        if self.q is None:
+            return f't={t:6.1f} s  waiting for /joint_states ...'
+        self.kin.update(self.q)
+        seg, radii = self.kin.link_capsules()
+        clr = capsule_clearance(seg, radii, self.world).minimum if len(self.world) else float('inf')
+        d_goal = float(np.linalg.norm(self.kin.tcp_position() - self.goal_p))
+        return (f't={t:6.1f} s  planner {self.status["planner"]:<10s} controller {self.status["controller"]:<26s} '
+                f'min clearance {clr:6.3f} m  TCP to goal {d_goal:7.3f} m')
+
+    def close(self):
+        import rclpy
+        self.stop.set()
+        self.thread.join(timeout=2.0)
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.ctx)
+
+
+def run_graph(scenario_name: str, duration: float, bag: pathlib.Path) -> int:
+    """Launch the graph for ``duration`` seconds with live progress; returns the launch exit code."""
+    from boom_core.scenario import load_scenario
+
+    from boom_tools.report import goal_pose
+    model = load_model()
+    scenario = load_scenario(scenario_name, model)
+    goal_p, _ = goal_pose(model, scenario)
+    cmd = [sys.executable, '-m', 'boom_tools.cli', 'launch', '--scenario', scenario_name,
+           '--duration', f'{duration}', '-o', str(bag)]
+    print('$ ' + ' '.join(cmd[2:]), flush=True)
+    proc = subprocess.Popen(cmd)
+    monitor = Monitor(model, scenario, goal_p)
+    t0 = time.monotonic()
+    try:
+        while proc.poll() is None:
+            time.sleep(1.0)
+            print(monitor.line(time.monotonic() - t0), flush=True)
+    except KeyboardInterrupt:
+        proc.send_signal(2)
+        proc.wait(timeout=30)
+    finally:
+        monitor.close()
+    return proc.returncode
+
+
+def run_sim(scenario_name: str, out_dir: pathlib.Path) -> dict:
+    """Lockstep simulation of the scenario with the nodes' parameters; report it."""
+    from boom_core.metrics import summarize
+    from boom_core.scenario import load_scenario
+    from boom_core.sim import default_sim_setup, run_scenario
+
+    from boom_tools.report import draw_report, format_summary, goal_pose
+    model = load_model()
+    scenario = load_scenario(scenario_name, model)
+    setup = default_sim_setup(model)
+    result = run_scenario(model, scenario, **setup,
+                          progress=lambda t, s: print(f'[sim] t={t:5.1f} s  {s}', flush=True)
+                          if int(t) % 10 == 0 else None)
+    gp, gr = goal_pose(model, scenario)
+    summary = summarize(model, result.log, gp, gr, scenario.safety_margin)
+    print(format_summary(summary))
+    print(f'[sim] {result.simulated_s:.1f} s simulated in {result.wall_time_s:.1f} s wall '
+          f'({result.simulated_s / result.wall_time_s:.1f}x real time)')
+    png = draw_report(model, result.log, scenario, summary, out_dir / f'{scenario_name}_sim.png',
+                      title=f'lockstep simulation, scenario {scenario_name}')
+    print(f'[sim] report: {png}')
+    return summary.as_dict()
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog='boom demo', description=__doc__)
-    parser.add_argument('--robot', default=None, help='robot description YAML (default config/boom.yaml)')
+    parser = argparse.ArgumentParser(prog='boom demo', description=__doc__.splitlines()[0])
+    parser.add_argument('--scenario', default='paper', help='scenario name (config/scenarios) [paper]')
+    parser.add_argument('--duration', type=float, default=None, help='run time [s] (default: the scenario)')
+    parser.add_argument('--output-dir', default='bags', help='where the MCAP, PNG and JSON go [bags]')
+    parser.add_argument('--sim', action='store_true', help='also run the lockstep simulation first')
+    parser.add_argument('--describe', action='store_true', help='only print the model and the home TCP pose')
     args = parser.parse_args(argv)
-    print(describe_model(args.robot))
-    return 0
+    if args.describe:
+        print(describe_model())
+        return 0
+    from boom_core.scenario import load_scenario
+
+    from boom_tools import report
+    model = load_model()
+    scenario = load_scenario(args.scenario, model)
+    out_dir = pathlib.Path(args.output_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    print(describe_model())
+    print(f'\nscenario {scenario.name}: {scenario.description}\nconfig: {default_config_dir()}\n', flush=True)
+    if args.sim:
+        run_sim(scenario.name, out_dir)
+    stamp = time.strftime('%Y%m%d_%H%M%S')
+    bag = out_dir / f'{scenario.name}_{stamp}.mcap'
+    rc = run_graph(scenario.name, args.duration or scenario.duration, bag)
+    print(f'launch exit code {rc}; recording {bag}', flush=True)
+    if not bag.exists():
+        print('no recording was written', file=sys.stderr)
+        return 1
+    code = report.main([str(bag), '--scenario', scenario.name, '-o', str(bag.with_suffix('.png')),
+                        '--json', str(bag.with_suffix('.json'))])
+    summary = json.loads(bag.with_suffix('.json').read_text()) if code == 0 else {}
+    ok = rc == 0 and code == 0 and summary.get('collision_samples', 1) == 0 and \
+        summary.get('goal_reached', False) == scenario.reach_goal
+    print('DEMO ' + ('PASSED' if ok else 'FAILED: see the summary above'), flush=True)
+    return 0 if ok else 1
 
 
 if __name__ == '__main__':

@@ -22,7 +22,12 @@ from dataclasses import dataclass, field
 
 import yaml
 
-from boom_tools.process import resolve_executable, stop_process
+from boom_tools.process import (
+    mapped_shm_segments,
+    remove_shm_segments,
+    resolve_executable,
+    stop_process,
+)
 
 
 class LaunchConfigError(ValueError):
@@ -143,6 +148,7 @@ class Child:
     proc: subprocess.Popen
     readers: list = field(default_factory=list)
     premature: bool = False  # exited before the shutdown began
+    segments: set = field(default_factory=set)  # Fast DDS shm it maps (refreshed periodically)
 
 
 class Launcher:
@@ -197,7 +203,19 @@ class Launcher:
         """Block until a shutdown is requested (signal, required node exit, duration)."""
         t_end = time.monotonic() + self.duration if self.duration else None
         reported = set()
+        next_scan = time.monotonic() + 2.0
         while not self.shutdown_event.wait(0.1):
+            # remember the shm segments of each node (for nodes killed from outside): every
+            # poll until its data segment (not only port segments) is mapped, then every 2 s
+            rescan = time.monotonic() >= next_scan
+            for c in self.children:
+                seen = any('_port' not in s for s in c.segments)  # its own data segment is mapped
+                if c.proc.poll() is None and (rescan or not seen):
+                    c.segments = mapped_shm_segments(c.proc.pid) or c.segments
+                    if not seen and any('_port' not in s for s in c.segments):
+                        self.log(f'{c.spec.name}: tracking {len(c.segments)} shared-memory segments')
+            if rescan:
+                next_scan = time.monotonic() + 2.0
             for c in self.children:
                 code = c.proc.poll()
                 if code is None or c.spec.name in reported:
@@ -205,6 +223,9 @@ class Launcher:
                 reported.add(c.spec.name)
                 c.premature = True
                 self.log(f'{c.spec.name} exited with code {code}')
+                if code < 0 and c.segments:
+                    removed = remove_shm_segments(c.segments, c.proc.pid)
+                    self.log(f'{c.spec.name}: removed {len(removed)} stale shared-memory files')
                 if c.spec.required:
                     self.request_shutdown(f'required node {c.spec.name} exited ({code})')
             if t_end is not None and time.monotonic() >= t_end:

@@ -4,8 +4,8 @@ Stopping follows ros2 launch's ``ExecuteLocal`` escalation: SIGINT, then
 SIGTERM after ``sigterm_timeout`` seconds, then SIGKILL after a further
 ``sigkill_timeout`` seconds. A process that had to be SIGKILLed cannot remove
 its Fast DDS shared-memory segments, so the segments it had mapped (read from
-``/proc/<pid>/maps`` before the kill) are removed afterwards, unless another
-live process still maps them.
+``/proc/<pid>/maps`` before the kill) are removed afterwards (shared port
+segments only when no other live process maps them).
 """
 from __future__ import annotations
 
@@ -56,10 +56,17 @@ def _mapped_by_anyone(exclude_pid: int) -> set[str]:
 
 
 def remove_shm_segments(segments: set[str], dead_pid: int) -> tuple[str, ...]:
-    """Remove ``segments`` (with their ``_el`` lock file and ``sem.*_mutex``) no live process maps."""
+    """Remove the segments a dead process mapped, with their ``_el`` lock file and ``sem.*_mutex``.
+
+    Its own data segments (``fastrtps_<hex>``) are always removed: peers that
+    still map them keep a valid mapping, only the name goes. Port segments
+    (``fastrtps_port<N>``) are shared by every participant listening on that
+    port and are removed only when no live process maps them.
+    """
     removed = []
-    in_use = _mapped_by_anyone(dead_pid) if segments else set()
-    for seg in sorted(segments - in_use):
+    ports = {s for s in segments if pathlib.Path(s).name.startswith(SHM_PREFIX + 'port')}
+    in_use = _mapped_by_anyone(dead_pid) if ports else set()
+    for seg in sorted((segments - ports) | (ports - in_use)):
         path = pathlib.Path(seg)
         for extra in (path, path.with_name(path.name + '_el'),
                       path.with_name('sem.' + path.name + '_mutex')):

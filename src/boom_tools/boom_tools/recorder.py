@@ -251,11 +251,13 @@ def salvage(src: str | os.PathLike, dst: str | os.PathLike) -> int:
 
     Reads ``src`` with mcap's streaming reader until the first damaged or
     missing record (the open chunk of the killed writer) and writes every
-    schema, channel and message read before it to ``dst``.
+    schema, channel and message read before it to ``dst``. The reason the
+    reading stopped is left in ``salvage.last_damage`` ('' if the file was whole).
     """
     from mcap.records import Channel, Message, Schema
     from mcap.stream_reader import StreamReader
     schemas, channels, messages = {}, {}, []
+    salvage.last_damage = ''
     with open(src, 'rb') as f:
         try:
             for rec in StreamReader(f, skip_magic=False).records:
@@ -265,8 +267,8 @@ def salvage(src: str | os.PathLike, dst: str | os.PathLike) -> int:
                     channels[rec.id] = rec
                 elif isinstance(rec, Message):
                     messages.append(rec)
-        except Exception:  # noqa: BLE001 - any damage ends the readable prefix
-            pass
+        except Exception as exc:  # noqa: BLE001 - any damage ends the readable prefix
+            salvage.last_damage = f'{type(exc).__name__}: {exc}'
     with open(dst, 'wb') as out:
         w = Writer(out, compression=CompressionType.ZSTD)
         w.start(profile='ros2', library='boom_tools salvage')

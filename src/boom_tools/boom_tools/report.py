@@ -20,6 +20,7 @@ import pathlib
 import sys
 
 import numpy as np
+
 from boom_core.kinematics import Kinematics
 from boom_core.metrics import RunSummary, boom_clearance_series, summarize, tcp_poses
 from boom_core.model import BoomModel, load_model
@@ -54,11 +55,12 @@ def _stamp(msg) -> float:
 
 def read_mcap(path: str | pathlib.Path, scenario_name: str = '') -> RunLog:
     """Decode a recording into a RunLog (times: header stamps / log times in seconds)."""
+    from mcap.reader import make_reader
+    from rclpy.serialization import deserialize_message
+
     from boom_ros.joint_msgs import joint_state_from_msg
     from boom_ros.obstacle_msgs import apply_marker_array
     from boom_ros.trajectory_msgs import trajectory_from_msg
-    from mcap.reader import make_reader
-    from rclpy.serialization import deserialize_message
 
     log = RunLog(scenario=scenario_name)
     world = ObstacleSet()

@@ -15,5 +15,6 @@ setup(
     zip_safe=True,
     license='Apache-2.0',
     entry_points={'console_scripts': [
+        'planner_node = boom_planner_node.planner_node:main',
     ]},
 )

@@ -1,0 +1,328 @@
+"""``boom_planner``: the TCP planner as a node (thin wrapper of :mod:`boom_core.planner`).
+
+Inputs
+
+* task: ``scenario`` parameter (``config/scenarios/<name>.yaml`` or a path, :mod:`boom_core.scenario`:
+  ``start: {q}``, ``goal: {q}`` or ``{position, orientation}``); or ``/planner/goal``
+  (``geometry_msgs/PoseStamped``, frame "world") with the start from the first ``/joint_states``
+  (FK). A new goal is accepted only while the TCP is at rest (no trajectory, DONE or stopped).
+* ``/planner/global_path`` (``nav_msgs/Path``): the initial band of the next task (default: the
+  joint-space straight line when both configurations are known, else the straight TCP segment).
+* ``/obstacles`` (``visualization_msgs/MarkerArray``, reliable, transient local, depth 1, like
+  boom_teleop's publisher): applied with RViz semantics (:mod:`boom_ros.obstacle_msgs`).
+
+Outputs
+
+* ``/tcp/trajectory`` (``trajectory_msgs/MultiDOFJointTrajectory``, transient local, depth 1,
+  stamp = trajectory start time, :mod:`boom_ros.trajectory_msgs`), published when the planner
+  makes a new one; the first starts at now + ``lead_time``;
+* ``/planner/band`` (``nav_msgs/Path``) and ``/visualization`` (band LINE_STRIP, ns
+  ``planner_band``) when the band changed; ``/planner/status`` (``std_msgs/String``
+  ``"<STATUS>: <reason>"``, transient local) on change; ``/diagnostics`` periodically.
+
+A timer at ``rate`` calls :meth:`Planner.update` (continuous relaxation). Parameters: see
+``config/boom_planner.yaml`` and ``ros2 param describe``.
+"""
+from __future__ import annotations
+
+import numpy as np
+from boom_core.kinematics import forward_tcp
+from boom_core.model import JOINT_NAMES, ModelError, load_model
+from boom_core.obstacles import ObstacleError, ObstacleSet, Pose
+from boom_core.planner import (
+    Planner,
+    PlannerError,
+    PlannerParams,
+    PlanStatus,
+    initial_band_from_joint_line,
+)
+from boom_core.scenario import ScenarioError, load_scenario
+from boom_ros.joint_msgs import JointMsgError, joint_state_from_msg
+from boom_ros.node_utils import (
+    ConfigError,
+    Param,
+    declare_parameters,
+    diagnostic_array,
+    run_node,
+)
+from boom_ros.obstacle_msgs import apply_marker_array
+from boom_ros.trajectory_msgs import FRAME_ID, TrajectoryMsgError, trajectory_to_msg
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import Point, PoseStamped
+from nav_msgs.msg import Path
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+from trajectory_msgs.msg import MultiDOFJointTrajectory
+from visualization_msgs.msg import Marker, MarkerArray
+
+NODE_NAME = 'boom_planner'
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+LOG_THROTTLE = 2.0  # [s]
+
+NODE_PARAMS = (
+    Param('robot_file', '', 'robot description YAML (empty: config/boom.yaml)', read_only=True),
+    Param('scenario', '', 'scenario name (config/scenarios) or YAML path giving start and goal (empty: '
+          '/planner/goal + /joint_states)', read_only=True),
+    Param('rate', 20.0, 'band relaxation / replanning rate', 'Hz', lo=1.0, hi=200.0, read_only=True),
+    Param('joint_line_nodes', 50, 'samples of the joint-space straight line (global path)', lo=2, hi=2000),
+    Param('wait_for_obstacles', True, 'plan only after the first /obstacles message'),
+    Param('diagnostics_period', 1.0, 'period of /diagnostics', 's', lo=0.05, hi=60.0, read_only=True),
+)
+
+
+def planner_params_table(defaults: PlannerParams) -> tuple[Param, ...]:
+    """Parameter rows of :class:`PlannerParams` (defaults from the model's TCP limits)."""
+    d = defaults
+    return (
+        Param('c_int', d.c_int, 'band tension constant (eq. 5)', 'N', lo=1e-6, hi=1e6),
+        Param('c_ext', d.c_ext, 'band repulsion constant (eq. 7)', 'N/m', lo=1e-6, hi=1e6),
+        Param('d0', d.d0, 'influence distance of static obstacles (eq. 7)', 'm', lo=1e-3, hi=100.0),
+        Param('k_v', d.k_v, 'moving-obstacle gain: d0_eff = d0 + k_v |v| (sec. 4)', 's', lo=0.0, hi=100.0),
+        Param('alpha', d.alpha, 'band step gain (eq. 10)', 'm/N', lo=1e-6, hi=10.0),
+        Param('max_step', d.max_step, 'largest node step per iteration', 'm', lo=1e-4, hi=10.0),
+        Param('min_spacing', d.min_spacing, 'smallest band node spacing', 'm', lo=1e-3, hi=100.0),
+        Param('max_spacing', d.max_spacing, 'largest band node spacing (>= 2 min_spacing)', 'm', lo=2e-3, hi=200.0),
+        Param('tolerance', d.tolerance, 'band converged when max |f| is below', 'N', lo=1e-9, hi=1e3),
+        Param('iterations_per_update', d.iterations_per_update, 'band iterations per timer tick', lo=1, hi=10000),
+        Param('patience_updates', d.patience_updates, 'ticks before an unconverged band counts as settled '
+              'or blocked', lo=1, hi=100000),
+        Param('spline_kind', d.spline_kind, 'spline through (interpolating) or near (approximating) the '
+              'band nodes', choices=('interpolating', 'approximating')),
+        Param('vel', d.vel, 'TCP speed limit', 'm/s', lo=1e-4, hi=100.0),
+        Param('acc', d.acc, 'TCP acceleration limit (norm)', 'm/s^2', lo=1e-4, hi=100.0),
+        Param('ang_vel', d.ang_vel, 'TCP angular speed limit', 'rad/s', lo=1e-4, hi=100.0),
+        Param('ang_acc', d.ang_acc, 'TCP angular acceleration limit', 'rad/s^2', lo=1e-4, hi=100.0),
+        Param('sample_dt', d.sample_dt, 'trajectory sample period', 's', lo=1e-3, hi=10.0),
+        Param('replan_tolerance', d.replan_tolerance, 'band deviation that triggers a new trajectory', 'm',
+              lo=1e-4, hi=100.0),
+        Param('safety_margin', d.safety_margin, 'smallest admissible TCP clearance (< d0)', 'm', lo=1e-4, hi=100.0),
+        Param('lead_time', d.lead_time, 'a new trajectory starts this long after the tick', 's', lo=0.0, hi=10.0),
+        Param('conflict_horizon', d.conflict_horizon, 'stop at once when the active trajectory meets a '
+              'conflict within this time', 's', lo=1e-3, hi=1000.0),
+    )
+
+
+def pose_from_msg(msg: PoseStamped) -> Pose:
+    """``PoseStamped`` in "world" -> :class:`Pose`; raises ObstacleError / ValueError naming the field."""
+    if msg.header.frame_id not in ('', FRAME_ID):
+        raise ValueError(f'header.frame_id: expected {FRAME_ID!r}, got {msg.header.frame_id!r}')
+    p, o = msg.pose.position, msg.pose.orientation
+    return Pose.from_orientation([p.x, p.y, p.z], [o.x, o.y, o.z, o.w])
+
+
+def path_positions(msg: Path) -> np.ndarray:
+    """Positions (P,3) of a ``nav_msgs/Path`` (finite, P >= 2), else ValueError."""
+    pts = np.array([[ps.pose.position.x, ps.pose.position.y, ps.pose.position.z] for ps in msg.poses])
+    if pts.ndim != 2 or pts.shape[0] < 2 or not np.all(np.isfinite(pts)):
+        raise ValueError(f'poses: expected >= 2 finite positions, got shape {pts.shape}')
+    return pts
+
+
+class PlannerNode(Node):
+    """Timer-driven wrapper; all decisions are made in :class:`boom_core.planner.Planner`."""
+
+    def __init__(self):
+        super().__init__(NODE_NAME)
+        self.p = declare_parameters(self, NODE_PARAMS)
+        try:
+            self.model = load_model(self.p['robot_file'] or None)
+        except ModelError as exc:
+            raise ConfigError(str(exc)) from exc
+        values = declare_parameters(self, planner_params_table(PlannerParams.from_dict({}, self.model)),
+                                    self._on_param_change)
+        self.planner_values = values
+        try:
+            self.planner = Planner(self.model, PlannerParams.from_dict(values, self.model))
+        except PlannerError as exc:
+            raise ConfigError(str(exc)) from exc
+        self.obstacles = ObstacleSet()
+        self.have_obstacles = False
+        self.q_start = self.q_goal = None
+        self.start_pose = self.goal_pose = None
+        self.global_path = None
+        self.task_set = False
+        self.last = None            # last PlanUpdate
+        self.last_status_text = ''
+        self.last_band = None
+        self.counts = {'trajectories': 0, 'refused': 0}
+        if self.p['scenario']:
+            self._load_scenario(self.p['scenario'])
+
+        self.pub_traj = self.create_publisher(MultiDOFJointTrajectory, '/tcp/trajectory', LATCHED)
+        self.pub_band = self.create_publisher(Path, '/planner/band', 10)
+        self.pub_status = self.create_publisher(String, '/planner/status', LATCHED)
+        self.pub_viz = self.create_publisher(MarkerArray, '/visualization', 10)
+        self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.create_subscription(MarkerArray, '/obstacles', self._on_obstacles, LATCHED)
+        self.create_subscription(PoseStamped, '/planner/goal', self._on_goal, 10)
+        self.create_subscription(Path, '/planner/global_path', self._on_path, 10)
+        self.create_subscription(JointState, '/joint_states', self._on_joint_states, 10)
+        self.create_timer(1.0 / self.p['rate'], self._tick)
+        self.create_timer(self.p['diagnostics_period'], self._publish_diagnostics)
+        self._status_text('PLANNING: waiting for ' + ('obstacles' if self.start_pose else 'a start and a goal'))
+        self.get_logger().info(f'planner ready at {self.p["rate"]:.0f} Hz'
+                               + (f', scenario {self.p["scenario"]}' if self.p['scenario'] else ''))
+
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    # -- configuration ---------------------------------------------------
+    def _load_scenario(self, name: str) -> None:
+        try:
+            sc = load_scenario(name, self.model)
+        except ScenarioError as exc:
+            raise ConfigError(f'scenario: {exc}') from exc
+        self.q_start = np.array(sc.q_start)
+        self.start_pose = Pose(*forward_tcp(self.model, self.q_start))
+        if sc.q_goal is not None:
+            self.q_goal = np.array(sc.q_goal)
+            self.goal_pose = Pose(*forward_tcp(self.model, self.q_goal))
+        else:
+            self.goal_pose = Pose.from_orientation(sc.goal_position, sc.goal_orientation)
+
+    def _on_param_change(self, changed: dict) -> None:
+        values = {**self.planner_values, **changed}
+        try:
+            params = PlannerParams.from_dict(values, self.model)
+        except PlannerError as exc:   # combination check (e.g. margin < d0): keep the old values
+            self.get_logger().error(f'parameter change not applied: {exc}')
+            return
+        self.planner_values = values
+        self.planner.params = params                          # takes effect at the next task
+        self.get_logger().info(f'planner parameters changed: {changed} (applied to the next task)')
+
+    # -- inputs ----------------------------------------------------------
+    def _on_obstacles(self, msg: MarkerArray) -> None:
+        self.obstacles, errors = apply_marker_array(self.obstacles, msg)
+        self.have_obstacles = True
+        for err in errors:
+            self._refuse(f'/obstacles: {err}')
+
+    def _at_rest(self) -> bool:
+        tr = self.planner.trajectory
+        return tr is None or self._now() >= tr.t0 + tr.duration
+
+    def _on_goal(self, msg: PoseStamped) -> None:
+        try:
+            goal = pose_from_msg(msg)
+        except (ValueError, ObstacleError) as exc:
+            self._refuse(f'/planner/goal refused: {exc}')
+            return
+        if self.task_set and not self._at_rest():
+            self._refuse('/planner/goal refused: the TCP is moving (wait for DONE or BLOCKED at rest)')
+            return
+        if self.task_set and self.planner.trajectory is not None:
+            tr = self.planner.trajectory
+            s = tr.state_at(tr.t0 + tr.duration)
+            self.start_pose, self.q_start = Pose(s.p, s.R), None
+        self.goal_pose, self.q_goal, self.task_set = goal, None, False
+
+    def _on_path(self, msg: Path) -> None:
+        try:
+            self.global_path = path_positions(msg)
+        except ValueError as exc:
+            self._refuse(f'/planner/global_path refused: {exc}')
+            return
+        if self.task_set and self._at_rest():
+            self.task_set = False                                  # re-plan along the new path
+
+    def _on_joint_states(self, msg: JointState) -> None:
+        if self.start_pose is not None:
+            return
+        try:
+            sample = joint_state_from_msg(msg, JOINT_NAMES, require_velocity=False)
+        except JointMsgError as exc:
+            self._refuse(f'/joint_states refused: {exc}')
+            return
+        self.q_start = sample.q
+        self.start_pose = Pose(*forward_tcp(self.model, sample.q))
+
+    def _refuse(self, text: str) -> None:
+        self.counts['refused'] += 1
+        self.get_logger().warn(text, throttle_duration_sec=LOG_THROTTLE)
+
+    # -- loop ------------------------------------------------------------
+    def _set_task(self) -> bool:
+        if self.start_pose is None or self.goal_pose is None:
+            return False
+        try:
+            if self.global_path is not None:
+                nodes = self.global_path
+            elif self.q_start is not None and self.q_goal is not None:
+                nodes = initial_band_from_joint_line(self.model, self.q_start, self.q_goal,
+                                                     self.p['joint_line_nodes'])
+            else:
+                nodes = np.vstack([self.start_pose.position, self.goal_pose.position])
+            self.planner = Planner(self.model, PlannerParams.from_dict(self.planner_values, self.model))
+            self.planner.set_task(self.start_pose, self.goal_pose, nodes)
+        except PlannerError as exc:
+            self._status_text(f'PLANNING: task refused: {exc}')
+            self.goal_pose = None
+            return False
+        self.task_set = True
+        return True
+
+    def _tick(self) -> None:
+        if self.p['wait_for_obstacles'] and not self.have_obstacles:
+            return
+        if not self.task_set and not self._set_task():
+            return
+        t_now = self._now()
+        update = self.planner.update(t_now, self.obstacles)
+        self.last = update
+        if update.trajectory is not None:
+            try:
+                self.pub_traj.publish(trajectory_to_msg(update.trajectory))
+                self.counts['trajectories'] += 1
+            except TrajectoryMsgError as exc:       # never publish a bad trajectory
+                self.get_logger().error(f'trajectory not published: {exc}')
+        self._publish_band(update.band_nodes)
+        self._status_text(f'{update.status.name}: {update.reason}')
+
+    def _status_text(self, text: str) -> None:
+        if text != self.last_status_text:
+            self.last_status_text = text
+            self.pub_status.publish(String(data=text))
+
+    def _publish_band(self, nodes: np.ndarray) -> None:
+        if self.last_band is not None and self.last_band.shape == nodes.shape \
+                and np.array_equal(self.last_band, nodes):
+            return
+        self.last_band = np.array(nodes)
+        stamp = self.get_clock().now().to_msg()
+        path = Path()
+        path.header.stamp, path.header.frame_id = stamp, FRAME_ID
+        for r in nodes.tolist():
+            ps = PoseStamped()
+            ps.header = path.header
+            ps.pose.position.x, ps.pose.position.y, ps.pose.position.z = r
+            ps.pose.orientation.w = 1.0
+            path.poses.append(ps)
+        self.pub_band.publish(path)
+        mk = Marker(ns='planner_band', id=0, type=Marker.LINE_STRIP, action=Marker.ADD)
+        mk.header = path.header
+        mk.pose.orientation.w = 1.0
+        mk.scale.x = 0.05
+        mk.color.r, mk.color.g, mk.color.b, mk.color.a = 0.1, 0.8, 0.2, 1.0
+        mk.points = [Point(x=r[0], y=r[1], z=r[2]) for r in nodes.tolist()]
+        self.pub_viz.publish(MarkerArray(markers=[mk]))
+
+    def _publish_diagnostics(self) -> None:
+        u = self.last
+        level = 'OK' if u is None or u.status in (PlanStatus.OK, PlanStatus.REPLANNED, PlanStatus.DONE,
+                                                  PlanStatus.PLANNING) else 'WARN'
+        values = dict(self.counts, obstacles=len(self.obstacles),
+                      band_nodes=0 if u is None else len(u.band_nodes),
+                      clearance='' if u is None else f'{u.clearance:.3f}')
+        self.pub_diag.publish(diagnostic_array(self, level, self.last_status_text, values))
+
+
+def main(args=None) -> int:
+    """Console entry point: ``ros2 run boom_planner_node planner_node``."""
+    return run_node(PlannerNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,101 @@
+"""boom_planner node as a process: scenario task, /obstacles in, /tcp/trajectory out, replanning, exit codes."""
+import itertools
+import pathlib
+
+import numpy as np
+import pytest
+import yaml
+from boom_core.distances import point_distances
+from boom_core.kinematics import forward_tcp
+from boom_core.model import load_model
+from boom_core.obstacles import ObstacleSet, Pose, Sphere
+from boom_ros.obstacle_msgs import obstacles_to_marker_array
+from boom_ros.trajectory_msgs import trajectory_from_msg
+from builtin_interfaces.msg import Time
+from harness import launch_nodes, ros_node  # noqa: F401
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import String
+from trajectory_msgs.msg import MultiDOFJointTrajectory
+from visualization_msgs.msg import MarkerArray
+
+pytestmark = pytest.mark.graph
+
+PARAMS_FILE = pathlib.Path(__file__).resolve().parents[1] / 'config' / 'boom_planner.yaml'
+MODULE = 'boom_planner_node.planner_node'
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+@pytest.fixture(scope='module')
+def model():
+    return load_model()
+
+
+@pytest.fixture
+def scenario(tmp_path, model):
+    """A short slew (beta1 +0.15 rad, s2 -0.1 m) from home; obstacles come from the topic."""
+    q0 = np.array(model.q_home)
+    q1 = q0.copy()
+    q1[6] += 0.15
+    q1[1] -= 0.1
+    path = tmp_path / 'tiny.yaml'
+    path.write_text(yaml.safe_dump({'name': 'tiny', 'duration': 30.0, 'start': {'q': q0.tolist()},
+                                    'goal': {'q': q1.tolist()}, 'obstacles': []}))
+    return path, q0, q1
+
+
+def _publish_obstacles(node, obstacles):
+    node.publish('/obstacles', obstacles_to_marker_array(obstacles, Time()), qos=LATCHED)
+
+
+def _trajectories(collector):
+    return [trajectory_from_msg(r.msg) for r in collector.items]
+
+
+def test_planner_publishes_and_replans_continuously_then_exits_cleanly(launch_nodes, ros_node, scenario, model):  # noqa: F811
+    path, q0, q1 = scenario
+    proc = launch_nodes(MODULE, params_file=PARAMS_FILE, params={'scenario': str(path)})
+    traj_col = ros_node.subscribe('/tcp/trajectory', MultiDOFJointTrajectory, qos=LATCHED)
+    status = ros_node.subscribe('/planner/status', String, qos=LATCHED)
+    obstacles = ObstacleSet([Sphere(id=3, pose=Pose([0.0, 0.0, -80.0]), radius=0.5)])
+    ros_node.publisher('/obstacles', MarkerArray, LATCHED)
+    ros_node.wait_for_subscribers('/obstacles', 1, timeout=20.0)
+    _publish_obstacles(ros_node, obstacles)
+    traj_col.wait(1, timeout=20.0)
+    first = _trajectories(traj_col)[0]
+    p0, r0 = forward_tcp(model, q0)
+    p1, r1 = forward_tcp(model, q1)
+    np.testing.assert_allclose(first.positions[0], p0, atol=1e-9)
+    np.testing.assert_allclose(first.positions[-1], p1, atol=1e-9)
+    np.testing.assert_allclose(first.state_at(first.t0).R, r0, atol=1e-9)
+    np.testing.assert_allclose(first.state_at(first.t0 + first.duration).R, r1, atol=1e-9)
+    assert np.abs(first.velocities[0]).max() < 1e-12 and np.abs(first.velocities[-1]).max() < 1e-6
+    for arr in (first.positions, first.quaternions, first.velocities, first.accelerations):
+        assert np.all(np.isfinite(arr))
+
+    # move the obstacle onto the path ahead of the TCP: a new trajectory must avoid it and
+    # agree with its predecessor at its start time
+    ahead = first.state_at(first.t0 + 0.6 * first.duration).p
+    obstacles.move(3, Pose(ahead + [0.0, 0.0, 0.1]))
+    _publish_obstacles(ros_node, obstacles)
+    margin = yaml.safe_load(PARAMS_FILE.read_text())['boom_planner']['ros__parameters']['safety_margin']
+
+    def avoided(items):
+        last = trajectory_from_msg(items[-1].msg)
+        return len(items) >= 2 and point_distances(last.positions, obstacles)[0].min() >= margin
+
+    traj_col.wait(avoided, timeout=20.0)
+    trajs = _trajectories(traj_col)
+    for prev, new in itertools.pairwise(trajs):
+        a, b = prev.state_at(new.t0), new.state_at(new.t0)
+        np.testing.assert_allclose(b.p, a.p, rtol=0, atol=1e-6)
+        np.testing.assert_allclose(b.v, a.v, rtol=0, atol=1e-6)
+    assert any(r.msg.data.startswith(('REPLANNED', 'BLOCKED', 'OK')) for r in status.items)
+    assert proc.stop() == 0
+
+
+def test_inconsistent_parameters_exit_1_with_the_reason(launch_nodes, scenario):  # noqa: F811
+    path, _, _ = scenario
+    proc = launch_nodes(MODULE, params_file=PARAMS_FILE, expected_returncodes=(1,),
+                        params={'scenario': str(path), 'safety_margin': 2.0, 'd0': 1.0})
+    assert proc.wait_for_exit(timeout=20.0) == 1
+    assert 'safety_margin' in proc.output

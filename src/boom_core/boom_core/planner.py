@@ -335,8 +335,9 @@ class Planner:
     def update(self, t_now: float, obstacles: ObstacleSet, current_setpoint_state: TcpState | None = None) -> PlanUpdate:
         """Relax the band and publish a new trajectory when needed (module docstring).
 
-        current_setpoint_state: the setpoint the new trajectory must start from; None = the
-        active trajectory's setpoint at t_now + lead_time (the start at rest before the first one).
+        current_setpoint_state: the setpoint a new trajectory must start from (its ``t`` becomes
+        the trajectory's t0); None = the active trajectory's setpoint at t_now + lead_time (the
+        start pose at rest before the first trajectory).
         """
         if self._task is None:
             return PlanUpdate(PlanStatus.PLANNING, self.band_nodes, None, float('inf'), 'no task set')

@@ -185,12 +185,11 @@ class PlannerNode(Node):
     def _on_param_change(self, changed: dict) -> None:
         values = {**self.planner_values, **changed}
         try:
-            params = PlannerParams.from_dict(values, self.model)
+            PlannerParams.from_dict(values, self.model)
         except PlannerError as exc:   # combination check (e.g. margin < d0): keep the old values
             self.get_logger().error(f'parameter change not applied: {exc}')
             return
-        self.planner_values = values
-        self.planner.params = params                          # takes effect at the next task
+        self.planner_values = values                          # takes effect at the next task
         self.get_logger().info(f'planner parameters changed: {changed} (applied to the next task)')
 
     # -- inputs ----------------------------------------------------------

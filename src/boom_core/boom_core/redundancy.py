@@ -1,0 +1,384 @@
+"""Acceleration-level redundancy resolution (paper eq. 3) and its weighting terms P, p (sec. 2.1).
+
+Eq. 3 is the KKT system of the equality-constrained quadratic program
+
+.. math::
+
+    \\min_{\\ddot q}\\; \\tfrac12 \\ddot q^T P \\ddot q - p^T \\ddot q
+    \\quad\\text{s.t.}\\quad J \\ddot q = b, \\qquad b = \\ddot w_{cmd} - \\dot J \\dot q,
+
+    \\begin{bmatrix} P & J^T \\\\ J & 0 \\end{bmatrix}
+    \\begin{bmatrix} \\ddot q \\\\ \\lambda \\end{bmatrix} =
+    \\begin{bmatrix} p \\\\ b \\end{bmatrix}.
+
+It is solved once per step through the Schur complement of the (diagonal,
+positive) weighting :math:`P`: with :math:`S = J P^{-1} J^T` (6x6),
+
+.. math::
+
+    (S + \\mu^2 I)\\,\\lambda = J P^{-1} p - b, \\qquad \\ddot q = P^{-1}(p - J^T \\lambda),
+
+which is the block elimination of the regularised KKT matrix
+:math:`[P\\; J^T; J\\; -\\mu^2 I]`; :math:`S + \\mu^2 I` is factorised by Cholesky (no
+explicit inverse anywhere). Rank monitor: the smallest eigenvalue of :math:`S` is
+:math:`\\sigma_{min}^2` of the weighted Jacobian :math:`J P^{-1/2}`. Near rank loss the damping :math:`\\mu^2` rises smoothly
+(damped least squares on the task, Nakamura/Maciejewski ramp) so that the
+solution stays bounded; :math:`\\mu = 0` away from singularities (task exact).
+
+Weighting (documented choice): :math:`P = \\mathrm{diag}(w_i/\\ddot q_{max,i}^2)`, so the
+cost is :math:`\\tfrac12\\sum_i w_i (\\ddot q_i/\\ddot q_{max,i})^2`: every axis is
+charged by the fraction of its acceleration capacity it uses, which puts the slow macro
+cylinders and the slew (0.2-0.3 m/s^2, rad/s^2) at a 25-400x higher weight than the
+micro axes (1-4 rad/s^2) and leaves the fine corrections to the fast micro
+manipulator. ``w`` (default 1) is the per-axis tuning factor.
+
+The vector p is assembled from desired joint accelerations :math:`a` as :math:`p = P a`
+(then the cost is :math:`\\tfrac12\\|\\ddot q - a\\|_P^2` + const: the nullspace motion is
+pulled towards a), plus eq. 4's repulsion, which is a generalised force added directly.
+Each term is its own function below. Joint limits (position with braking distance,
+velocity, acceleration) are enforced on the result by :func:`solve_saturated`, an
+active-set "saturation in the nullspace" (SNS) iteration with task scaling.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import lapack as _lapack
+
+# ------------------------------------------------------------------ weighting P
+
+def weighting_diagonal(qdd_max: np.ndarray, scale: np.ndarray | float = 1.0) -> np.ndarray:
+    """Diagonal of P, :math:`P_{ii} = w_i / \\ddot q_{max,i}^2` [s^4/m^2 or s^4/rad^2], shape (12,)."""
+    qdd_max = np.asarray(qdd_max, dtype=float)
+    return np.broadcast_to(np.asarray(scale, dtype=float), qdd_max.shape) / qdd_max ** 2
+
+
+# ------------------------------------------------------------------ KKT solve
+
+@dataclass(frozen=True)
+class KktSolution:
+    """Result of one eq. 3 solve.
+
+    ``qdd`` (n,) joint accelerations; ``lam`` (m,) Lagrange multipliers;
+    ``sigma_min`` smallest singular value of :math:`J P^{-1/2}`; ``damping`` the
+    :math:`\\mu^2` used (0: task exact); ``residual`` :math:`\\|J\\ddot q - b\\|_\\infty`.
+    """
+
+    qdd: np.ndarray
+    lam: np.ndarray
+    sigma_min: float
+    damping: float
+    residual: float
+
+
+def singular_damping(sigma_min: float, sigma_threshold: float, damping_max: float) -> float:
+    """Damping :math:`\\mu^2 = \\mu_{max}^2 (1 - (\\sigma/\\sigma_0)^2)` for :math:`\\sigma < \\sigma_0`, else 0.
+
+    Continuous in :math:`\\sigma` (0 at the threshold), largest at rank loss.
+    """
+    if sigma_threshold <= 0.0 or sigma_min >= sigma_threshold:
+        return 0.0
+    r = sigma_min / sigma_threshold
+    return damping_max ** 2 * (1.0 - r * r)
+
+
+def weighted_sigma_min(p_diag: np.ndarray, jac: np.ndarray) -> float:
+    """Smallest singular value of :math:`J P^{-1/2}` = sqrt of the smallest eigenvalue of :math:`S = J P^{-1} J^T`.
+
+    Units: those of :math:`J\\ddot q` per unit of :math:`\\sqrt{\\ddot q^T P \\ddot q}`, i.e. with
+    :math:`P = \\mathrm{diag}(w/\\ddot q_{max}^2)` the TCP acceleration [m/s^2, rad/s^2] reachable in the
+    weakest direction at unit normalised joint effort.
+    """
+    schur = (jac / p_diag) @ jac.T
+    mu = _lapack.dsyev(schur, compute_v=0)[0]
+    return float(np.sqrt(max(mu[0], 0.0)))
+
+
+def solve_kkt(p_diag: np.ndarray, jac: np.ndarray, p: np.ndarray, rhs: np.ndarray,
+              sigma_threshold: float = 0.0, damping_max: float = 0.0,
+              sigma_min: float | None = None) -> KktSolution:
+    """Solve eq. 3, :math:`[P\\; J^T; J\\; 0][\\ddot q; \\lambda] = [p; b]`, by the Schur complement.
+
+    :math:`S + \\mu^2 I` is factorised by Cholesky (LAPACK potrf/potrs); if it is not positive
+    definite (exact rank loss and no damping), the multipliers are the minimum-norm solution of the
+    singular system (eigendecomposition, null directions dropped).
+
+    :param p_diag: (n,) diagonal of P (> 0); :math:`P^{-1}x` is then ``x / p_diag`` (its Cholesky solve).
+    :param jac: (m, n) task Jacobian J.
+    :param p: (n,) weighting vector (desired-direction term, enters with +).
+    :param rhs: (m,) or (m, k) right-hand side b (k right-hand sides share one factorisation;
+        then qdd is (n, k) and lam (m, k)).
+    :param sigma_threshold: :math:`\\sigma_0` below which damping starts (0: never damp).
+    :param damping_max: :math:`\\mu_{max}`; with :math:`\\mu^2 > 0` the KKT solved is the
+        regularised :math:`[P\\; J^T; J\\; -\\mu^2 I]`.
+    :param sigma_min: :func:`weighted_sigma_min` of (p_diag, jac) when already known.
+    """
+    pinv = 1.0 / p_diag
+    jw = jac * pinv                          # J P^-1, (m, n)
+    schur = jw @ jac.T                       # S = J P^-1 J^T, (m, m), symmetric PSD
+    if sigma_min is None:
+        mu = _lapack.dsyev(schur, compute_v=0)[0]
+        sigma_min = float(np.sqrt(max(mu[0], 0.0)))
+    damping = singular_damping(sigma_min, sigma_threshold, damping_max)
+    rhs = np.asarray(rhs, dtype=float)
+    g = jw @ p
+    r = (g - rhs) if rhs.ndim == 1 else (g[:, None] - rhs)
+    a = schur + damping * np.eye(schur.shape[0]) if damping > 0.0 else schur
+    chol, info = _lapack.dpotrf(a)
+    if info == 0 and sigma_min > 0.0:
+        lam = _lapack.dpotrs(chol, r)[0]
+    else:
+        mu, vec = np.linalg.eigh(a)
+        floor = 1e-12 * max(float(mu[-1]), 1e-300)
+        inv = np.where(mu > floor, 1.0 / np.where(mu > floor, mu, 1.0), 0.0)
+        coef = vec.T @ r
+        lam = vec @ (coef * inv if rhs.ndim == 1 else coef * inv[:, None])
+    if rhs.ndim == 1:
+        qdd = pinv * (p - jac.T @ lam)
+    else:
+        qdd = pinv[:, None] * (p[:, None] - jac.T @ lam)
+    residual = float(np.abs(jac @ qdd - rhs).max()) if rhs.size else 0.0
+    return KktSolution(qdd, lam, sigma_min, damping, residual)
+
+
+# ------------------------------------------------------------------ p terms
+
+def limit_potential(q: np.ndarray, q_min: np.ndarray, q_max: np.ndarray, margin: float,
+                    gain: np.ndarray | float = 1.0) -> float:
+    """Joint-limit potential inside a margin (normalised by the range) [-].
+
+    With :math:`x_i = (q_i - q_{min,i})/(q_{max,i} - q_{min,i})` and margin m (fraction of range),
+
+    .. math::
+
+        U = \\tfrac12 \\sum_i g_i \\left[\\max(0, 1 - x_i/m)^2 + \\max(0, 1 - (1 - x_i)/m)^2\\right],
+
+    zero in the middle, rising quadratically to :math:`g_i/2` at a limit (C1).
+    """
+    rng = q_max - q_min
+    x = (np.asarray(q, dtype=float) - q_min) / rng
+    lo = np.maximum(0.0, 1.0 - x / margin)
+    hi = np.maximum(0.0, 1.0 - (1.0 - x) / margin)
+    return float(0.5 * np.sum(np.broadcast_to(gain, x.shape) * (lo * lo + hi * hi)))
+
+
+def limit_gradient(q: np.ndarray, q_min: np.ndarray, q_max: np.ndarray, margin: float,
+                   gain: np.ndarray | float = 1.0) -> np.ndarray:
+    """:math:`\\partial U/\\partial q` of :func:`limit_potential` [1/m or 1/rad], shape (n,)."""
+    rng = q_max - q_min
+    x = (np.asarray(q, dtype=float) - q_min) / rng
+    lo = np.maximum(0.0, 1.0 - x / margin)
+    hi = np.maximum(0.0, 1.0 - (1.0 - x) / margin)
+    return np.broadcast_to(gain, x.shape) * (-lo + hi) / (margin * rng)
+
+
+def limit_acceleration(q: np.ndarray, q_min: np.ndarray, q_max: np.ndarray, qdd_max: np.ndarray,
+                       margin: float, gain: float) -> np.ndarray:
+    """Desired joint acceleration away from the limits, :math:`a = -\\ddot q_{max}\\,(q_{max}-q_{min})\\,\\nabla U`.
+
+    Scaled so that :math:`|a_i| = g\\,\\ddot q_{max,i}\\,(1 - \\text{distance}/\\text{margin})/m`
+    ... i.e. ``gain`` times the axis' acceleration capacity at the limit over the margin
+    fraction; zero outside the margin. [m/s^2 or rad/s^2], shape (n,).
+    """
+    grad = limit_gradient(q, q_min, q_max, margin, 1.0)
+    return -gain * margin * qdd_max * (q_max - q_min) * grad
+
+
+def damping_acceleration(qd: np.ndarray, gain: np.ndarray | float) -> np.ndarray:
+    """Self-motion damping :math:`a = -D\\dot q` (paper-notes item 4) [m/s^2 or rad/s^2], shape (n,)."""
+    return -np.asarray(gain, dtype=float) * np.asarray(qd, dtype=float)
+
+
+def khatib_potential(d: np.ndarray, d0: float, gain: np.ndarray | float) -> np.ndarray:
+    """Khatib's potential per sensor :math:`U_i = \\tfrac12 k_i (1/d_i - 1/d_0)^2` for :math:`d_i < d_0`, else 0."""
+    d = np.asarray(d, dtype=float)
+    inside = d < d0
+    safe = np.where(inside, d, d0)
+    return np.where(inside, 0.5 * np.broadcast_to(gain, d.shape) * (1.0 / safe - 1.0 / d0) ** 2, 0.0)
+
+
+def repulsion_kappa(d: np.ndarray, d0: float, gain: np.ndarray | float, d_min: float) -> np.ndarray:
+    """Eq. 4 magnitude :math:`\\kappa_i = k_i (1/d_i - 1/d_0)/d_i^2` for :math:`d_i < d_0` (= :math:`-dU_i/dd_i`).
+
+    :math:`d_i` is floored at ``d_min`` > 0 so that :math:`\\kappa` stays finite as
+    :math:`d \\to 0` (the cap is :math:`\\kappa(d_{min})`). Shape (ns,).
+    """
+    d = np.maximum(np.asarray(d, dtype=float), d_min)
+    inside = d < d0
+    return np.where(inside, np.broadcast_to(gain, d.shape) * (1.0 / d - 1.0 / d0) / (d * d), 0.0)
+
+
+def repulsion_term(sensor_jacobians: np.ndarray, normals: np.ndarray, d: np.ndarray, d0: float,
+                   gain: np.ndarray | float, d_min: float) -> np.ndarray:
+    """Eq. 4 with the sensors' own Jacobians (paper-notes item 3):
+    :math:`p_{ext} = \\sum_i J_i^T (\\kappa_i n_i)` = :math:`-\\nabla_q \\sum_i U_i`.
+
+    :param sensor_jacobians: (ns, 3, n) linear Jacobians :math:`J_i` of the sensor points.
+    :param normals: (ns, 3) unit vectors from the obstacle to the sensor (away from it).
+    :param d: (ns,) distances [m]; the result is (n,).
+    """
+    kappa = repulsion_kappa(d, d0, gain, d_min)
+    if not np.any(kappa):
+        return np.zeros(sensor_jacobians.shape[-1])
+    force = kappa[:, None] * normals                          # (ns, 3)
+    return np.einsum('sij,si->j', sensor_jacobians, force)
+
+
+# ------------------------------------------------------------------ joint limits
+
+def acceleration_bounds(q: np.ndarray, qd: np.ndarray, q_min: np.ndarray, q_max: np.ndarray,
+                        qd_max: np.ndarray, qdd_max: np.ndarray, dt: float,
+                        brake_fraction: float = 0.9) -> tuple[np.ndarray, np.ndarray]:
+    """Box :math:`[\\ddot q_{lo}, \\ddot q_{hi}]` keeping position, velocity and acceleration in limits.
+
+    With :math:`\\dot q^+ = \\dot q + \\ddot q\\,dt` and :math:`q^+ = q + (\\dot q + \\dot q^+)dt/2`
+    the next velocity must satisfy
+
+    * :math:`|\\dot q^+| \\le \\dot q_{max}` (velocity limit);
+    * :math:`q^+ \\le q_{max}`, i.e. :math:`\\dot q^+ \\le 2(q_{max}-q)/dt - \\dot q` (no overshoot in one period);
+    * braking distance: :math:`\\dot q^+ \\le \\sqrt{2 a_b (q_{max} - q - \\max(\\dot q,0)dt)}` with
+      :math:`a_b` = ``brake_fraction`` :math:`\\ddot q_{max}`, so that the axis can still stop before
+      the limit (the margin :math:`1 - a_b/\\ddot q_{max}` absorbs the discretisation);
+
+    and symmetrically at :math:`q_{min}`. The resulting interval is clipped into the
+    acceleration box :math:`|\\ddot q| \\le \\ddot q_{max}` (physical, always kept); if it lies
+    outside, the nearest admissible acceleration (full braking) is both bounds. Beyond a limit the
+    braking term turns negative and drives the axis back. Shapes (n,) [m/s^2 or rad/s^2].
+    """
+    a_b2 = 2.0 * brake_fraction * qdd_max
+    step = qd * dt
+    room_hi = q_max - q - np.maximum(step, 0.0)
+    room_lo = q - q_min + np.minimum(step, 0.0)
+    v_hi = np.copysign(np.sqrt(a_b2 * np.abs(room_hi)), room_hi)
+    v_lo = -np.copysign(np.sqrt(a_b2 * np.abs(room_lo)), room_lo)
+    two_dt = 2.0 / dt
+    vmax = np.minimum(np.minimum(qd_max, v_hi), two_dt * (q_max - q) - qd)
+    vmin = np.maximum(np.maximum(-qd_max, v_lo), two_dt * (q_min - q) - qd)
+    bad = vmin > vmax
+    if bad.any():
+        mid = 0.5 * (vmin + vmax)
+        vmin, vmax = np.where(bad, mid, vmin), np.where(bad, mid, vmax)
+    lo = np.minimum(np.maximum((vmin - qd) / dt, -qdd_max), qdd_max)
+    hi = np.minimum(np.maximum((vmax - qd) / dt, -qdd_max), qdd_max)
+    return lo, hi
+
+
+@dataclass(frozen=True)
+class SaturatedSolution:
+    """Result of :func:`solve_saturated`.
+
+    ``qdd`` (n,) within ``[lo, hi]``; ``scale`` in [0, 1] the task scaling applied
+    (1: task exact); ``saturated`` (n,) bool, coordinates fixed at a bound;
+    ``clamped``: even the scaled task was infeasible and the result was clipped
+    (the task is then not satisfied); ``iterations``; ``sigma_min``/``damping`` of the
+    last KKT solve; ``residual`` :math:`\\|J\\ddot q - (s\\,a_{task} - \\dot J\\dot q)\\|_\\infty`.
+    """
+
+    qdd: np.ndarray
+    scale: float
+    saturated: np.ndarray
+    clamped: bool
+    iterations: int
+    sigma_min: float
+    damping: float
+    residual: float
+
+
+def _scale_interval(x0: np.ndarray, x1: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+                    tol: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per coordinate the interval [s_lo, s_up] of s with lo <= x0 + s x1 <= hi (empty: s_lo > s_up)."""
+    with np.errstate(divide='ignore', invalid='ignore'):
+        a = (lo - tol - x0) / x1
+        b = (hi + tol - x0) / x1
+    pos, neg = x1 > 0.0, x1 < 0.0
+    inside = (x0 >= lo - tol) & (x0 <= hi + tol)
+    s_lo = np.where(pos, a, np.where(neg, b, np.where(inside, -np.inf, np.inf)))
+    s_up = np.where(pos, b, np.where(neg, a, np.where(inside, np.inf, -np.inf)))
+    return s_lo, s_up
+
+
+def solve_saturated(p_diag: np.ndarray, jac: np.ndarray, p: np.ndarray, task_acc: np.ndarray,
+                    bias: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+                    sigma_threshold: float = 0.0, damping_max: float = 0.0,
+                    max_iter: int = 12, tol: float = 1e-9,
+                    sigma_min: float | None = None) -> SaturatedSolution:
+    """Eq. 3 under the box ``lo <= qdd <= hi``: saturation in the nullspace (SNS) with task scaling.
+
+    Right-hand side :math:`b(s) = s\\,a_{task} - \\dot J\\dot q` (``task_acc``, ``bias``): the TCP
+    acceleration :math:`J\\ddot q + \\dot J\\dot q = s\\,a_{task}` keeps its direction when scaled.
+    Iteration (Flacco, De Luca, Khatib 2012, acceleration level):
+
+    1. solve eq. 3 on the free coordinates with the saturated ones fixed at their bound
+       (their task contribution moved to the right-hand side); the solution is affine in s,
+       :math:`\\ddot q_f = x_0 + s x_1` (two right-hand sides, one factorisation);
+    2. if s = 1 is inside the box: done (task exact, scale 1);
+    3. else the feasible s of this active set form an interval (intersection of one interval per
+       coordinate); its upper end is set by one "critical" coordinate: remember (s, solution) if
+       it is the best so far, fix the critical coordinate at the bound it hits and repeat;
+    4. when no coordinate is left, the free Jacobian can no longer do the task (rank loss: the
+       reduced solve is inexact) or the iterations run out, return the best scaled solution; if
+       none was feasible even at s = 0, clip (``clamped`` = True: task not satisfied).
+
+    With damping (near a singularity) the task is satisfied in the damped least-squares sense only.
+    ``sigma_min``: :func:`weighted_sigma_min` of the full (p_diag, jac), if already known.
+    """
+    n = p_diag.shape[0]
+    sat = np.zeros(n, dtype=bool)
+    fixed = np.zeros(n)
+    best = None
+    last = None
+    rhs = np.empty((jac.shape[0], 2))                          # s = 0 and s = 1
+    rhs[:, 0] = -bias
+    rhs[:, 1] = task_acc - bias
+    res_tol = 1e-6 * (1.0 + float(np.abs(rhs).max()))
+    it = 0
+    for it in range(1, max_iter + 1):
+        free = ~sat
+        if it == 1:
+            sol = solve_kkt(p_diag, jac, p, rhs, sigma_threshold, damping_max, sigma_min)
+        else:
+            if not free.any():
+                break
+            r = rhs - (jac[:, sat] @ fixed[sat])[:, None]
+            sol = solve_kkt(p_diag[free], jac[:, free], p[free], r, sigma_threshold, damping_max)
+            if sol.damping == 0.0 and sol.residual > res_tol:
+                break                   # the free coordinates cannot do the task any more
+        last = (free, sol)
+        x0, x1 = sol.qdd[:, 0], sol.qdd[:, 1] - sol.qdd[:, 0]
+        full = x0 + x1
+        lof, hif = lo[free], hi[free]
+        if not ((full > hif + tol).any() or (full < lof - tol).any()):
+            if it == 1:
+                return SaturatedSolution(full, 1.0, sat, False, it, sol.sigma_min, sol.damping,
+                                         _residual(jac, full, task_acc, bias, 1.0))
+            qdd = fixed.copy()
+            qdd[free] = full
+            return SaturatedSolution(qdd, 1.0, sat, False, it, sol.sigma_min, sol.damping,
+                                     _residual(jac, qdd, task_acc, bias, 1.0))
+        s_lo, s_up = _scale_interval(x0, x1, lof, hif, tol)
+        k = int(np.argmin(s_up))                 # the critical coordinate
+        s = min(1.0, float(s_up[k]))
+        if s >= max(0.0, float(s_lo.max())) and (best is None or s > best[0]):
+            qdd = fixed.copy()
+            qdd[free] = x0 + s * x1
+            best = (s, qdd, sat.copy(), it, sol.sigma_min, sol.damping)
+        j = int(np.flatnonzero(free)[k])
+        sat[j] = True
+        fixed[j] = hi[j] if (full[k] > hif[k] or x0[k] > hif[k]) else lo[j]
+    if best is not None:
+        s, qdd, bsat, bit, smin, damp = best
+        qdd = np.minimum(np.maximum(qdd, lo), hi)
+        return SaturatedSolution(qdd, s, bsat, False, bit, smin, damp, _residual(jac, qdd, task_acc, bias, s))
+    # nothing feasible even at s = 0: clip the s = 0 solution of the last valid active set
+    free, sol = last
+    qdd = fixed.copy()
+    qdd[~free] = fixed[~free]
+    qdd[free] = sol.qdd[:, 0]
+    qdd = np.minimum(np.maximum(qdd, lo), hi)
+    return SaturatedSolution(qdd, 0.0, ~free, True, it, sol.sigma_min, sol.damping,
+                             _residual(jac, qdd, task_acc, bias, 0.0))
+
+
+def _residual(jac, qdd, task_acc, bias, s) -> float:
+    return float(np.abs(jac @ qdd - (s * task_acc - bias)).max())

@@ -1,9 +1,10 @@
 """Elastic band: one iteration (100 nodes vs 50 primitives) and a re-relaxation after a move.
 
 Iteration: ``band_step`` on a 100-node band through the mixed 50-primitive scene
-of bench_proximity. Baseline in the same run: the dense evaluation of every
-(node, obstacle) pair (``point_distances`` 100 x 50) that the candidate pre-filter
-avoids. Replanning: relax a band to convergence, move the obstacle nearest to it
+of bench_proximity, with a fresh candidate selection (AABB / half-space lower
+bounds) and with reused candidates (what ``relax`` does while no node moved more
+than CANDIDATE_MARGIN). Baseline in the same run: the dense evaluation of every
+(node, obstacle) pair (``point_distances`` 100 x 50) that the pre-filter avoids. Replanning: relax a band to convergence, move the obstacle nearest to it
 by 0.3 m, then time ``relax`` from the previous band (warm start, budget 400).
 Goals: iteration <= 0.3 ms, replanning <= 20 ms (>= 50 Hz).
 Run: .venv/bin/python benchmarks/bench_band.py
@@ -11,7 +12,15 @@ Run: .venv/bin/python benchmarks/bench_band.py
 import numpy as np
 from bench_proximity import mixed_scene
 from benchutil import machine_line, report, time_calls
-from boom_core.band import BandParams, band_step, effective_d0, initial_band, relax
+from boom_core.band import (
+    CANDIDATE_MARGIN,
+    BandParams,
+    band_step,
+    effective_d0,
+    initial_band,
+    relax,
+    select_candidates,
+)
 from boom_core.distances import pack_obstacles, point_distances
 from boom_core.obstacles import Pose, Sphere
 
@@ -31,7 +40,11 @@ def main() -> dict:
     d0 = effective_d0(packed, params.d0, params.k_v)
     print(machine_line())
     print(f'{nodes.shape[0]} nodes vs {packed.count} primitives:')
-    res = {'step': report('band_step (candidate pairs)', time_calls(lambda: band_step(nodes, packed, d0, params), REPEATS)),
+    cand = select_candidates(nodes, packed, d0, CANDIDATE_MARGIN)
+    res = {'step': report('band_step (fresh candidate selection)',
+                          time_calls(lambda: band_step(nodes, packed, d0, params), REPEATS)),
+           'step_reuse': report('band_step (reused candidates, as in relax)',
+                                time_calls(lambda: band_step(nodes, packed, d0, params, cand), REPEATS)),
            'dense': report('baseline: dense point_distances 100 x 50', time_calls(lambda: point_distances(nodes, packed), REPEATS))}
     settled, rep0 = relax(band, obs, params, 3000)
     print(f'cold relaxation: {rep0.status.value}, {rep0.iterations} iterations, clearance {rep0.clearance:.3f} m, '
@@ -48,7 +61,7 @@ def main() -> dict:
     last = reports[-1]
     print(f'replan: {last.status.value}, {last.iterations} iterations, clearance {last.clearance:.3f} m, '
           f'collision free {last.collision_free}')
-    print(f'speed-up step vs dense evaluation: {res["dense"]["p50"] / res["step"]["p50"]:.1f}x')
+    print(f'speed-up step (reused candidates) vs dense evaluation: {res["dense"]["p50"] / res["step_reuse"]["p50"]:.1f}x')
     print(f'goal iteration <= 300 us: {"met" if res["step"]["p50"] <= 300 else "NOT met"}; '
           f'goal replan <= 20 ms: {"met" if res["replan"]["p50"] <= 20000 else "NOT met"} '
           f'({1e6 / res["replan"]["p50"]:.0f} Hz)')

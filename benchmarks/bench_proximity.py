@@ -1,15 +1,18 @@
-"""One proximity update: 20 sensors vs 50 mixed primitives (fcl broad phase vs one-by-one loop).
+"""One proximity update: 20 sensors vs 50 mixed primitives (closed_form vs fcl broad phase vs loop).
 
 Scene: a ground half-space, trees (cylinder + sphere), building boxes, power
 lines and free spheres/boxes scattered over 40 m x 30 m x 15 m; 20 sensor points
 on a boom-like line, all outside the obstacles (the normal case), range 5 m.
-Baseline in the same run: the same query with ``one_by_one=True`` (fcl distance
-to every object in a loop). A second pair of lines moves one obstacle before each
-query (sync + query). Goal: broad phase <= 150 us.
+Methods of ProximityWorld.sensor_distances: ``closed_form`` (default: one dense numpy
+pass, rounded-box formula), ``fcl`` (DynamicAABBTree broad phase, one query per
+sensor) and the baseline ``fcl_loop`` (fcl distance to every object in a loop), all
+in the same run; then one obstacle moved before each query (sync + query), and the
+growth with the obstacle count (10 / 50 / 200 primitives).
+Goal: closed_form median <= 150 us and faster than the loop.
 Run: .venv/bin/python benchmarks/bench_proximity.py
 """
 import numpy as np
-from benchutil import machine_line, report, time_calls
+from benchutil import machine_line, report, stats_us, time_calls
 from boom_core.distances import point_distances
 from boom_core.obstacle_groups import power_line, tree
 from boom_core.obstacles import Box, ObstacleSet, Plane, Pose, Sphere
@@ -47,6 +50,18 @@ def sensors_outside(obstacles, rng, count=20):
     return np.array(pts)
 
 
+def _move_then_query(obs, world, sensors, method):
+    mover = obs.get(3)
+    step = {'k': 0}
+
+    def run():
+        step['k'] += 1
+        obs.move(mover.id, Pose(mover.pose.position + [0.01 * (step['k'] % 50), 0.0, 0.0]))
+        world.sync(obs)
+        world.sensor_distances(sensors, 5.0, method)
+    return run
+
+
 def main() -> dict:
     rng = np.random.default_rng(0)
     obs = mixed_scene(rng)
@@ -54,22 +69,31 @@ def main() -> dict:
     world = ProximityWorld(obs)
     print(machine_line())
     print(f'{len(sensors)} sensors vs {len(obs)} primitives, range 5 m:')
-    res = {'broad': report('broad phase (DynamicAABBTree)', time_calls(lambda: world.sensor_distances(sensors, 5.0), REPEATS)),
-           'loop': report('baseline: one-by-one fcl loop',
-                          time_calls(lambda: world.sensor_distances(sensors, 5.0, one_by_one=True), REPEATS // 4))}
-    mover = obs.get(3)
-    step = {'k': 0}
-
-    def move_then_query():
-        step['k'] += 1
-        obs.move(mover.id, Pose(mover.pose.position + [0.01 * (step['k'] % 50), 0.0, 0.0]))
-        world.sync(obs)
-        world.sensor_distances(sensors, 5.0)
-
-    res['move'] = report('one obstacle moved: sync + broad phase', time_calls(move_then_query, REPEATS))
-    print(f'speed-up broad phase vs loop: {res["loop"]["p50"] / res["broad"]["p50"]:.1f}x')
-    ok = res['broad']['p50'] <= 150.0
-    print(f'goal <= 150 us (broad phase median): {"met" if ok else "NOT met"} ({res["broad"]["p50"]:.0f} us)')
+    res = {
+        'closed': report('closed_form (one dense numpy pass)',
+                         time_calls(lambda: world.sensor_distances(sensors, 5.0), REPEATS)),
+        'broad': report('fcl broad phase (DynamicAABBTree)',
+                        time_calls(lambda: world.sensor_distances(sensors, 5.0, 'fcl'), REPEATS // 2)),
+        'loop': report('baseline: one-by-one fcl loop',
+                       time_calls(lambda: world.sensor_distances(sensors, 5.0, 'fcl_loop'), REPEATS // 4))}
+    res['move_closed'] = report('one obstacle moved: sync + closed_form',
+                                time_calls(_move_then_query(obs, world, sensors, 'closed_form'), REPEATS // 2))
+    res['move_fcl'] = report('one obstacle moved: sync + fcl broad phase',
+                             time_calls(_move_then_query(obs, world, sensors, 'fcl'), REPEATS // 4))
+    print('growth with the obstacle count (same sensors, range 5 m), p50 [us]:')
+    for count in (10, 50, 200):
+        big = mixed_scene(np.random.default_rng(1), count)
+        w = ProximityWorld(big)
+        pts = sensors_outside(big, np.random.default_rng(2))
+        row = {m: stats_us(time_calls(lambda m=m, w=w, pts=pts: w.sensor_distances(pts, 5.0, m), n))['p50']
+               for m, n in (('closed_form', 1000), ('fcl', 300), ('fcl_loop', 100))}
+        res[f'growth_{count}'] = row
+        print(f'  {count:4d} primitives: ' + '   '.join(f'{m} {v:7.1f}' for m, v in row.items()))
+    print(f'speed-up closed_form vs fcl loop: {res["loop"]["p50"] / res["closed"]["p50"]:.1f}x, '
+          f'vs fcl broad phase: {res["broad"]["p50"] / res["closed"]["p50"]:.1f}x')
+    ok = res['closed']['p50'] <= 150.0 and res['closed']['p50'] < res['loop']['p50']
+    print(f'goal <= 150 us and faster than the loop (closed_form median): {"met" if ok else "NOT met"} '
+          f'({res["closed"]["p50"]:.0f} us)')
     return res
 
 

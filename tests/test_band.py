@@ -6,6 +6,7 @@ from boom_core.band import (
     BandParams,
     BandState,
     BandStatus,
+    band_step,
     effective_d0,
     external_forces,
     external_potential,
@@ -14,7 +15,9 @@ from boom_core.band import (
     internal_potential,
     relax,
     respace,
+    select_candidates,
 )
+from boom_core.distances import pack_obstacles, point_distances
 from boom_core.obstacles import Box, Cylinder, ObstacleSet, Plane, Pose, Sphere
 from scipy.spatial.transform import Rotation
 
@@ -130,3 +133,44 @@ def test_invalid_parameters_are_rejected_naming_the_field(field, value):
 def test_invalid_state_is_rejected():
     with pytest.raises(BandError, match='finite'):
         BandState(np.array([[0, 0, 0], [np.nan, 0, 0]]))
+
+
+def _mixed_obstacles(rng):
+    return ObstacleSet([
+        Sphere(id=1, pose=Pose([3.0, 0.4, 0.0]), radius=0.8, velocity=[0, 0.5, 0]),
+        Box(id=2, pose=Pose([6.0, -0.5, 0.3], Rotation.random(random_state=rng).as_matrix()), size=[1, 1.5, 0.7]),
+        Cylinder(id=3, pose=Pose([1.5, -3.0, 0.0], Rotation.from_euler('x', 90, degrees=True).as_matrix()),
+                 radius=0.05, height=12.0),  # long power line across the path
+        Plane(id=4, pose=Pose([0, 0, -1.2])),
+        Sphere(id=5, pose=Pose([40.0, 0, 0]), radius=1.0)])
+
+
+def test_reused_candidates_give_the_same_relaxation_as_a_fresh_selection_every_iteration():
+    rng = np.random.default_rng(3)
+    obs = _mixed_obstacles(rng)
+    state = initial_band(np.array([[0.0, 0, 0], [9.0, 0, 0]]), PARAMS)
+    new, report = relax(state, obs, PARAMS, 150)
+    packed = pack_obstacles(obs)
+    d0 = effective_d0(packed, PARAMS.d0, PARAMS.k_v)
+    nodes = state.nodes
+    for _ in range(report.iterations - (report.status is BandStatus.CONVERGED)):
+        nodes, _ = band_step(nodes, packed, d0, PARAMS)  # candidates selected afresh each time
+    np.testing.assert_allclose(new.nodes, nodes, atol=1e-12)
+
+
+def test_candidates_cover_every_pair_within_d0_while_nodes_stay_within_the_margin():
+    rng = np.random.default_rng(4)
+    obs = _mixed_obstacles(rng)
+    packed = pack_obstacles(obs)
+    d0 = effective_d0(packed, PARAMS.d0, PARAMS.k_v)
+    nodes = np.column_stack([np.linspace(0, 9, 40), np.zeros(40), np.zeros(40)])
+    cand = select_candidates(nodes, packed, d0, margin=0.5)
+    moved = nodes + rng.uniform(-1, 1, nodes.shape) * 0.28  # |delta| < 0.5
+    assert cand.valid_for(moved) and not cand.valid_for(nodes + [0.0, 0.6, 0.0]) and not cand.valid_for(nodes[:-1])
+    d, _ = point_distances(moved, packed)
+    within = set(zip(*np.nonzero(d < d0)))
+    covered = set(zip(cand.rows.tolist(), cand.pairs.columns.tolist()))
+    assert within and within <= covered
+    assert len(covered) < 0.5 * d.size  # the long cylinder and the far sphere are pruned per node
+    np.testing.assert_allclose(external_forces(moved, packed, 10.0, d0, cand),
+                               external_forces(moved, packed, 10.0, d0), atol=1e-12)

@@ -1,7 +1,13 @@
 """Obstacle primitives, closed-form distances, fcl proximity and capsule clearance vs independent oracles."""
 import numpy as np
 import pytest
-from boom_core.distances import capsule_clearance, pack_obstacles, point_distances
+from boom_core.distances import (
+    capsule_clearance,
+    distance_lower_bounds,
+    nearest_within,
+    pack_obstacles,
+    point_distances,
+)
 from boom_core.obstacle_groups import building, obstacles_from_config, power_line, tree
 from boom_core.obstacles import (
     Box,
@@ -14,7 +20,7 @@ from boom_core.obstacles import (
     quaternion_to_rotation,
     with_estimated_velocities,
 )
-from boom_core.proximity import ProximityFlag, ProximityWorld
+from boom_core.proximity import METHODS, ProximityFlag, ProximityWorld
 from scipy.spatial.transform import Rotation
 
 
@@ -172,45 +178,132 @@ def test_obstacle_set_add_move_remove_and_velocity_estimate():
 
 # --- fcl ---
 
-def test_fcl_broad_phase_matches_closed_form_and_one_by_one_queries():
+@pytest.mark.parametrize('method', METHODS)
+def test_every_query_method_matches_the_dense_closed_form_oracle(method):
     rng = np.random.default_rng(11)
     prims = random_primitives(rng, 40)
     world = ProximityWorld(ObstacleSet(prims))
     inside = np.array([p.pose.position for p in prims if p.kind != 'plane'][:10]) + rng.normal(0, 0.05, (10, 3))
     pts = np.vstack([rng.uniform(-15, 15, (50, 3)), inside])
-    broad = world.sensor_distances(pts, 50.0)
-    single = world.sensor_distances(pts, 50.0, one_by_one=True)
+    r = world.sensor_distances(pts, 50.0, method)
     d, n = point_distances(pts, prims)
     ids = pack_obstacles(prims).ids
     j = np.argmin(d, axis=1)
     dmin = d[np.arange(60), j]
-    np.testing.assert_allclose(broad.distance, dmin, atol=1e-6)
-    np.testing.assert_allclose(single.distance, dmin, atol=1e-6)
-    np.testing.assert_array_equal(broad.obstacle_id, ids[j])
-    np.testing.assert_allclose(broad.vector, -dmin[:, None] * n[np.arange(60), j], atol=1e-5)
+    np.testing.assert_allclose(r.distance, dmin, atol=1e-6)
+    np.testing.assert_array_equal(r.obstacle_id, ids[j])
+    np.testing.assert_allclose(r.vector, -dmin[:, None] * n[np.arange(60), j], atol=1e-5)
     assert np.any(dmin < 0)
-    np.testing.assert_array_equal(broad.flags & ProximityFlag.PENETRATION, np.where(dmin < 0, 2, 0))
+    np.testing.assert_array_equal(r.flags & ProximityFlag.PENETRATION, np.where(dmin < 0, 2, 0))
 
 
-def test_sensor_inside_a_box_reports_penetration_depth_not_a_large_distance():
+def test_closed_form_query_agrees_with_independent_fcl_narrow_phase_within_range():
+    """fcl (GJK, nearest points) is the independent oracle of the default closed-form path."""
+    rng = np.random.default_rng(12)
+    prims = random_primitives(rng, 60)
+    world = ProximityWorld(ObstacleSet(prims))
+    pts = rng.uniform(-15, 15, (200, 3))
+    pts = pts[point_distances(pts, prims)[0].min(axis=1) > 0.05]
+    closed = world.sensor_distances(pts, 3.0)
+    ref = world.sensor_distances(pts, 3.0, 'fcl')
+    assert 0 < np.count_nonzero(ref.flags == 0) < pts.shape[0]  # both in and out of range occur
+    np.testing.assert_array_equal(closed.flags, ref.flags)
+    np.testing.assert_array_equal(closed.obstacle_id, ref.obstacle_id)
+    np.testing.assert_allclose(closed.distance, ref.distance, atol=1e-6)
+    np.testing.assert_allclose(closed.vector, ref.vector, atol=1e-5)
+
+
+def test_unknown_query_method_is_rejected():
+    with pytest.raises(ValueError, match="method must be one of .*'gjk'"):
+        ProximityWorld([]).sensor_distances(np.zeros((1, 3)), 1.0, 'gjk')
+
+
+@pytest.mark.parametrize('method', METHODS)
+def test_sensor_inside_a_box_reports_penetration_depth_not_a_large_distance(method):
     world = ProximityWorld([Box(id=9, pose=Pose([0, 0, 0]), size=[2, 2, 2])])
-    r = world.sensor_distances(np.array([[0.7, 0, 0]]), 5.0)
+    r = world.sensor_distances(np.array([[0.7, 0, 0]]), 5.0, method)
     assert r.distance[0] == pytest.approx(-0.3) and r.flags[0] == ProximityFlag.PENETRATION
     np.testing.assert_allclose(r.vector[0], [0.3, 0, 0], atol=1e-12)
 
 
-def test_out_of_range_and_planes_and_moves_are_handled():
+@pytest.mark.parametrize('method', METHODS)
+def test_out_of_range_and_planes_and_moves_are_handled(method):
     obs = ObstacleSet([Sphere(id=1, pose=Pose([0, 0, 10]), radius=1.0), Plane(id=2, pose=Pose([0, 0, 0]))])
     world = ProximityWorld(obs)
-    r = world.sensor_distances(np.array([[0, 0, 3.0], [0, 0, 8.5], [0, 0, -0.5]]), 2.0)
+    r = world.sensor_distances(np.array([[0, 0, 3.0], [0, 0, 8.5], [0, 0, -0.5]]), 2.0, method)
     np.testing.assert_array_equal(r.flags, [ProximityFlag.NO_OBSTACLE_IN_RANGE, 0, ProximityFlag.PENETRATION])
     np.testing.assert_allclose(r.distance, [2.0, 0.5, -0.5])
     np.testing.assert_array_equal(r.obstacle_id, [-1, 1, 2])
     np.testing.assert_allclose(r.vector[0], 0.0)
     obs.move(1, Pose([0, 0, 4.0]))
     world.sync(obs)
-    r = world.sensor_distances(np.array([[0, 0, 3.5]]), 2.0)
+    r = world.sensor_distances(np.array([[0, 0, 3.5]]), 2.0, method)
     assert r.distance[0] == pytest.approx(-0.5) and r.obstacle_id[0] == 1
+
+
+# --- pruning bounds and the one-pass nearest query ---
+
+def _surface_samples(prim, rng, count=20000):
+    """Points on the surface of a solid, world frame (independent of the module's formulas)."""
+    u = rng.normal(size=(count, 3))
+    u /= np.linalg.norm(u, axis=1)[:, None]
+    if prim.kind == 'sphere':
+        local = prim.radius * u
+    elif prim.kind == 'box':
+        local = u / np.abs(u).max(axis=1)[:, None] * (0.5 * prim.size)
+    else:
+        ang = rng.uniform(0, 2 * np.pi, count)
+        z = rng.uniform(-0.5, 0.5, count) * prim.height
+        rr = np.where(rng.uniform(size=count) < 0.5, prim.radius, prim.radius * np.sqrt(rng.uniform(size=count)))
+        z = np.where(rr < prim.radius, np.sign(z) * 0.5 * prim.height, z)
+        local = np.column_stack([rr * np.cos(ang), rr * np.sin(ang), z])
+    return prim.pose.position + local @ prim.pose.rotation.T
+
+
+def test_aabb_contains_the_surface_and_is_tight_for_every_solid():
+    rng = np.random.default_rng(21)
+    prims = random_primitives(rng, 12, planes=False)
+    packed = pack_obstacles(prims)
+    for col, oid in enumerate(packed.ids):
+        prim = next(p for p in prims if p.id == oid)
+        extent = np.abs(_surface_samples(prim, rng) - prim.pose.position).max(axis=0)
+        assert np.all(extent <= packed.aabb_half[col] + 1e-9), prim.kind
+        np.testing.assert_allclose(extent, packed.aabb_half[col], rtol=0.02, err_msg=prim.kind)
+
+
+def test_lower_bounds_never_exceed_the_distance_and_are_exact_for_planes():
+    rng = np.random.default_rng(22)
+    prims = random_primitives(rng, 24)
+    pts = rng.uniform(-20, 20, (300, 3))
+    lb = distance_lower_bounds(pts, prims)
+    d, _ = point_distances(pts, prims)
+    packed = pack_obstacles(prims)
+    solid = packed.kind != 3
+    assert np.all(lb[:, solid] <= np.maximum(d[:, solid], 0.0) + 1e-9)
+    np.testing.assert_allclose(lb[:, ~solid], d[:, ~solid], atol=1e-12)
+    assert np.mean(lb[:, solid] > 0.5 * d[:, solid]) > 0.5  # and not trivially 0
+
+
+def test_nearest_within_matches_the_dense_argmin_including_inside_axis_and_centre_points():
+    rng = np.random.default_rng(23)
+    prims = random_primitives(rng, 30)
+    cyl = next(p for p in prims if p.kind == 'cylinder')
+    sph = next(p for p in prims if p.kind == 'sphere')
+    special = [cyl.pose.position + 0.3 * cyl.height * cyl.pose.rotation[:, 2],  # on the axis
+               sph.pose.position]                                                 # sphere centre
+    inside = [p.pose.position + rng.normal(0, 0.1, 3) for p in prims if p.kind != 'plane']
+    pts = np.vstack([rng.uniform(-15, 15, (200, 3)), inside, special])
+    limit = 2.5
+    dist, normal, col = nearest_within(pts, prims, limit)
+    d, n = point_distances(pts, prims)
+    j = np.argmin(d, axis=1)
+    rows = np.arange(pts.shape[0])
+    near = d[rows, j] <= limit
+    assert 0 < np.count_nonzero(~near) and np.count_nonzero(d[rows, j] < 0) > 10
+    np.testing.assert_allclose(dist[near], d[rows, j][near], atol=1e-12)
+    np.testing.assert_array_equal(col[near], j[near])
+    np.testing.assert_allclose(normal[near], n[rows, j][near], atol=1e-12)
+    assert np.all(np.isinf(dist[~near])) and np.all(col[~near] == -1) and np.all(normal[~near] == 0)
 
 
 # --- capsules ---

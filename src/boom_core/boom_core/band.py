@@ -30,9 +30,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from .distances import (
+    ObstaclePairs,
     PackedObstacles,
+    distance_lower_bounds,
+    obstacle_pairs,
     pack_obstacles,
-    paired_point_distances,
+    pair_distances,
     point_distances,
 )
 
@@ -144,30 +147,65 @@ def external_potential(nodes: np.ndarray, obstacles, c_ext: float, d0_eff: np.nd
     return float(0.5 * c_ext * np.sum(pen * pen))
 
 
-def candidate_pairs(nodes: np.ndarray, packed: PackedObstacles, d0_eff: np.ndarray):
-    """(node, column) index pairs that may lie within d0_eff: centre distance
-    ``|r_j - c_k| < d0_k + bounding_radius_k`` (planes always); others exert no force."""
-    limit = np.asarray(d0_eff) + packed.bounding_radius + 1e-6
-    d2 = (np.einsum('ji,ji->j', nodes, nodes)[:, None] - 2.0 * nodes @ packed.position.T
-          + np.einsum('ki,ki->k', packed.position, packed.position)[None, :])
-    return np.nonzero(d2 < limit * limit)
+def candidate_pairs(nodes: np.ndarray, packed: PackedObstacles, d0_eff: np.ndarray, margin: float = 0.0):
+    """(node, column) index pairs that may lie within d0_eff: ``lb_jk < d0_k + margin`` with
+    the :func:`boom_core.distances.distance_lower_bounds` (AABB distance for solids, exact
+    half-space distance for planes); the other pairs exert no force (eq. 8)."""
+    return np.nonzero(distance_lower_bounds(nodes, packed) < np.asarray(d0_eff) + margin)
 
 
-def external_forces(nodes: np.ndarray, obstacles, c_ext: float, d0_eff: np.ndarray) -> np.ndarray:
+#: [m] candidate pairs of :func:`relax` are selected with this extra margin and reused
+#: until some node has moved farther than it from where they were selected.
+CANDIDATE_MARGIN = 0.5
+
+
+@dataclass(frozen=True)
+class Candidates:
+    """(node, obstacle) pairs selected at ``nodes_ref`` with ``margin`` [m].
+
+    Valid for nodes ``r`` with the same count and ``max_j |r_j - ref_j| < margin``: the
+    lower bound is 1-Lipschitz, so an excluded pair then still has ``lb >= d0``, i.e. no
+    force. ``rows`` (M,) node indices, ``pairs`` the obstacle geometry, ``d0`` (M,) [m].
+    """
+
+    nodes_ref: np.ndarray
+    margin: float
+    rows: np.ndarray
+    pairs: ObstaclePairs
+    d0: np.ndarray
+
+    def valid_for(self, nodes: np.ndarray) -> bool:
+        """True when these candidates still cover every pair within d0 for ``nodes``."""
+        if nodes.shape != self.nodes_ref.shape:
+            return False
+        delta = nodes - self.nodes_ref
+        return bool(np.einsum('ij,ij->i', delta, delta).max(initial=0.0) < self.margin * self.margin)
+
+
+def select_candidates(nodes: np.ndarray, obstacles, d0_eff: np.ndarray, margin: float = 0.0) -> Candidates:
+    """:class:`Candidates` of ``nodes`` (m,3): :func:`candidate_pairs` with ``margin``."""
+    packed = pack_obstacles(obstacles)
+    r = np.array(nodes, dtype=float)
+    d0 = np.asarray(d0_eff, dtype=float)
+    j, k = candidate_pairs(r, packed, d0, margin) if packed.count else (np.zeros(0, int), np.zeros(0, int))
+    return Candidates(r, float(margin), j, obstacle_pairs(packed, k), d0[k])
+
+
+def external_forces(nodes: np.ndarray, obstacles, c_ext: float, d0_eff: np.ndarray,
+                    candidates: Candidates | None = None) -> np.ndarray:
     """Eq. 8 (corrected): ``f_j = c_ext sum_k (d0_k - d_jk) n_jk [d_jk < d0_k]`` (m,3) [N].
 
-    Only the :func:`candidate_pairs` are evaluated (closed forms, paired)."""
-    packed = pack_obstacles(obstacles)
+    Only candidate pairs are evaluated (closed forms, paired): ``candidates`` when given
+    (the caller guarantees :meth:`Candidates.valid_for`), else :func:`candidate_pairs`."""
     r = np.asarray(nodes, dtype=float)
     f = np.zeros(r.shape)
-    if packed.count == 0:
-        return f
-    d0 = np.asarray(d0_eff, dtype=float)
-    j, k = candidate_pairs(r, packed, d0)
+    if candidates is None:
+        candidates = select_candidates(r, obstacles, d0_eff)
+    j = candidates.rows
     if j.size == 0:
         return f
-    dist, normal = paired_point_distances(r[j], packed, k)
-    w = c_ext * np.maximum(d0[k] - dist, 0.0)
+    dist, normal = pair_distances(r[j], candidates.pairs)
+    w = c_ext * np.maximum(candidates.d0 - dist, 0.0)
     for i in range(3):
         f[:, i] = np.bincount(j, weights=w * normal[:, i], minlength=r.shape[0])
     return f
@@ -217,19 +255,22 @@ def initial_band(tcp_positions: np.ndarray, params: BandParams) -> BandState:
     return BandState(respace(nodes, params.min_spacing, params.max_spacing))
 
 
-def band_forces(nodes: np.ndarray, packed: PackedObstacles, d0_eff: np.ndarray, params: BandParams):
+def band_forces(nodes: np.ndarray, packed: PackedObstacles, d0_eff: np.ndarray, params: BandParams,
+                candidates: Candidates | None = None):
     """Total force ``f_int + f_ext`` (m,3) [N] with the end rows zeroed."""
-    f = internal_forces(nodes, params.c_int) + external_forces(nodes, packed, params.c_ext, d0_eff)
+    f = internal_forces(nodes, params.c_int) + external_forces(nodes, packed, params.c_ext, d0_eff, candidates)
     f[0] = 0.0
     f[-1] = 0.0
     return f
 
 
-def band_step(nodes: np.ndarray, packed: PackedObstacles, d0_eff: np.ndarray, params: BandParams):
+def band_step(nodes: np.ndarray, packed: PackedObstacles, d0_eff: np.ndarray, params: BandParams,
+              candidates: Candidates | None = None):
     """One iteration (eq. 9-10): forces, capped step ``alpha f`` (|step| <= max_step), respacing.
 
+    ``candidates``: reusable (node, obstacle) pairs valid for ``nodes`` (see :func:`relax`).
     :returns: new nodes (m',3) and max |f| over internal nodes [N]."""
-    f = band_forces(nodes, packed, d0_eff, params)
+    f = band_forces(nodes, packed, d0_eff, params, candidates)
     mag = np.sqrt(np.einsum('ij,ij->i', f, f))
     step = params.alpha * f
     step *= np.minimum(1.0, params.max_step / np.maximum(params.alpha * mag, 1e-300))[:, None]
@@ -251,14 +292,20 @@ def relax(state: BandState, obstacles, params: BandParams,
           max_iterations: int = 200) -> tuple[BandState, BandReport]:
     """Iterate :func:`band_step` until max |f| < tolerance or ``max_iterations``.
 
- Never raises on numerical trouble: returns the input state with INVALID.
+    The (node, obstacle) candidate pairs are selected with :data:`CANDIDATE_MARGIN` and
+    reused while no node has moved farther than the margin (exact: the same forces as a
+    fresh selection every iteration). Never raises on numerical trouble: returns the
+    input state with INVALID.
     """
     packed = pack_obstacles(obstacles)
     d0_all = effective_d0(packed, params.d0, params.k_v)
     nodes = state.nodes
     status, max_force, it = BandStatus.MAX_ITERATIONS, float('inf'), 0
+    candidates = None
     for it in range(1, int(max_iterations) + 1):
-        new, max_force = band_step(nodes, packed, d0_all, params)
+        if candidates is None or not candidates.valid_for(nodes):
+            candidates = select_candidates(nodes, packed, d0_all, CANDIDATE_MARGIN)
+        new, max_force = band_step(nodes, packed, d0_all, params, candidates)
         if not (np.all(np.isfinite(new)) and np.isfinite(max_force)):
             status, nodes = BandStatus.INVALID, state.nodes
             break

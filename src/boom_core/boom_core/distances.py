@@ -51,7 +51,11 @@ class PackedObstacles:
     height, box (k,3) half extents, plane (k,0). ``rot_cat`` (3,3K) = [R_1 ... R_K] and
     ``local_offset`` (K,3) = R_k^T c_k give all local coordinates in one product.
     ``bounding_radius`` (K,) [m]: every point of the obstacle lies within this distance
-    of ``position`` (inf for planes).
+    of ``position`` (inf for planes). ``aabb_half`` (K,3) [m]: half extents of the tight
+    world axis-aligned box centred on ``position`` that contains the obstacle (inf for
+    planes), see :func:`aabb_half_extents`. ``plane_normal`` (P,3) / ``plane_offset`` (P,)
+    of the plane columns: ``sd = p . n - offset``. ``box_half`` (K,3), ``rounding`` (K,):
+    every solid as a rounded box for :func:`nearest_within` (see :func:`_rounded_box_sd`).
     """
 
     ids: np.ndarray
@@ -64,6 +68,11 @@ class PackedObstacles:
     rot_cat: np.ndarray
     local_offset: np.ndarray
     bounding_radius: np.ndarray
+    aabb_half: np.ndarray
+    plane_normal: np.ndarray
+    plane_offset: np.ndarray
+    box_half: np.ndarray
+    rounding: np.ndarray
 
     @property
     def count(self) -> int:
@@ -93,18 +102,40 @@ def pack_obstacles(obstacles: ObstacleSet | Iterable[Primitive] | PackedObstacle
                      .reshape(cols[c].stop - cols[c].start, w)) for c, w in enumerate((1, 2, 3, 0)))
     position = np.array([p.pose.position for p in prims], dtype=float).reshape(-1, 3)
     rotation = np.array([p.pose.rotation for p in prims], dtype=float).reshape(-1, 3, 3)
+    aabb = aabb_half_extents(rotation, cols, size)
+    box_half, rounding = np.full((kind.size, 3), np.inf), np.zeros(kind.size)
+    box_half[cols[0]] = 0.0
+    rounding[cols[0]] = size[0][:, 0]
+    box_half[cols[1], 0], box_half[cols[1], 2] = size[1][:, 0], size[1][:, 1]
+    box_half[cols[2]] = size[2]
+    radius = np.full(kind.shape, np.inf)
+    for c in range(3):
+        radius[cols[c]] = np.sqrt(np.einsum('ki,ki->k', size[c], size[c]))
     return PackedObstacles(
         ids=_ro([p.id for p in prims], int), kind=_ro(kind, int), position=_ro(position),
         rotation=_ro(rotation), speed=_ro([p.speed for p in prims]), cols=cols, size=size,
         rot_cat=_ro(rotation.transpose(1, 0, 2).reshape(3, -1)),
         local_offset=_ro(np.einsum('kij,ki->kj', rotation, position)),
-        bounding_radius=_ro([_bounding_radius(p) for p in prims]))
+        bounding_radius=_ro(radius), aabb_half=_ro(aabb),
+        plane_normal=_ro(rotation[cols[3], :, 2]),
+        plane_offset=_ro(np.einsum('ki,ki->k', rotation[cols[3], :, 2], position[cols[3]])),
+        box_half=_ro(box_half), rounding=_ro(rounding))
 
 
-def _bounding_radius(p: Primitive) -> float:
-    if p.kind == 'plane':
-        return float('inf')
-    return float(np.linalg.norm(_size_row(p)))
+def aabb_half_extents(rotation: np.ndarray, cols: tuple[slice, ...], size: tuple[np.ndarray, ...]) -> np.ndarray:
+    """Half extents (K,3) [m] of the tightest world AABB of each obstacle, centred on its position.
+
+    ``rotation`` (K,3,3), ``cols``/``size`` as in :class:`PackedObstacles`. Sphere: ``r``;
+    cylinder with axis ``a = R e_z``: ``r sqrt(1 - a_i^2) + (height/2) |a_i|`` (the end
+    discs swept along the axis); box: ``|R| h`` (elementwise |R|, h half edges); plane: inf.
+    """
+    out = np.full((rotation.shape[0], 3), np.inf)
+    out[cols[0]] = size[0][:, :1]
+    a = rotation[cols[1], :, 2]
+    out[cols[1]] = (size[1][:, :1] * np.sqrt(np.maximum(1.0 - a * a, 0.0))
+                    + size[1][:, 1:] * np.abs(a))
+    out[cols[2]] = np.einsum('kij,kj->ki', np.abs(rotation[cols[2]]), size[2])
+    return out
 
 
 def _safe_div(num: np.ndarray, den: np.ndarray) -> np.ndarray:
@@ -186,6 +217,27 @@ def _local_sd(code: int, q: np.ndarray, size: np.ndarray):
     return plane_sd_local(q)
 
 
+def _local_distances(p: np.ndarray, packed: PackedObstacles, columns: np.ndarray | None = None):
+    """Signed distances (N,c) and LOCAL normals (N,c,3) of points ``p`` (N,3) to the
+    packed columns ``columns`` (sorted, so kinds stay contiguous; None = all)."""
+    if columns is None:
+        q = (p @ packed.rot_cat).reshape(p.shape[0], packed.count, 3) - packed.local_offset
+        spans = [(code, cols, cols.start) for code, cols in enumerate(packed.cols)]
+    else:
+        rot_cols = (3 * columns[:, None] + np.arange(3)).reshape(-1)
+        q = (p @ packed.rot_cat[:, rot_cols]).reshape(p.shape[0], columns.size, 3) - packed.local_offset[columns]
+        b = np.searchsorted(packed.kind[columns], np.arange(5))
+        spans = [(code, slice(int(b[code]), int(b[code + 1])), None) for code in range(4)]
+    dist = np.empty(q.shape[:2])
+    n_local = np.empty(q.shape)
+    for code, span, start in spans:
+        if span.stop > span.start:
+            size = packed.size[code] if start is not None else \
+                packed.size[code][columns[span] - packed.cols[code].start]
+            dist[:, span], n_local[:, span] = _local_sd(code, q[:, span], size)
+    return dist, n_local
+
+
 def point_distances(points: np.ndarray, obstacles) -> tuple[np.ndarray, np.ndarray]:
     """Signed distance of every point to every obstacle (closed forms above).
 
@@ -197,14 +249,79 @@ def point_distances(points: np.ndarray, obstacles) -> tuple[np.ndarray, np.ndarr
     """
     packed = pack_obstacles(obstacles)
     p = np.asarray(points, dtype=float).reshape(-1, 3)
-    q = (p @ packed.rot_cat).reshape(p.shape[0], packed.count, 3) - packed.local_offset
-    dist = np.empty(q.shape[:2])
-    n_local = np.empty(q.shape)
-    for code, cols in enumerate(packed.cols):
-        if cols.stop > cols.start:
-            dist[:, cols], n_local[:, cols] = _local_sd(code, q[:, cols], packed.size[code])
+    dist, n_local = _local_distances(p, packed)
     normal = np.matmul(packed.rotation, n_local.transpose(1, 2, 0)).transpose(2, 0, 1)
     return dist, normal
+
+
+def distance_lower_bounds(points: np.ndarray, obstacles) -> np.ndarray:
+    """Cheap lower bound ``lb`` (N,K) [m] of the signed distance, for pruning.
+
+    Solids: Euclidean distance from the point to the obstacle's AABB (0 inside it), so
+    ``sd >= lb`` whenever ``sd > 0``; hence ``lb >= limit > 0`` implies ``sd >= limit``.
+    Planes: the exact signed distance ``p . n - offset``. Columns as in
+    :func:`point_distances`.
+    """
+    packed = pack_obstacles(obstacles)
+    p = np.asarray(points, dtype=float).reshape(-1, 3)
+    gap = np.abs(p[:, None, :] - packed.position[None, :, :]) - packed.aabb_half
+    np.maximum(gap, 0.0, out=gap)
+    lb = np.sqrt(np.einsum('nki,nki->nk', gap, gap))
+    planes = packed.cols[3]
+    if planes.stop > planes.start:
+        lb[:, planes] = p @ packed.plane_normal.T - packed.plane_offset
+    return lb
+
+
+@dataclass(frozen=True)
+class ObstaclePairs:
+    """The obstacle side of M (point, obstacle column) pairs, gathered once so that
+    :func:`pair_distances` can be called for many point sets (e.g. band iterations).
+
+    ``columns`` (M,) columns of the PackedObstacles; ``position`` (M,3) [m] and
+    ``rotation`` (M,3,3) of each pair's obstacle; ``kinds``: one ``(code, rows, size)``
+    per kind present, ``rows`` the pair indices of that kind (``None`` when all pairs
+    are of that kind) and ``size`` their parameters (see :class:`PackedObstacles`).
+    """
+
+    columns: np.ndarray
+    position: np.ndarray
+    rotation: np.ndarray
+    kinds: tuple
+
+    @property
+    def count(self) -> int:
+        """Number of pairs M."""
+        return int(self.columns.shape[0])
+
+
+def obstacle_pairs(obstacles, columns: np.ndarray) -> ObstaclePairs:
+    """Gather the geometry of obstacle columns ``columns`` (M,) for :func:`pair_distances`."""
+    packed = pack_obstacles(obstacles)
+    cols = np.asarray(columns, dtype=int).reshape(-1)
+    kind = packed.kind[cols]
+    kinds = []
+    for code, type_cols in enumerate(packed.cols):
+        rows = np.flatnonzero(kind == code)
+        if rows.size:
+            size = packed.size[code][cols[rows] - type_cols.start]
+            kinds.append((code, None if rows.size == cols.size else rows, size))
+    return ObstaclePairs(cols, packed.position[cols], packed.rotation[cols], tuple(kinds))
+
+
+def pair_distances(points: np.ndarray, pairs: ObstaclePairs) -> tuple[np.ndarray, np.ndarray]:
+    """Signed distance of point m to the obstacle of pair m: ``points`` (M,3) [m] ->
+    ``dist`` (M,), ``normal`` (M,3) as in :func:`point_distances`."""
+    p = np.asarray(points, dtype=float).reshape(-1, 3)
+    q = np.einsum('mi,mij->mj', p - pairs.position, pairs.rotation)
+    if len(pairs.kinds) == 1 and pairs.kinds[0][1] is None:
+        dist, n_local = _local_sd(pairs.kinds[0][0], q, pairs.kinds[0][2])
+    else:
+        dist = np.empty(p.shape[0])
+        n_local = np.empty((p.shape[0], 3))
+        for code, rows, size in pairs.kinds:
+            dist[rows], n_local[rows] = _local_sd(code, q[rows], size)
+    return dist, np.einsum('mij,mj->mi', pairs.rotation, n_local)
 
 
 def paired_point_distances(points: np.ndarray, obstacles, columns: np.ndarray):
@@ -214,20 +331,79 @@ def paired_point_distances(points: np.ndarray, obstacles, columns: np.ndarray):
         ``pack_obstacles(obstacles)``).
     :returns: ``dist`` (M,), ``normal`` (M,3) as in :func:`point_distances`.
     """
+    return pair_distances(points, obstacle_pairs(obstacles, columns))
+
+
+def nearest_within(points: np.ndarray, obstacles, limit: float):
+    r"""Nearest obstacle of every point among those with ``sd <= limit`` [m] (limit > 0).
+
+    One dense pass over all solids with a single formula (no per-kind dispatch, few
+    numpy calls: the cost is dominated by call overhead up to hundreds of obstacles),
+    every solid written as a rounded box in its local frame ``q = R^T (p - c)``:
+
+    .. math:: a = |q'| - h',\quad sd = |\max(a, 0)| \;(\text{outside}) \text{ or }
+              \max_i a_i \;(\text{inside}),\; - \rho
+
+    sphere ``q' = q, h' = 0, rho = r``; box ``q' = q, h'`` = half edges, ``rho = 0``;
+    cylinder ``q' = (sqrt(q_x^2 + q_y^2), 0, q_z), h' = (r, inf, height/2), rho = 0``
+    (the inf axis never contributes: ``a_y = -inf``) -- identical to the per-kind closed
+    forms of :func:`point_distances`; planes ``sd = p . n - offset``. The normal is
+    evaluated for the nearest obstacle of each point only: ``sign(q') max(a,0) / |max(a,0)|``
+    outside, the face normal of ``max_i a_i`` inside (ties: normalised sum), the radial
+    component of a cylinder mapped back to ``(q_x, q_y) / rho`` (+x on the axis), +z at
+    a sphere centre.
+
+    :returns: ``dist`` (N,) [m] signed (inf when no obstacle is within ``limit``),
+        ``normal`` (N,3) world, away from the obstacle (zeros then) and ``column`` (N,)
+        of :func:`pack_obstacles` (-1 then).
+    """
     packed = pack_obstacles(obstacles)
     p = np.asarray(points, dtype=float).reshape(-1, 3)
-    cols = np.asarray(columns, dtype=int).reshape(-1)
-    rot = packed.rotation[cols]
-    q = np.einsum('mi,mij->mj', p - packed.position[cols], rot)
-    dist = np.empty(p.shape[0])
-    n_local = np.empty((p.shape[0], 3))
-    kind = packed.kind[cols]
-    for code, type_cols in enumerate(packed.cols):
-        sel = np.flatnonzero(kind == code)
-        if sel.size:
-            size = packed.size[code][cols[sel] - type_cols.start]
-            dist[sel], n_local[sel] = _local_sd(code, q[sel], size)
-    return dist, np.einsum('mij,mj->mi', rot, n_local)
+    n = p.shape[0]
+    dist, normal, column = np.full(n, np.inf), np.zeros((n, 3)), np.full(n, -1, dtype=int)
+    if packed.count == 0 or n == 0:
+        return dist, normal, column
+    rows = np.arange(n)
+    ks = packed.cols[3].start  # solids are the columns before the planes
+    if ks:
+        q = (p @ packed.rot_cat[:, :3 * ks]).reshape(n, ks, 3) - packed.local_offset[:ks]
+        cyl = packed.cols[1]
+        qg = q.copy()
+        qg[:, cyl, 0] = np.hypot(q[:, cyl, 0], q[:, cyl, 1])
+        qg[:, cyl, 1] = 0.0
+        a = np.abs(qg) - packed.box_half[:ks]
+        out = np.maximum(a, 0.0)
+        d = np.sqrt(np.einsum('nki,nki->nk', out, out))
+        a_max = np.maximum(np.maximum(a[..., 0], a[..., 1]), a[..., 2])  # (faster than max(axis=2))
+        sd = np.where(d > 0.0, d, a_max) - packed.rounding[:ks]
+        best = np.argmin(sd, axis=1)
+        dist[:] = sd[rows, best]
+        column[:] = best
+        d_b, a_b, qg_b = d[rows, best], a[rows, best], qg[rows, best]
+        nb = np.copysign(out[rows, best], qg_b) / np.where(d_b > 0.0, d_b, 1.0)[:, None]
+        inside = d_b == 0.0
+        if inside.any():
+            face = (a_b[inside] == a_b[inside].max(axis=1, keepdims=True)).astype(float)
+            nb[inside] = np.copysign(face / np.sqrt(face.sum(axis=1, keepdims=True)), qg_b[inside])
+            centre = inside & (packed.kind[best] == KIND_CODES['sphere'])
+            nb[centre] = (0.0, 0.0, 1.0)
+        on_cyl = (best >= cyl.start) & (best < cyl.stop)
+        if on_cyl.any():
+            rho = qg_b[on_cyl, 0]
+            q_b = q[rows[on_cyl], best[on_cyl]]
+            er = np.where((rho > 0.0)[:, None], q_b[:, :2] / np.where(rho > 0.0, rho, 1.0)[:, None],
+                          np.array([1.0, 0.0]))
+            nb[on_cyl, :2] = nb[on_cyl, :1] * er
+        normal[:] = np.einsum('nij,nj->ni', packed.rotation[best], nb)
+    if packed.cols[3].stop > ks:
+        sdp = p @ packed.plane_normal.T - packed.plane_offset
+        k = np.argmin(sdp, axis=1)
+        dp = sdp[rows, k]
+        win = dp < dist
+        dist[win], normal[win], column[win] = dp[win], packed.plane_normal[k[win]], ks + k[win]
+    far = ~(dist <= limit)
+    dist[far], normal[far], column[far] = np.inf, 0.0, -1
+    return dist, normal, column
 
 
 def nearest_surface_points(points: np.ndarray, dist: np.ndarray, normal: np.ndarray) -> np.ndarray:

@@ -1,9 +1,18 @@
 """Proximity sensors: shortest distance vectors from sensor points to obstacles (paper sec. 1, 2.1).
 
-:class:`ProximityWorld` keeps one python-fcl collision object per primitive in a
-broad-phase ``fcl.DynamicAABBTreeCollisionManager`` and, on :meth:`ProximityWorld.sync`,
-only updates the transforms of obstacles that moved. A query runs one broad-phase
-distance search per sensor (a zero-radius fcl sphere) with nearest points enabled.
+:class:`ProximityWorld` answers one query for all sensors by one of two independent
+implementations (``method`` of :meth:`ProximityWorld.sensor_distances`):
+
+* ``closed_form`` (default, 3-6x faster than fcl from 50 to 200 primitives, see
+  docs/benchmarks.md): one dense vectorized pass of the closed forms of
+  :mod:`boom_core.distances` (:func:`~boom_core.distances.nearest_within`, a single
+  rounded-box formula for all solids, normals only for each sensor's nearest obstacle):
+  its cost is numpy call overhead plus a small linear term in the obstacle count;
+* ``fcl``: one python-fcl collision object per primitive in a broad-phase
+  ``fcl.DynamicAABBTreeCollisionManager`` (only moved obstacles get a new transform);
+  one broad-phase distance search per sensor (a zero-radius fcl sphere) with nearest
+  points enabled. Its per-candidate Python callback makes it slower here, it is kept
+  as the independent cross-check of the closed forms (tests) and for large worlds.
 
 fcl quirks handled here (python-fcl 0.7 / FCL 0.7):
 
@@ -28,7 +37,7 @@ from dataclasses import dataclass
 import fcl
 import numpy as np
 
-from .distances import pack_obstacles, point_distances
+from .distances import nearest_within, pack_obstacles, point_distances
 from .obstacles import ObstacleError, ObstacleSet, Primitive
 
 
@@ -85,14 +94,25 @@ def _range_limited_callback(o1, o2, data):
     return d <= 0.0, min(d, data.range)
 
 
+#: Query methods of :meth:`ProximityWorld.sensor_distances`.
+METHODS = ('closed_form', 'fcl', 'fcl_loop')
+
+
 class ProximityWorld:
-    """Cached fcl broad-phase world of an obstacle set (see module doc)."""
+    """Obstacle world for sensor queries (see module doc).
+
+    ``closed_form`` (default) needs only the packed arrays; the fcl objects and the
+    broad-phase manager are brought up to date lazily, on the first fcl query after
+    a :meth:`sync`, so a world that is only queried in closed form never pays for them.
+    """
 
     def __init__(self, obstacles: ObstacleSet | Iterable[Primitive] = ()):
         self._request = fcl.DistanceRequest(enable_nearest_points=True)
         self._manager = fcl.DynamicAABBTreeCollisionManager()
         self._entries: dict[int, tuple[Primitive, fcl.CollisionObject]] = {}
         self._geom_to_id: dict[int, int] = {}
+        self._prims: list[Primitive] = []
+        self._fcl_current = True
         self._planes = pack_obstacles(())
         self._all = pack_obstacles(())
         self._sensor_geom = fcl.Sphere(0.0)
@@ -101,14 +121,24 @@ class ProximityWorld:
         self.sync(obstacles)
 
     def sync(self, obstacles: ObstacleSet | Iterable[Primitive]) -> None:
-        """Bring the fcl objects in line with ``obstacles``: new ones are registered, removed
-        ones unregistered, moved ones get a new transform, changed shapes are rebuilt. An
-        ObstacleSet whose ``revision`` did not change since the last sync is skipped."""
+        """Take ``obstacles`` as the current world. An ObstacleSet whose ``revision`` did
+        not change since the last sync is skipped. The fcl side follows lazily
+        (:meth:`_sync_fcl`)."""
         revision = (id(obstacles), obstacles.revision) if isinstance(obstacles, ObstacleSet) else None
         if revision is not None and revision == self._revision:
             return
-        prims = list(obstacles)
-        wanted = {p.id: p for p in prims if p.kind != 'plane'}
+        self._prims = list(obstacles)
+        self._all = pack_obstacles(self._prims)
+        self._fcl_current = False
+        self._revision = revision
+
+    def _sync_fcl(self) -> None:
+        """Bring the fcl objects in line with the current primitives: new ones are
+        registered, removed ones unregistered, moved ones get a new transform, changed
+        shapes are rebuilt; planes are kept apart (closed form, see module doc)."""
+        if self._fcl_current:
+            return
+        wanted = {p.id: p for p in self._prims if p.kind != 'plane'}
         moved = []
         for oid in list(self._entries):
             if oid not in wanted:
@@ -132,9 +162,8 @@ class ProximityWorld:
         if moved:
             self._manager.update(moved)
         self._manager.setup()
-        self._planes = pack_obstacles([p for p in prims if p.kind == 'plane'])
-        self._all = pack_obstacles(prims)
-        self._revision = revision
+        self._planes = pack_obstacles([p for p in self._prims if p.kind == 'plane'])
+        self._fcl_current = True
 
     def _drop(self, oid: int) -> None:
         _, obj = self._entries.pop(oid)
@@ -168,15 +197,41 @@ class ProximityWorld:
         return float(result.min_distance), result.nearest_points[k], oid
 
     def sensor_distances(self, points: np.ndarray, sensing_range: float,
-                         one_by_one: bool = False) -> SensorDistances:
+                         method: str = 'closed_form') -> SensorDistances:
         """Shortest signed distance vector from every sensor point to the obstacles.
 
         :param points: (ns,3) [m] sensor points in world.
         :param sensing_range: [m] > 0; farther obstacles are reported as NO_OBSTACLE_IN_RANGE.
-        :param one_by_one: query every fcl object in a loop instead of the broad phase
-            (the baseline of benchmarks/bench_proximity.py and of the tests).
+        :param method: ``closed_form`` (default): one dense numpy pass over all
+            (sensor, obstacle) pairs (:func:`boom_core.distances.nearest_within`); ``fcl``: one
+            python-fcl broad-phase (DynamicAABBTree) distance query per sensor, nearest
+            points enabled; ``fcl_loop``: fcl distance to every object in a loop (the
+            baseline). The same result within fcl's accuracy; see docs/benchmarks.md for
+            why closed_form is the default.
         """
+        if method not in METHODS:
+            raise ValueError(f'method must be one of {METHODS}, got {method!r}')
         pts = np.asarray(points, dtype=float).reshape(-1, 3)
+        if method == 'closed_form':
+            dist, normal, col = nearest_within(pts, self._all, sensing_range)
+            ids = np.full(col.shape, -1, dtype=int)
+            ids[col >= 0] = self._all.ids[col[col >= 0]]
+            nearest = pts - np.where(np.isfinite(dist), dist, 0.0)[:, None] * normal
+        else:
+            dist, nearest, ids = self._fcl_query(pts, sensing_range, method == 'fcl_loop')
+        vector = nearest - pts
+        flags = np.where(dist < 0.0, int(ProximityFlag.PENETRATION), 0)
+        far = ~(dist <= sensing_range)
+        dist[far] = sensing_range
+        vector[far] = 0.0
+        ids[far] = -1
+        flags[far] |= int(ProximityFlag.NO_OBSTACLE_IN_RANGE)
+        return SensorDistances(dist, vector, ids, flags.astype(int))
+
+    def _fcl_query(self, pts: np.ndarray, sensing_range: float, one_by_one: bool):
+        """(dist (ns,), nearest point (ns,3), obstacle id (ns,)) by fcl; planes and
+        penetrating sensors in closed form (module doc); dist inf when nothing is in range."""
+        self._sync_fcl()
         ns = pts.shape[0]
         dist = np.full(ns, np.inf)
         nearest = np.zeros((ns, 3))
@@ -193,14 +248,7 @@ class ProximityWorld:
             self._merge_planes(pts, dist, nearest, ids)
         if need_closed_form.any():
             self._merge_closed_form(pts, self._all, need_closed_form, dist, nearest, ids)
-        vector = nearest - pts
-        flags = np.where(dist < 0.0, int(ProximityFlag.PENETRATION), 0)
-        far = ~(dist <= sensing_range)
-        dist[far] = sensing_range
-        vector[far] = 0.0
-        ids[far] = -1
-        flags[far] |= int(ProximityFlag.NO_OBSTACLE_IN_RANGE)
-        return SensorDistances(dist, vector, ids, flags.astype(int))
+        return dist, nearest, ids
 
     def _merge_planes(self, pts, dist, nearest, ids) -> None:
         """Half-spaces in closed form, sd = n . p - n . c, merged where closer."""

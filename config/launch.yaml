@@ -8,16 +8,16 @@
 default_scenario: ''
 nodes:
   - {name: drive, package: hydraulic_drive_sim, executable: drive_node,
-     params: hydraulic_drive_sim.yaml, required: true}
+     params: hydraulic_drive_sim.yaml, required: true, scenario_param: scenario_file}
   - {name: proximity, package: proximity_sensor_sim, executable: proximity_node,
-     params: proximity_sensor_sim.yaml, required: true, scenario_param: scenario_file}
+     params: proximity_sensor_sim.yaml, required: true}
   - {name: controller, package: boom_controller_node, executable: controller_node,
-     params: boom_controller_node.yaml, required: true}
+     params: boom_controller.yaml, required: true}
   - {name: planner, package: boom_planner_node, executable: planner_node,
-     params: boom_planner_node.yaml, required: true, scenario_param: scenario_file}
+     params: boom_planner.yaml, required: true, scenario_param: scenario}
   - {name: obstacles, package: boom_teleop, executable: obstacle_publisher,
      params: boom_teleop.yaml, required: true, scenario_param: scenario_file}
   - {name: joy, package: boom_teleop, executable: joy_teleop,
-     params: boom_teleop.yaml, required: false, scenario_param: timeline_file}
+     params: boom_teleop.yaml, required: false}
 record:
   topics: all

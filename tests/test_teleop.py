@@ -23,7 +23,8 @@ from boom_teleop.joystick import (
     gate_deadman,
     parse_joy_timeline,
 )
-from boom_teleop.obstacle_edit import apply_command, parse_command_text, parse_timeline
+from boom_core.scenario import ScenarioError, parse_timeline
+from boom_teleop.obstacle_edit import apply_command, parse_command_text
 from boom_teleop.obstacle_node import load_scenario
 from harness import launch_nodes, ros_node  # noqa: F401
 from sensor_msgs.msg import Joy
@@ -75,7 +76,7 @@ def test_joy_timeline_holds_each_entry_until_the_next_and_rejects_bad_entries():
 
 def test_obstacle_commands_move_add_remove_and_clear_without_mutating_the_input():
     obstacles, timeline = load_scenario(str(SCENARIO))
-    assert obstacles.ids == (1, 2, 3) and timeline.times == (1.0, 1.6, 2.2)
+    assert obstacles.ids == (1, 2, 3) and [ev.t for ev in timeline] == [1.0, 1.6, 2.2]
     moved = apply_command(obstacles, {'op': 'move', 'id': 1, 'position': [0, 0, 1]})
     assert list(moved.get(1).pose.position) == [0, 0, 1]
     assert list(obstacles.get(1).pose.position) == [6.0, 2.0, 3.0]
@@ -87,9 +88,9 @@ def test_obstacle_commands_move_add_remove_and_clear_without_mutating_the_input(
         apply_command(obstacles, {'op': 'remove', 'id': 42})
     with pytest.raises(ObstacleError, match='op in'):
         parse_command_text(json.dumps({'op': 'explode', 'id': 1}))
-    assert [c['op'] for c in timeline.due(-1.0, 1.7)] == ['move', 'add']
-    with pytest.raises(ObstacleError, match=r'obstacle_timeline\[1\]\.t'):
-        parse_timeline([{'t': 2.0, 'op': 'clear'}, {'t': 1.0, 'op': 'clear'}])
+    assert [ev.action for ev in timeline if ev.t <= 1.7] == ['move', 'add']
+    with pytest.raises(ScenarioError, match=r'obstacle_timeline\[1\]\.t'):
+        parse_timeline([{'t': 2.0, 'op': 'clear'}, {'t': -1.0, 'op': 'clear'}])
 
 
 def _t0(proc) -> float:

@@ -13,7 +13,8 @@ A scenario YAML file (``config/scenarios/<name>.yaml``) has the keys
   line from where it is to ``position`` at constant speed in ``T`` seconds (T = 0 or
   absent: it jumps); its velocity is set while it moves (moving obstacle, paper sec. 4);
   ``{t, op: add, id, type, ...}``: a new obstacle entry (obstacle schema) appears;
-  ``{t, op: remove, id}``: the primitive with that id disappears.
+  ``{t, op: remove, id}``: the primitive with that id disappears;
+  ``{t, op: clear}``: every obstacle disappears.
 ``expect`` (optional): ``reach_goal: true|false`` (false: the goal is unreachable and
   the task must end in a safe stop).
 
@@ -36,7 +37,7 @@ from .obstacle_groups import obstacles_from_config, primitives_from_entry
 from .obstacles import ObstacleError, ObstacleSet, Pose
 
 
-TIMELINE_OPS = ('add', 'move', 'remove')
+TIMELINE_OPS = ('add', 'move', 'remove', 'clear')
 
 
 class ScenarioError(ValueError):
@@ -45,7 +46,7 @@ class ScenarioError(ValueError):
 
 @dataclass(frozen=True)
 class TimelineEvent:
-    """One change of the obstacle set at time ``t`` [s]: move, add or remove."""
+    """One change of the obstacle set at time ``t`` [s]: add, move, remove or clear."""
 
     t: float
     action: str
@@ -53,6 +54,7 @@ class TimelineEvent:
     position: np.ndarray | None = None
     duration: float = 0.0
     entry: dict | None = None
+    orientation: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -107,38 +109,52 @@ def _configuration(doc: dict, key: str, model: BoomModel) -> np.ndarray:
     return q
 
 
-def _timeline(doc: Any) -> tuple[TimelineEvent, ...]:
+def parse_event(e: Any, where: str = 'command', require_time: bool = True) -> TimelineEvent:
+    """One obstacle command ``{t, op, id, ...}`` (``t`` optional when not ``require_time``).
+
+    ``op``: ``add`` (the rest of the mapping is an obstacle entry), ``move``
+    (``position`` [3], optional ``orientation`` [x, y, z, w] and ``duration`` [s]),
+    ``remove`` (``id``) or ``clear`` (every obstacle). Raises :class:`ScenarioError`.
+    """
+    if not isinstance(e, dict) or e.get('op') not in TIMELINE_OPS:
+        raise ScenarioError(f'{where}: expected a mapping with op in {list(TIMELINE_OPS)}, got {e!r}')
+    t = _number(e, 't', where, default=None if require_time else 0.0)
+    if t < 0:
+        raise ScenarioError(f'{where}.t: expected a time >= 0 s, got {t!r}')
+    op = e['op']
+    if op == 'clear':
+        return TimelineEvent(t, 'clear', -1)
+    oid = e.get('id')
+    if isinstance(oid, bool) or not isinstance(oid, int):
+        raise ScenarioError(f'{where}.id: expected an obstacle id, got {oid!r}')
+    if op == 'add':
+        entry = {k: v for k, v in e.items() if k not in ('op', 't')}
+        try:
+            primitives_from_entry(entry)
+        except ObstacleError as exc:
+            raise ScenarioError(f'{where}: {exc}') from None
+        return TimelineEvent(t, 'add', oid, entry=entry)
+    if op == 'remove':
+        return TimelineEvent(t, 'remove', oid)
+    duration = _number(e, 'duration', where, default=0.0)
+    if duration < 0:
+        raise ScenarioError(f'{where}.duration: must be >= 0, got {duration!r}')
+    orientation = None
+    if e.get('orientation') is not None:
+        orientation = _floats(e['orientation'], 4, f'{where}.orientation')
+        if abs(np.linalg.norm(orientation) - 1.0) > 1e-3:
+            raise ScenarioError(f'{where}.orientation: not a unit quaternion')
+    return TimelineEvent(t, 'move', oid, position=_floats(e.get('position'), 3, f'{where}.position'),
+                         duration=duration, orientation=orientation)
+
+
+def parse_timeline(doc: Any) -> tuple[TimelineEvent, ...]:
+    """Validate an ``obstacle_timeline`` list; events sorted by time (stable)."""
     if doc is None:
         return ()
     if not isinstance(doc, list):
         raise ScenarioError(f'obstacle_timeline: expected a list, got {doc!r}')
-    events = []
-    for i, e in enumerate(doc):
-        where = f'obstacle_timeline[{i}]'
-        if not isinstance(e, dict) or e.get('op') not in TIMELINE_OPS:
-            raise ScenarioError(f'{where}: expected a mapping with op in {list(TIMELINE_OPS)}, got {e!r}')
-        t = _number(e, 't', where)
-        if t < 0:
-            raise ScenarioError(f'{where}.t: expected a time >= 0 s, got {t!r}')
-        oid = e.get('id')
-        if isinstance(oid, bool) or not isinstance(oid, int):
-            raise ScenarioError(f'{where}.id: expected an obstacle id, got {oid!r}')
-        op = e['op']
-        if op == 'add':
-            entry = {k: v for k, v in e.items() if k not in ('op', 't')}
-            try:
-                primitives_from_entry(entry, i)
-            except ObstacleError as exc:
-                raise ScenarioError(f'{where}: {exc}') from None
-            events.append(TimelineEvent(t, 'add', oid, entry=entry))
-        elif op == 'remove':
-            events.append(TimelineEvent(t, 'remove', oid))
-        else:
-            duration = _number(e, 'duration', where, default=0.0)
-            if duration < 0:
-                raise ScenarioError(f'{where}.duration: must be >= 0, got {duration!r}')
-            events.append(TimelineEvent(t, 'move', oid, position=_floats(e.get('position'), 3, f'{where}.position'),
-                                        duration=duration))
+    events = [parse_event(e, f'obstacle_timeline[{i}]') for i, e in enumerate(doc)]
     return tuple(sorted(events, key=lambda ev: ev.t))
 
 
@@ -168,7 +184,7 @@ def scenario_from_dict(doc: Any, model: BoomModel, source: str = '<dict>') -> Sc
         obstacles = obstacles_from_config(doc['obstacles'])
     except ObstacleError as exc:
         raise ScenarioError(str(exc)) from None
-    timeline = _timeline(doc.get('obstacle_timeline'))
+    timeline = parse_timeline(doc.get('obstacle_timeline'))
     known = set(obstacles.ids) | {ev.obstacle_id for ev in timeline if ev.action == 'add'}
     for i, ev in enumerate(timeline):
         if ev.action in ('move', 'remove') and ev.obstacle_id not in known:
@@ -207,35 +223,77 @@ def list_scenarios() -> list[str]:
     return sorted(p.stem for p in (default_config_dir() / 'scenarios').glob('*.yaml'))
 
 
-def obstacles_at(scenario: Scenario, t: float) -> ObstacleSet:
-    """The obstacle set at time ``t`` [s] after applying the timeline.
+def apply_event(world: ObstacleSet, ev: TimelineEvent, t: float = math.inf) -> None:
+    """Apply one event to ``world`` (in place) as seen at time ``t`` >= ``ev.t``.
 
     A ``move`` with duration T interpolates the position linearly over
-    ``[t_e, t_e + T]`` and sets the obstacle's velocity to
-    ``(target - origin) / T`` during the motion, zero afterwards.
+    ``[ev.t, ev.t + T]`` and sets the obstacle's velocity to
+    ``(target - origin) / T`` [m/s] during the motion, zero afterwards.
+    Raises :class:`ScenarioError` for an unknown id.
     """
-    world = scenario.obstacles.copy()
-    for ev in scenario.timeline:
+    if ev.action == 'clear':
+        for oid in world.ids:
+            world.remove(oid)
+        return
+    if ev.action == 'add':
+        for prim in primitives_from_entry(ev.entry):
+            world.put(prim)
+        return
+    if ev.obstacle_id not in world:
+        raise ScenarioError(f'{ev.action}: obstacle id {ev.obstacle_id} is not in the obstacle set '
+                            f'(ids: {sorted(world.ids)})')
+    if ev.action == 'remove':
+        world.remove(ev.obstacle_id)
+        return
+    prim = world.get(ev.obstacle_id)
+    origin = np.asarray(prim.pose.position, dtype=float)
+    target = np.asarray(ev.position, dtype=float)
+    rotation = prim.pose.rotation if ev.orientation is None else Pose.from_orientation(target, ev.orientation).rotation
+    if ev.duration <= 0.0 or t >= ev.t + ev.duration:
+        position, velocity = target, np.zeros(3)
+    else:
+        frac = (t - ev.t) / ev.duration
+        position = origin + frac * (target - origin)
+        velocity = (target - origin) / ev.duration
+    world.move(ev.obstacle_id, Pose(position, rotation), velocity)
+
+
+def world_at(initial: ObstacleSet, timeline, t: float) -> ObstacleSet:
+    """The obstacle set at time ``t`` [s]: ``initial`` with every event up to ``t`` applied.
+
+    Events naming an obstacle that is absent at their time are skipped (a live
+    edit may have removed it).
+    """
+    world = initial.copy()
+    for ev in timeline:
         if ev.t > t:
             break
-        if ev.action == 'add':
-            for prim in primitives_from_entry(ev.entry):
-                world.put(prim)
-        elif ev.action == 'remove':
-            if ev.obstacle_id in world:
-                world.remove(ev.obstacle_id)
-        elif ev.obstacle_id in world:
-            prim = world.get(ev.obstacle_id)
-            origin = np.asarray(prim.pose.position, dtype=float)
-            target = np.asarray(ev.position, dtype=float)
-            if ev.duration <= 0.0 or t >= ev.t + ev.duration:
-                position, velocity = target, np.zeros(3)
-            else:
-                frac = (t - ev.t) / ev.duration
-                position = origin + frac * (target - origin)
-                velocity = (target - origin) / ev.duration
-            world.move(ev.obstacle_id, Pose(position, prim.pose.rotation), velocity)
+        try:
+            apply_event(world, ev, t)
+        except ScenarioError:
+            continue
     return world
+
+
+def obstacles_at(scenario: Scenario, t: float) -> ObstacleSet:
+    """The obstacle set of ``scenario`` at time ``t`` [s] (see :func:`apply_event`)."""
+    return world_at(scenario.obstacles, scenario.timeline, t)
+
+
+def load_obstacle_file(path: str | os.PathLike) -> tuple[ObstacleSet, tuple[TimelineEvent, ...]]:
+    """``obstacles`` and ``obstacle_timeline`` of a YAML file (a scenario or an obstacle-only file)."""
+    try:
+        with open(path, encoding='utf-8') as fh:
+            doc = yaml.safe_load(fh) or {}
+    except (OSError, yaml.YAMLError) as exc:
+        raise ScenarioError(f'cannot read {path}: {exc}') from None
+    if not isinstance(doc, dict):
+        raise ScenarioError(f'{path}: expected a mapping at top level')
+    try:
+        obstacles = obstacles_from_config(doc.get('obstacles') or [])
+    except ObstacleError as exc:
+        raise ScenarioError(f'{path}: {exc}') from None
+    return obstacles, parse_timeline(doc.get('obstacle_timeline'))
 
 
 def change_times(scenario: Scenario) -> list[float]:

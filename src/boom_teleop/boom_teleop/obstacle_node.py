@@ -3,19 +3,21 @@
 Reads ``obstacles`` and ``obstacle_timeline`` from ``scenario_file``; publishes
 the complete set (MarkerArray, transient-local, reliable, depth 1) on every
 change and at ``rate`` Hz (boom_ros.obstacle_msgs convention, DELETEALL first: each
-array is the complete set); applies timeline commands at their times (clock
-starts when /obstacles has ``wait_for_subscribers`` subscribers) and commands
-received on ``~/command`` (std_msgs/String, JSON or YAML, see
-boom_teleop.obstacle_edit). A bad command is logged and ignored.
+array is the complete set). The timeline is played with
+:func:`boom_core.scenario.world_at` - exactly what the lockstep simulation
+uses, moves with a duration glide at constant speed and carry their velocity -
+sampled at ``timeline_rate`` (clock starts when /obstacles has
+``wait_for_subscribers`` subscribers). Commands received on ``~/command``
+(std_msgs/String, JSON or YAML, see boom_teleop.obstacle_edit) edit the base
+set under the timeline at once. A bad command is logged and ignored.
 """
 from __future__ import annotations
 
 import sys
 import time
 
-import yaml
-from boom_core.obstacle_groups import obstacles_from_config
 from boom_core.obstacles import ObstacleError, ObstacleSet
+from boom_core.scenario import ScenarioError, load_obstacle_file, world_at
 from boom_ros.node_utils import ConfigError, Param, declare_parameters, run_node
 from boom_ros.obstacle_msgs import obstacles_to_marker_array
 from rclpy.node import Node
@@ -23,7 +25,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
-from boom_teleop.obstacle_edit import apply_command, parse_command_text, parse_timeline
+from boom_teleop.obstacle_edit import apply_command, parse_command_text
 
 OBSTACLES_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                            durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -31,6 +33,8 @@ OBSTACLES_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
 PARAMS = (
     Param('scenario_file', '', 'scenario YAML with obstacles and obstacle_timeline (empty: none)'),
     Param('rate', 2.0, 'periodic republish rate of /obstacles', 'Hz', lo=0.1, hi=100.0),
+    Param('timeline_rate', 20.0, 'timeline sampling rate (moving obstacles are republished at it)', 'Hz',
+          lo=1.0, hi=200.0),
     Param('frame_id', 'world', 'frame of the markers'),
     Param('wait_for_subscribers', 0, 'start the timeline once /obstacles has this many subscribers',
           lo=0, hi=100),
@@ -38,66 +42,65 @@ PARAMS = (
 
 
 def load_scenario(path: str):
-    """``(ObstacleSet, ObstacleTimeline)`` of a scenario file; ConfigError naming the file."""
+    """``(ObstacleSet, timeline events)`` of a scenario file; ConfigError naming the file."""
     if not path:
-        return ObstacleSet(), parse_timeline(None)
+        return ObstacleSet(), ()
     try:
-        with open(path, encoding='utf-8') as f:
-            doc = yaml.safe_load(f) or {}
-        return obstacles_from_config(doc.get('obstacles') or []), parse_timeline(doc.get('obstacle_timeline'))
-    except (OSError, ObstacleError, yaml.YAMLError) as exc:
+        return load_obstacle_file(path)
+    except ScenarioError as exc:
         raise ConfigError(f'scenario_file {path!r}: {exc}') from exc
+
+
+def _signature(world: ObstacleSet) -> tuple:
+    return tuple((o.id, o.pose.position.tobytes(), o.pose.rotation.tobytes()) for o in world)
 
 
 class ObstaclePublisher(Node):
     def __init__(self):
         super().__init__('obstacle_publisher')
         self.p = declare_parameters(self, PARAMS)
-        self.obstacles, self.timeline = load_scenario(self.p['scenario_file'])
+        self.base, self.timeline = load_scenario(self.p['scenario_file'])
+        self.obstacles = self.base
         self.pub = self.create_publisher(MarkerArray, '/obstacles', OBSTACLES_QOS)
         self.create_subscription(String, '~/command', self._on_command, 10)
         self.t0: float | None = None
-        self.t_prev = -1.0
         self.create_timer(1.0 / self.p['rate'], self.publish)
-        self.create_timer(0.01, self._run_timeline)
+        self.create_timer(1.0 / self.p['timeline_rate'], self._run_timeline)
         self.publish()
-        self.get_logger().info(f'{len(self.obstacles)} obstacles, {len(self.timeline.times)} timeline events')
+        self.get_logger().info(f'{len(self.base)} obstacles, {len(self.timeline)} timeline events')
 
     def publish(self) -> None:
         self.pub.publish(obstacles_to_marker_array(self.obstacles, self.get_clock().now().to_msg(), self.p['frame_id']))
 
-    def _apply(self, commands, origin: str) -> None:
-        changed = False
-        for cmd in commands:
-            try:
-                self.obstacles = apply_command(self.obstacles, cmd)
-                changed = True
-                self.get_logger().info(f'{origin}: {cmd["op"]} {cmd.get("id", "")} '
-                                       f'wall_ns={time.time_ns()}')
-            except (ObstacleError, KeyError, TypeError, ValueError) as exc:
-                self.get_logger().error(f'{origin}: {cmd!r} refused: {exc}')
-        if changed:
+    def _refresh(self, origin: str) -> None:
+        """Recompute the current set (base + timeline at t); publish when it changed."""
+        t = 0.0 if self.t0 is None else time.monotonic() - self.t0
+        world = world_at(self.base, self.timeline, t) if self.t0 is not None else self.base
+        if _signature(world) != _signature(self.obstacles):
+            self.obstacles = world
             self.publish()
+            self.get_logger().info(f'{origin}: {len(world)} obstacles wall_ns={time.time_ns()}',
+                                   throttle_duration_sec=1.0)
 
     def _run_timeline(self) -> None:
-        if not self.timeline.times or self.t_prev >= self.timeline.times[-1]:
+        if not self.timeline:
             return
         if self.t0 is None:
             if self.pub.get_subscription_count() < self.p['wait_for_subscribers']:
                 return
             self.t0 = time.monotonic()
             self.get_logger().info(f'timeline started t0_wall_ns={time.time_ns()}')
-        t = time.monotonic() - self.t0
-        self._apply(self.timeline.due(self.t_prev, t), f'timeline t={t:.3f}')
-        self.t_prev = t
+        self._refresh(f'timeline t={time.monotonic() - self.t0:.3f}')
 
     def _on_command(self, msg: String) -> None:
         try:
-            commands = parse_command_text(msg.data)
+            for event in parse_command_text(msg.data):
+                self.base = apply_command(self.base, event)
+                self.get_logger().info(f'~/command: {event.action} {event.obstacle_id} wall_ns={time.time_ns()}')
         except ObstacleError as exc:
             self.get_logger().error(f'~/command refused: {exc}')
             return
-        self._apply(commands, '~/command')
+        self._refresh('~/command')
 
 
 def main(args=None) -> int:

@@ -26,7 +26,6 @@ import math
 import sys
 
 import numpy as np
-import yaml
 from boom_core.hydraulics import (
     CommandStatus,
     DriveCommand,
@@ -37,6 +36,7 @@ from boom_core.hydraulics import (
     load_drive_params,
 )
 from boom_core.model import JOINT_NAMES, ModelError, load_model
+from boom_core.scenario import ScenarioError, load_scenario
 from boom_ros.joint_msgs import JointMsgError, command_from_msg, joint_state_to_msg
 from boom_ros.node_utils import (
     ConfigError,
@@ -72,8 +72,8 @@ def runtime_params(q_home) -> tuple[Param, ...]:
         Param('initial_positions', [float(v) for v in q_home],
               'initial q, 12 values in eq. 1 order (ignored when scenario_file is set)', 'm | rad',
               read_only=True),
-        Param('scenario_file', '', 'scenario YAML whose initial_q (list of 12 or {name: value}, '
-              'missing names at home) sets the initial configuration', read_only=True),
+        Param('scenario_file', '', 'scenario YAML (boom_core.scenario) whose start.q (12 values, '
+              'eq. 1 order) sets the initial configuration', read_only=True),
         Param('diagnostics_period', 1.0, 'period of /diagnostics and of the status republish', 's',
               lo=0.05, hi=60.0),
         Param('max_catch_up', 0.1, 'largest time integrated in one tick; a later tick skips ahead',
@@ -101,25 +101,12 @@ def drive_mode(stopped: bool, has_command: bool, command_age: float, timeout: fl
     return DriveMode.RUNNING
 
 
-def scenario_initial_q(path: str, q_home) -> np.ndarray:
-    """``initial_q`` of a scenario YAML: a list of 12 values or ``{name: value}``."""
+def scenario_initial_q(path: str, model) -> np.ndarray:
+    """The start configuration ``start.q`` of a scenario (boom_core.scenario); ConfigError otherwise."""
     try:
-        with open(path, encoding='utf-8') as fh:
-            doc = yaml.safe_load(fh) or {}
-    except (OSError, yaml.YAMLError) as exc:
+        return np.array(load_scenario(path, model).q_start)
+    except ScenarioError as exc:
         raise ConfigError(f'scenario_file {path!r}: {exc}') from exc
-    value = doc.get('initial_q') if isinstance(doc, dict) else None
-    q = np.array(q_home, dtype=float)
-    if isinstance(value, dict):
-        unknown = sorted(set(value) - set(JOINT_NAMES))
-        if unknown:
-            raise ConfigError(f'scenario_file {path!r}: initial_q: unknown coordinate(s) {unknown}')
-        for name, v in value.items():
-            q[JOINT_NAMES.index(name)] = v
-        return q
-    if isinstance(value, list) and len(value) == len(JOINT_NAMES):
-        return np.array(value, dtype=float)
-    raise ConfigError(f'scenario_file {path!r}: initial_q: expected 12 values or a mapping, got {value!r}')
 
 
 class DriveNode(Node):
@@ -134,7 +121,7 @@ class DriveNode(Node):
         except ModelError as exc:  # DriveConfigError is a ModelError
             raise ConfigError(str(exc)) from exc
         self.p = declare_parameters(self, runtime_params(self.model.q_home))
-        q0 = (scenario_initial_q(self.p['scenario_file'], self.model.q_home)
+        q0 = (scenario_initial_q(self.p['scenario_file'], self.model)
               if self.p['scenario_file'] else self.p['initial_positions'])
         try:
             self.state = initial_state(self.drives, q0)

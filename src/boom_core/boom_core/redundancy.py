@@ -337,13 +337,18 @@ def solve_saturated(p_diag: np.ndarray, jac: np.ndarray, p: np.ndarray, task_acc
         free = ~sat
         if it == 1:
             sol = solve_kkt(p_diag, jac, p, rhs, sigma_threshold, damping_max, sigma_min)
+            sigma_min = sol.sigma_min
         else:
             if not free.any():
                 break
-            r = rhs - (jac[:, sat] @ fixed[sat])[:, None]
-            sol = solve_kkt(p_diag[free], jac[:, free], p[free], r, sigma_threshold, damping_max)
-            if sol.damping == 0.0 and sol.residual > res_tol:
+            pf, jf = p_diag[free], jac[:, free]
+            if weighted_sigma_min(pf, jf) < _RANK_TOL:
                 break                   # the free coordinates cannot do the task any more
+            r = rhs - (jac[:, sat] @ fixed[sat])[:, None]
+            # damping only for the singularity of the full task (sigma_min of the full J)
+            sol = solve_kkt(pf, jf, p[free], r, sigma_threshold, damping_max, sigma_min)
+            if sol.damping == 0.0 and sol.residual > res_tol:
+                break
         last = (free, sol)
         x0, x1 = sol.qdd[:, 0], sol.qdd[:, 1] - sol.qdd[:, 0]
         full = x0 + x1
@@ -378,6 +383,10 @@ def solve_saturated(p_diag: np.ndarray, jac: np.ndarray, p: np.ndarray, task_acc
     qdd = np.minimum(np.maximum(qdd, lo), hi)
     return SaturatedSolution(qdd, 0.0, ~free, True, it, sol.sigma_min, sol.damping,
                              _residual(jac, qdd, task_acc, bias, 0.0))
+
+
+#: weighted sigma_min below which a reduced (saturated) Jacobian counts as rank deficient
+_RANK_TOL = 1e-8
 
 
 def _residual(jac, qdd, task_acc, bias, s) -> float:

@@ -1,0 +1,582 @@
+"""One control step of the boom: TCP setpoint + measured state -> status + drive command (Fig. 9).
+
+Per step (``Controller.step``):
+
+1. validate every input (shapes, finiteness, rotation); bad input -> ``INVALID_INPUT``,
+   missing input -> ``STALE_INPUT``, both answered with a joint-space brake (below);
+2. penetration (proximity flag or clearance <= ``collision_distance``) -> ``HALT_FOR_COLLISION``, brake;
+3. kinematics at the measured (q, qd): :math:`J_{tcp}`, :math:`\\dot J\\dot q`, sensor Jacobians :math:`J_i`;
+4. task acceleration (PD on the TCP, world frame)
+
+   .. math::
+
+       \\ddot w_{cmd} = s\\,(\\ddot w + K_p e) + K_d (s\\,\\dot w - \\dot w_{meas}),\\quad
+       e = [p_{des} - p;\\ \\log(R_{des}R^T)],\\quad \\dot w_{meas} = J\\dot q,
+
+   with the task scale s = min(obstacle scale, singularity scale) in [0, 1]: s = 1 is the
+   plain PD with feed-forward, s = 0 brakes the TCP (:math:`\\ddot w_{cmd} = -K_d\\dot w_{meas}`).
+   ``ControlOutput.task_scale`` tells the caller to advance its trajectory clock by
+   ``task_scale * dt`` (time scaling, so the reference waits instead of running away);
+5. p = P (a_limits + a_damping) + p_ext (:mod:`boom_core.redundancy`), eq. 3 solved under the
+   joint-limit box by saturation in the nullspace with task scaling;
+6. the command is integrated over the period from the *reference* (previous command) state,
+   :math:`\\dot q_{cmd} = \\dot q_{ref} + \\ddot q\\,dt`, :math:`q_{cmd} = q_{ref} + \\dot q_{ref} dt + \\ddot q dt^2/2`,
+   with a drift correction of the reference towards the measurement (time constant
+   ``drift_time``, lead bounded by ``max_lead``). A lagging hydraulic drive then receives a smooth,
+   consistent (q, qd, qdd) reference instead of one that restarts at its own lagging position;
+   with a perfect drive reference and measurement coincide.
+
+Brake (hold): :math:`\\ddot q = \\mathrm{clip}(-\\dot q_{ref}/dt)` inside the joint-limit box,
+integrated the same way: the axes come to rest within their acceleration limits.
+Nothing non-finite or outside [q_min, q_max], |qd| <= qd_max, |qdd| <= qdd_max is ever returned.
+"""
+from __future__ import annotations
+
+import enum
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from .kinematics import Kinematics
+from .model import BoomModel
+from .proximity import ProximityFlag, SensorDistances
+from .redundancy import (
+    acceleration_bounds,
+    damping_acceleration,
+    limit_acceleration,
+    repulsion_term,
+    solve_saturated,
+    weighted_sigma_min,
+    weighting_diagonal,
+)
+
+
+class ControlStatus(enum.Enum):
+    """Outcome of one control step (most safety-relevant condition wins)."""
+
+    OK = 'OK'
+    HOLD = 'HOLD'                                    # no setpoint: hold the TCP pose
+    TRAJECTORY_DONE = 'TRAJECTORY_DONE'              # set by callers past the trajectory's end
+    DECELERATE_NEAR_SINGULARITY = 'DECELERATE_NEAR_SINGULARITY'
+    JOINT_LIMIT = 'JOINT_LIMIT'
+    DECELERATE_NEAR_OBSTACLE = 'DECELERATE_NEAR_OBSTACLE'
+    HALT_FOR_COLLISION = 'HALT_FOR_COLLISION'
+    STALE_INPUT = 'STALE_INPUT'
+    INVALID_INPUT = 'INVALID_INPUT'
+
+
+class ControllerConfigError(ValueError):
+    """Invalid controller parameters; the message names the field and the value."""
+
+
+# ------------------------------------------------------------------ parameters
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """One controller parameter: default, units, inclusive bounds, array length (0 = scalar)."""
+
+    name: str
+    default: Any
+    units: str
+    description: str
+    lo: float | None = None
+    hi: float | None = None
+    length: int = 0
+
+
+PARAM_SPECS: tuple[ParamSpec, ...] = (
+    ParamSpec('kp', [4.0] * 6, '1/s^2', 'TCP PD stiffness per axis [x y z rx ry rz]', 0.0, 1e4, 6),
+    ParamSpec('kd', [4.0] * 6, '1/s', 'TCP PD damping per axis [x y z rx ry rz]', 0.0, 1e3, 6),
+    ParamSpec('kv', [3.0] * 6, '1/s', 'manual mode: TCP velocity gain per axis', 0.0, 1e3, 6),
+    ParamSpec('weight_scale', [1.0] * 12, '-',
+              'factor w_i of P_ii = w_i / qdd_max_i^2 per coordinate (eq. 1 order)', 1e-6, 1e6, 12),
+    ParamSpec('limit_margin', 0.05, '-', 'joint-limit potential margin, fraction of the range', 1e-3, 0.5),
+    ParamSpec('limit_gain', 0.3, '-', 'joint-limit push at the limit, fraction of qdd_max', 0.0, 10.0),
+    ParamSpec('nullspace_damping', [2.0] * 12, '1/s', 'self-motion damping D per coordinate (p = -P D qd)',
+              0.0, 1e3, 12),
+    ParamSpec('repulsion_gain', 0.05, 'm^3 (P-weighted)', 'Khatib gain k_i of eq. 4 (all sensors)', 0.0, 1e6),
+    ParamSpec('influence_distance', 2.0, 'm', 'd0 of eq. 4: repulsion acts on clearances below it', 0.01, 100.0),
+    ParamSpec('repulsion_min_distance', 0.1, 'm', 'clearance floor of kappa (keeps it finite)', 1e-4, 10.0),
+    ParamSpec('slow_distance', 1.5, 'm', 'approaching sensors below this clearance scale the task down',
+              0.0, 100.0),
+    ParamSpec('stop_distance', 0.4, 'm', 'task scale reaches 0 at this clearance (approaching)', 0.0, 100.0),
+    ParamSpec('approach_speed_min', 0.005, 'm/s', 'a sensor counts as approaching when its clearance '
+              'decreases faster than this', 0.0, 10.0),
+    ParamSpec('collision_distance', 0.0, 'm', 'clearance at or below which the step halts', -10.0, 10.0),
+    ParamSpec('use_link_radius', True, '-', 'clearance = sensor distance - radius of its link', None, None),
+    ParamSpec('require_sensors', True, '-', 'sensors=None is STALE_INPUT (False: no obstacles known)',
+              None, None),
+    ParamSpec('singular_threshold', 0.2, 'm/s^2 (weighted)',
+              'sigma_min(J P^-1/2) below which the task is damped and scaled', 0.0, 100.0),
+    ParamSpec('damping_max', 0.1, 'm/s^2 (weighted)', 'largest damping mu of the task at rank loss',
+              0.0, 100.0),
+    ParamSpec('singular_scale_min', 0.2, '-', 'task scale at rank loss (> 0: never a hard lock)', 0.0, 1.0),
+    ParamSpec('brake_fraction', 0.9, '-', 'fraction of qdd_max assumed for braking before a position limit',
+              0.05, 1.0),
+    ParamSpec('drift_time', 0.1, 's', 'time constant pulling the reference to the measurement', 1e-4, 100.0),
+    ParamSpec('max_lead', 0.05, 'm or rad', 'largest |reference - measurement| per coordinate', 1e-4, 10.0),
+    ParamSpec('max_iterations', 12, '-', 'saturation-in-the-nullspace iterations', 1, 12),
+)
+_SPECS = {s.name: s for s in PARAM_SPECS}
+
+
+def _validated(spec: ParamSpec, value: Any) -> Any:
+    where = f'controller.{spec.name}'
+    if isinstance(spec.default, bool):
+        if not isinstance(value, bool):
+            raise ControllerConfigError(f'{where}: expected a bool, got {value!r}')
+        return value
+    if spec.length:
+        arr = np.asarray(value, dtype=float) if _is_numeric_seq(value) else None
+        if arr is None or arr.shape != (spec.length,):
+            raise ControllerConfigError(f'{where}: expected {spec.length} numbers, got {value!r}')
+        vals = arr
+    else:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ControllerConfigError(f'{where}: expected a number, got {value!r}')
+        vals = np.array([float(value)])
+    if not np.all(np.isfinite(vals)):
+        raise ControllerConfigError(f'{where}: must be finite, got {value!r}')
+    if spec.lo is not None and np.any(vals < spec.lo):
+        raise ControllerConfigError(f'{where}: {value!r} is below the minimum {spec.lo!r} {spec.units}')
+    if spec.hi is not None and np.any(vals > spec.hi):
+        raise ControllerConfigError(f'{where}: {value!r} is above the maximum {spec.hi!r} {spec.units}')
+    if spec.length:
+        vals.setflags(write=False)
+        return vals
+    return int(value) if isinstance(spec.default, int) else float(value)
+
+
+def _default(name: str) -> Any:
+    """The validated default of parameter ``name`` (read-only array for per-axis parameters)."""
+    return _validated(_SPECS[name], _SPECS[name].default)
+
+
+def _is_numeric_seq(value: Any) -> bool:
+    try:
+        seq = list(value)
+    except TypeError:
+        return False
+    return all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in seq)
+
+
+@dataclass(frozen=True, eq=False)
+class ControllerParams:
+    """Controller parameters (see ``PARAM_SPECS`` for units, bounds and meaning).
+
+    Arrays are read-only; build with :meth:`from_dict` (validated) or ``ControllerParams()``;
+    compare with :meth:`to_dict` (array fields make ``==`` identity).
+    """
+
+    kp: np.ndarray = field(default_factory=lambda: _default('kp'))
+    kd: np.ndarray = field(default_factory=lambda: _default('kd'))
+    kv: np.ndarray = field(default_factory=lambda: _default('kv'))
+    weight_scale: np.ndarray = field(default_factory=lambda: _default('weight_scale'))
+    limit_margin: float = _SPECS['limit_margin'].default
+    limit_gain: float = _SPECS['limit_gain'].default
+    nullspace_damping: np.ndarray = field(default_factory=lambda: _default('nullspace_damping'))
+    repulsion_gain: float = _SPECS['repulsion_gain'].default
+    influence_distance: float = _SPECS['influence_distance'].default
+    repulsion_min_distance: float = _SPECS['repulsion_min_distance'].default
+    slow_distance: float = _SPECS['slow_distance'].default
+    stop_distance: float = _SPECS['stop_distance'].default
+    approach_speed_min: float = _SPECS['approach_speed_min'].default
+    collision_distance: float = _SPECS['collision_distance'].default
+    use_link_radius: bool = _SPECS['use_link_radius'].default
+    require_sensors: bool = _SPECS['require_sensors'].default
+    singular_threshold: float = _SPECS['singular_threshold'].default
+    damping_max: float = _SPECS['damping_max'].default
+    singular_scale_min: float = _SPECS['singular_scale_min'].default
+    brake_fraction: float = _SPECS['brake_fraction'].default
+    drift_time: float = _SPECS['drift_time'].default
+    max_lead: float = _SPECS['max_lead'].default
+    max_iterations: int = _SPECS['max_iterations'].default
+
+    @classmethod
+    def from_dict(cls, mapping: Mapping[str, Any] | None) -> ControllerParams:
+        """Validated parameters from a mapping (missing keys take their defaults).
+
+        Raises :class:`ControllerConfigError` naming the key and value (unknown key,
+        wrong type or length, non-finite, out of bounds, inconsistent distances).
+        """
+        mapping = dict(mapping or {})
+        unknown = sorted(set(mapping) - set(_SPECS))
+        if unknown:
+            raise ControllerConfigError(f'controller: unknown parameter(s) {unknown}; known: {sorted(_SPECS)}')
+        values = {s.name: _validated(s, mapping.get(s.name, s.default)) for s in PARAM_SPECS}
+        if values['stop_distance'] >= values['slow_distance'] and values['slow_distance'] > 0.0:
+            raise ControllerConfigError(
+                f'controller.stop_distance: {values["stop_distance"]!r} must be below slow_distance '
+                f'{values["slow_distance"]!r} m')
+        if values['repulsion_min_distance'] >= values['influence_distance']:
+            raise ControllerConfigError(
+                f'controller.repulsion_min_distance: {values["repulsion_min_distance"]!r} must be below '
+                f'influence_distance {values["influence_distance"]!r} m')
+        return cls(**values)
+
+    def to_dict(self) -> dict:
+        """Plain-Python values (lists for arrays), the inverse of :meth:`from_dict`."""
+        return {f.name: (getattr(self, f.name).tolist() if isinstance(getattr(self, f.name), np.ndarray)
+                         else getattr(self, f.name)) for f in fields(self)}
+
+
+# ------------------------------------------------------------------ data
+
+@dataclass(frozen=True)
+class TcpSetpoint:
+    """Nominal TCP state [w, wd, wdd] in world (Fig. 9): position p (3,) [m], rotation R (3,3)
+    world <- tcp, linear velocity v (3,) [m/s] and acceleration a (3,) [m/s^2], angular velocity
+    omega (3,) [rad/s] and acceleration omega_dot (3,) [rad/s^2]."""
+
+    p: np.ndarray
+    R: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    omega: np.ndarray
+    omega_dot: np.ndarray
+
+    @classmethod
+    def from_sample(cls, sample: tuple) -> TcpSetpoint:
+        """From ``TcpTrajectory.sample(t)`` = (p, R, v, a, omega, omega_dot) (no validation here)."""
+        p, rot, v, a, omega, omega_dot = sample
+        return cls(*(np.asarray(x, dtype=float) for x in (p, rot, v, a, omega, omega_dot)))
+
+    @classmethod
+    def at_rest(cls, p: np.ndarray, rot: np.ndarray) -> TcpSetpoint:
+        """A stationary setpoint at pose (p, R)."""
+        z = np.zeros(3)
+        return cls(np.asarray(p, dtype=float), np.asarray(rot, dtype=float), z, z, z, z)
+
+
+@dataclass(frozen=True)
+class ControlOutput:
+    """Result of one step: ``status``; drive command ``q_cmd``, ``qd_cmd``, ``qdd_cmd`` (12,) each, finite
+    and within the model limits; ``min_distance`` the smallest sensor clearance [m] (None: no sensor
+    data); ``task_scale`` in [0, 1] (advance the trajectory clock by task_scale * dt); ``info``
+    diagnostics (sigma_min, damping, scales, saturated axes, tracking errors, ...)."""
+
+    status: ControlStatus
+    q_cmd: np.ndarray
+    qd_cmd: np.ndarray
+    qdd_cmd: np.ndarray
+    min_distance: float | None
+    task_scale: float
+    info: dict
+
+
+def _finite(x: Any, shape: tuple) -> np.ndarray | None:
+    """``x`` as a float array of ``shape`` when it has that shape and is finite, else None."""
+    try:
+        arr = np.asarray(x, dtype=float)
+    except (TypeError, ValueError):
+        return None
+    if arr.shape != shape or not np.isfinite(arr).all():
+        return None
+    return arr
+
+
+_SETPOINT_SIZE = 24
+
+
+def _valid_setpoint(sp: Any) -> np.ndarray | None:
+    """The setpoint packed as (p, R row-major, v, a, omega, omega_dot), shape (24,), when it is
+    well-formed, finite and R is a rotation (orthonormal to 1e-6, det > 0); else None."""
+    if not isinstance(sp, TcpSetpoint):
+        return None
+    try:
+        flat = np.concatenate([np.asarray(x, dtype=float).reshape(-1) for x in
+                               (sp.p, sp.R, sp.v, sp.a, sp.omega, sp.omega_dot)])
+    except (TypeError, ValueError):
+        return None
+    if flat.shape != (_SETPOINT_SIZE,) or np.shape(sp.R) != (3, 3) or not np.isfinite(flat).all():
+        return None
+    rot = flat[3:12].reshape(3, 3)
+    if np.abs(rot.T @ rot - _EYE3).max() > 1e-6:
+        return None
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = rot.tolist()
+    if r00 * (r11 * r22 - r12 * r21) - r01 * (r10 * r22 - r12 * r20) + r02 * (r10 * r21 - r11 * r20) <= 0.0:
+        return None
+    return flat
+
+
+_EYE3 = np.eye(3)
+_VEL = np.r_[12:15, 18:21]          # packed setpoint: v, omega
+_ACC = np.r_[15:18, 21:24]          # packed setpoint: a, omega_dot
+_NO_OBSTACLE = int(ProximityFlag.NO_OBSTACLE_IN_RANGE)
+_PENETRATION = int(ProximityFlag.PENETRATION)
+
+
+def no_obstacles(n_sensors: int, sensing_range: float = 10.0) -> SensorDistances:
+    """Sensor data meaning "nothing within range" for every sensor (tests, obstacle-free sims)."""
+    return SensorDistances(np.full(n_sensors, float(sensing_range)), np.zeros((n_sensors, 3)),
+                           np.full(n_sensors, -1), np.full(n_sensors, int(ProximityFlag.NO_OBSTACLE_IN_RANGE)))
+
+
+def obstacle_scale(clearance: np.ndarray, rate: np.ndarray, slow: float, stop: float,
+                   approach_speed: float = 0.0) -> np.ndarray:
+    """Direction-aware task scale per sensor: :math:`\\mathrm{clip}((c - d_{stop})/(d_{slow} - d_{stop}), 0, 1)`
+    where the clearance c is below :math:`d_{slow}` *and* decreasing (:math:`\\dot d = n_i^T J_i \\dot q <`
+    ``-approach_speed``); 1 otherwise (moving away, standing, or far). Shape (ns,)."""
+    if slow <= 0.0:
+        return np.ones_like(clearance)
+    ramp = np.clip((clearance - stop) / (slow - stop), 0.0, 1.0)
+    return np.where((clearance < slow) & (rate < -approach_speed), ramp, 1.0)
+
+
+def singularity_scale(sigma_min: float, threshold: float, scale_min: float) -> float:
+    """Task scale near rank loss: 1 above the threshold, ramping to ``scale_min`` (> 0) at sigma = 0."""
+    if threshold <= 0.0 or sigma_min >= threshold:
+        return 1.0
+    return scale_min + (1.0 - scale_min) * sigma_min / threshold
+
+
+def tcp_error(p_des: np.ndarray, rot_des: np.ndarray, p: np.ndarray, rot: np.ndarray) -> np.ndarray:
+    """Pose error :math:`e = [p_{des} - p;\\ \\log(R_{des} R^T)]` (world; rotation vector) [m, rad], (6,).
+
+    The log map is pinocchio's ``log3`` (C++, ~0.3 us; tested against
+    :func:`boom_core.orientation.log_so3`).
+    """
+    return np.concatenate((p_des - p, pin.log3(rot_des @ rot.T)))
+
+
+# ------------------------------------------------------------------ controller
+
+class Controller:
+    """Acceleration-level redundancy-resolved IK (eq. 3-4) with limits and safety states.
+
+    Keeps the reference (last command) state between steps; :meth:`reset` forgets it.
+    """
+
+    def __init__(self, model: BoomModel, params: ControllerParams | None = None,
+                 kinematics: Kinematics | None = None):
+        self.model = model
+        self.kin = kinematics or Kinematics(model)
+        self.n_sensors = len(model.sensors)
+        radius = dict(zip(model.link_names, model.link_radii))
+        self._sensor_radius = np.array([radius[s.link] for s in model.sensors], dtype=float)
+        self._lim = (model.q_min, model.q_max, model.qd_max, model.qdd_max)
+        self.set_params(params or ControllerParams())
+        self.reset()
+
+    def set_params(self, params: ControllerParams) -> None:
+        """Replace the parameters (takes effect at the next step)."""
+        self.params = params
+        self._p_diag = weighting_diagonal(self.model.qdd_max, params.weight_scale)
+        self._radius = self._sensor_radius if params.use_link_radius else np.zeros(self.n_sensors)
+        #: clearance below which a sensor enters the repulsion or the scaling
+        self._reach = max(params.influence_distance, params.slow_distance)
+
+    def reset(self) -> None:
+        """Forget the reference state and any latched hold pose."""
+        self._q_ref: np.ndarray | None = None
+        self._qd_ref: np.ndarray | None = None
+        self._hold_pose: np.ndarray | None = None     # packed stationary setpoint (24,)
+        self._dt = 0.002
+
+    # -------------------------------------------------------------- public
+    def step(self, t: float, q: np.ndarray | None, qd: np.ndarray | None, setpoint: TcpSetpoint | None,
+             sensors: SensorDistances | None, dt: float) -> ControlOutput:
+        """One trajectory-tracking step at time t [s] over the period dt [s] (see module doc).
+
+        ``q``/``qd`` None: no fresh measurement (STALE_INPUT, brake); ``setpoint`` None: hold the
+        TCP pose latched at the first such step (HOLD); ``sensors`` None: STALE_INPUT unless
+        ``require_sensors`` is False. Never raises on bad input.
+        """
+        return self._run(q, qd, sensors, dt, setpoint=setpoint, manual=False, twist=None)
+
+    def step_velocity(self, t: float, q: np.ndarray | None, qd: np.ndarray | None, twist_cmd: np.ndarray,
+                      sensors: SensorDistances | None, dt: float) -> ControlOutput:
+        """Manual mode: a TCP twist [v (3) m/s; omega (3) rad/s] (world) replaces the trajectory,
+        :math:`\\ddot w_{cmd} = K_v (s\\,\\dot w_{cmd} - \\dot w_{meas})`; the twist is limited to the model's
+        tcp_limits (direction kept); nullspace collision avoidance and velocity scaling stay active."""
+        return self._run(q, qd, sensors, dt, setpoint=None, manual=True, twist=twist_cmd)
+
+    # -------------------------------------------------------------- internals
+    def _run(self, q, qd, sensors, dt, setpoint, manual, twist) -> ControlOutput:
+        dt_ok = isinstance(dt, (int, float)) and math.isfinite(dt) and 0.0 < dt <= 1.0
+        if dt_ok:
+            self._dt = float(dt)
+        if q is None or qd is None:
+            return self._brake(ControlStatus.STALE_INPUT, None, None, {'reason': 'no joint state'})
+        qa, qda = _finite(q, (12,)), _finite(qd, (12,))
+        if qa is None or qda is None or not dt_ok:
+            why = 'dt' if (qa is not None and qda is not None) else 'joint state'
+            return self._brake(ControlStatus.INVALID_INPUT, None, None, {'reason': f'invalid {why}'})
+        self._track_reference(qa, qda)
+        if sensors is None and self.params.require_sensors:
+            return self._brake(ControlStatus.STALE_INPUT, qa, qda, {'reason': 'no sensor data'})
+        clear = normals = None
+        if sensors is not None:
+            parsed = self._parse_sensors(sensors)
+            if parsed is None:
+                return self._brake(ControlStatus.INVALID_INPUT, qa, qda, {'reason': 'invalid sensor data'})
+            clear, normals, in_range, penetrating = parsed
+            if np.any(penetrating):
+                return self._brake(ControlStatus.HALT_FOR_COLLISION, qa, qda,
+                                   {'reason': 'penetration', 'sensors': np.flatnonzero(penetrating).tolist()},
+                                   float(np.min(clear)))
+        if manual:
+            tw = _finite(twist, (6,))
+            if tw is None:
+                return self._brake(ControlStatus.INVALID_INPUT, qa, qda, {'reason': 'invalid twist'})
+            target = self._limit_twist(tw)
+        elif setpoint is None:
+            target = None
+        else:
+            target = _valid_setpoint(setpoint)
+            if target is None:
+                return self._brake(ControlStatus.INVALID_INPUT, qa, qda, {'reason': 'invalid setpoint'})
+        return self._solve(qa, qda, target, manual, clear, normals, in_range if sensors is not None else None)
+
+    def _parse_sensors(self, s: Any):
+        """(clearance, normals, in_range, penetrating) or None when malformed / non-finite.
+
+        Clearance = distance - link radius (``use_link_radius``); n_i = -vector/distance (unit vector
+        obstacle -> sensor, both outside and inside, boom_core.proximity convention).
+        """
+        ns = self.n_sensors
+        if not isinstance(s, SensorDistances):
+            return None
+        d, vec = _finite(s.distance, (ns,)), _finite(s.vector, (ns, 3))
+        flags = _finite(s.flags, (ns,))
+        if d is None or vec is None or flags is None:
+            return None
+        flags = flags.astype(int)
+        in_range = (flags & _NO_OBSTACLE) == 0
+        norm = np.sqrt(np.einsum('ij,ij->i', vec, vec))
+        ok = in_range & (norm > 1e-12)
+        normals = vec * (np.where(d < 0.0, 1.0, -1.0) / np.where(ok, norm, np.inf))[:, None]
+        clear = d - self._radius
+        pen = ((flags & _PENETRATION) != 0) | (in_range & (clear <= self.params.collision_distance))
+        clear = np.where(in_range, clear, np.maximum(clear, self.params.influence_distance))
+        return clear, normals, ok, pen
+
+    def _limit_twist(self, tw: np.ndarray) -> np.ndarray:
+        """Twist with |v| <= tcp_limits['vel'] and |omega| <= tcp_limits['ang_vel'] (directions kept)."""
+        lim = self.model.tcp_limits
+        v, w = tw[:3], tw[3:]
+        nv, nw = float(np.linalg.norm(v)), float(np.linalg.norm(w))
+        if nv > lim['vel']:
+            v = v * (lim['vel'] / nv)
+        if nw > lim['ang_vel']:
+            w = w * (lim['ang_vel'] / nw)
+        return np.concatenate((v, w))
+
+    def _track_reference(self, q: np.ndarray, qd: np.ndarray) -> None:
+        """Drift correction: :math:`x_{ref} \\leftarrow x_{ref} + \\min(1, dt/\\tau)(x - x_{ref})` for q and qd,
+        then :math:`|q_{ref} - q| \\le` ``max_lead`` and the reference clipped into the limits.
+        The first valid measurement initialises the reference."""
+        q_min, q_max, qd_max, _ = self._lim
+        if self._q_ref is None:
+            self._q_ref = np.minimum(np.maximum(q, q_min), q_max)
+            self._qd_ref = np.minimum(np.maximum(qd, -qd_max), qd_max)
+            return
+        g = min(1.0, self._dt / self.params.drift_time)
+        lead = self.params.max_lead
+        q_ref = self._q_ref + g * (q - self._q_ref)
+        q_ref = np.minimum(np.maximum(q_ref, q - lead), q + lead)
+        qd_ref = self._qd_ref + g * (qd - self._qd_ref)
+        self._q_ref = np.minimum(np.maximum(q_ref, q_min), q_max)
+        self._qd_ref = np.minimum(np.maximum(qd_ref, -qd_max), qd_max)
+
+    def _bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        q_min, q_max, qd_max, qdd_max = self._lim
+        return acceleration_bounds(self._q_ref, self._qd_ref, q_min, q_max, qd_max, qdd_max, self._dt,
+                                   self.params.brake_fraction)
+
+    def _solve(self, q, qd, target, manual, clear, normals, in_range) -> ControlOutput:
+        prm, kin = self.params, self.kin
+        q_min, q_max, _, qdd_max = self._lim
+        kin.update(q, qd)
+        jac, bias = kin.jacobian_tcp(), kin.bias_tcp()
+        wd_meas = jac @ qd
+        info: dict = {}
+        status = ControlStatus.OK
+        # singularity monitor on the weighted Jacobian J P^-1/2
+        sig = weighted_sigma_min(self._p_diag, jac)
+        s_sing = singularity_scale(sig, prm.singular_threshold, prm.singular_scale_min)
+        # obstacles: repulsion (eq. 4, sensor Jacobians) and direction-aware scaling
+        s_obs, p_ext, min_dist = 1.0, None, None
+        if clear is not None:
+            min_dist = float(clear.min())
+            near = in_range & (clear < self._reach)
+            if near.any():
+                idx = np.flatnonzero(near)
+                jacs = kin.sensor_jacobians()[idx]
+                nrm = normals[idx]
+                rate = np.einsum('si,sij,j->s', nrm, jacs, qd)
+                s_obs = float(obstacle_scale(clear[idx], rate, prm.slow_distance, prm.stop_distance,
+                                             prm.approach_speed_min).min())
+                p_ext = repulsion_term(jacs, nrm, clear[idx], prm.influence_distance,
+                                       prm.repulsion_gain, prm.repulsion_min_distance)
+                info['approach_rate'] = float(rate.min())
+                info['near_sensors'] = idx.tolist()
+        s = min(s_obs, s_sing)
+        # task acceleration
+        if manual:
+            task = prm.kv * (s * target - wd_meas)
+            self._hold_pose = None
+        else:
+            if target is None:
+                if self._hold_pose is None:
+                    self._hold_pose = np.concatenate((kin.tcp_position(), kin.tcp_rotation().reshape(-1),
+                                                      np.zeros(12)))
+                target, status = self._hold_pose, ControlStatus.HOLD
+            else:
+                self._hold_pose = None
+            err = tcp_error(target[:3], target[3:12].reshape(3, 3), kin.tcp_position(), kin.tcp_rotation())
+            wd = target[_VEL]
+            wdd = target[_ACC]
+            task = s * (wdd + prm.kp * err) + prm.kd * (s * wd - wd_meas)
+            info['pos_error'] = float(math.sqrt(err[0] ** 2 + err[1] ** 2 + err[2] ** 2))
+            info['rot_error'] = float(math.sqrt(err[3] ** 2 + err[4] ** 2 + err[5] ** 2))
+        # p = P (a_limits + a_damping) + p_ext
+        a_null = (limit_acceleration(q, q_min, q_max, qdd_max, prm.limit_margin, prm.limit_gain)
+                  + damping_acceleration(qd, prm.nullspace_damping))
+        p = self._p_diag * a_null
+        if p_ext is not None:
+            p = p + p_ext
+        lo, hi = self._bounds()
+        sol = solve_saturated(self._p_diag, jac, p, task, bias, lo, hi, prm.singular_threshold,
+                              prm.damping_max, prm.max_iterations, sigma_min=sig)
+        out_of_limits = bool((q < q_min).any() or (q > q_max).any())
+        if s_obs < 1.0:
+            status = ControlStatus.DECELERATE_NEAR_OBSTACLE
+        elif sol.scale < 1.0 or sol.clamped or out_of_limits:
+            status = ControlStatus.JOINT_LIMIT
+        elif s_sing < 1.0:
+            status = ControlStatus.DECELERATE_NEAR_SINGULARITY
+        info.update(sigma_min=sig, damping=sol.damping, scale_obstacle=s_obs, scale_singularity=s_sing,
+                    scale_limits=sol.scale, saturated=np.flatnonzero(sol.saturated).tolist(),
+                    clamped=sol.clamped, iterations=sol.iterations, task_residual=sol.residual)
+        return self._command(status, sol.qdd, min_dist, s * sol.scale, info)
+
+    def _brake(self, status, q, qd, info, min_dist=None) -> ControlOutput:
+        """Decelerate every axis to rest within its limits from the reference state."""
+        if self._q_ref is None:     # never saw a valid state: nothing to command but "stand still here"
+            self._q_ref = np.clip(self.model.q_home, self.model.q_min, self.model.q_max)
+            self._qd_ref = np.zeros(12)
+            info = {**info, 'no_reference': True}
+        lo, hi = self._bounds()
+        qdd = np.minimum(np.maximum(-self._qd_ref / self._dt, lo), hi)
+        return self._command(status, qdd, min_dist, 0.0, info)
+
+    def _command(self, status, qdd, min_dist, scale, info) -> ControlOutput:
+        """Integrate qdd over dt from the reference and clip everything into the limits."""
+        q_min, q_max, qd_max, qdd_max = self._lim
+        dt = self._dt
+        if not np.isfinite(qdd).all():
+            qdd = np.nan_to_num(qdd, nan=0.0, posinf=0.0, neginf=0.0)
+            info['non_finite_qdd'] = True
+        qdd = np.minimum(np.maximum(qdd, -qdd_max), qdd_max)
+        qd_ref = self._qd_ref
+        qd_cmd = np.minimum(np.maximum(qd_ref + qdd * dt, -qd_max), qd_max)
+        q_cmd = np.minimum(np.maximum(self._q_ref + 0.5 * (qd_ref + qd_cmd) * dt, q_min), q_max)
+        qdd = np.minimum(np.maximum((qd_cmd - qd_ref) / dt, -qdd_max), qdd_max)
+        self._q_ref, self._qd_ref = q_cmd, qd_cmd
+        return ControlOutput(status, q_cmd.copy(), qd_cmd.copy(), qdd, min_dist,
+                             min(1.0, max(0.0, float(scale))), info)

@@ -15,5 +15,6 @@ setup(
     zip_safe=True,
     license='Apache-2.0',
     entry_points={'console_scripts': [
+        'controller_node = boom_controller_node.controller_node:main',
     ]},
 )

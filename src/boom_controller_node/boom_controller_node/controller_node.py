@@ -1,0 +1,303 @@
+"""``boom_controller``: the redundancy-resolved IK controller (paper eq. 3-4) as a node.
+
+Thin wrapper of :class:`boom_core.controller.Controller` (all the math lives there):
+
+* subscribes ``/joint_states`` (sensor_msgs/JointState), ``/proximity`` (sensor_msgs/PointCloud2,
+  boom_ros.proximity_msgs), ``/tcp/trajectory`` (trajectory_msgs/MultiDOFJointTrajectory,
+  boom_ros.trajectory_msgs) and ``/joy`` (sensor_msgs/Joy);
+* a timer at ``rate`` runs one control step and publishes ``/drive/command``
+  (trajectory_msgs/JointTrajectory, one point q, qd, qdd) once a valid joint state was received;
+* ``/boom_controller/status`` (std_msgs/String, transient local: the ControlStatus name, on change
+  and at ``viz_rate``), ``/visualization`` (MarkerArray at ``viz_rate``), ``/diagnostics``.
+
+Inputs and safety:
+
+* joint states or proximity older than ``joint_state_timeout`` / ``proximity_timeout`` (node clock,
+  time of reception) are missing: the core brakes within the limits and reports STALE_INPUT;
+  a /proximity message with the STALE_STATE flag on any sensor counts as missing;
+* a malformed or non-finite message is refused (logged, counted) and the next steps report
+  INVALID_INPUT (brake) until a valid one arrives; nothing non-finite is ever published
+  (the core guarantees finite in-limit commands, joint_msgs refuses non-finite values);
+* the trajectory is a plan, not a stream: it has no timeout. Before any trajectory the core holds
+  the TCP pose (HOLD). The trajectory clock starts at max(now, t0) on reception and advances by
+  ``task_scale * dt`` per step (the core's time scaling near obstacles / singularities); past the
+  end the final pose is held (TRAJECTORY_DONE);
+* manual mode: while the deadman button is held (and /joy is fresh), the joystick twist replaces
+  the trajectory (``Controller.step_velocity``); using the joystick discards the current trajectory,
+  so that releasing the deadman holds the pose reached instead of jumping back to the plan.
+"""
+from __future__ import annotations
+
+import math
+import sys
+import time
+
+import numpy as np
+from boom_core.controller import (
+    PARAM_SPECS,
+    Controller,
+    ControllerConfigError,
+    ControllerParams,
+    ControlStatus,
+    TcpSetpoint,
+)
+from boom_core.model import ModelError, load_model
+from boom_core.proximity import ProximityFlag
+from boom_ros.joint_msgs import JointMsgError, command_to_msg, joint_state_from_msg
+from boom_ros.node_utils import (
+    ConfigError,
+    Param,
+    declare_parameters,
+    diagnostic_array,
+    run_node,
+)
+from boom_ros.proximity_msgs import ProximityMsgError, proximity_from_msg
+from boom_ros.trajectory_msgs import TrajectoryMsgError, trajectory_from_msg
+from diagnostic_msgs.msg import DiagnosticArray
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile
+from sensor_msgs.msg import JointState, Joy, PointCloud2
+from std_msgs.msg import String
+from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory
+from visualization_msgs.msg import MarkerArray
+
+from boom_controller_node.conversions import joy_twist, visualization_markers
+
+NODE_NAME = 'boom_controller'
+LOG_THROTTLE = 1.0  # [s] between repeated warnings of one kind
+_STALE_FLAG = int(ProximityFlag.STALE_STATE)
+
+NODE_PARAMS = (
+    Param('robot_file', '', 'robot description YAML (empty: config/boom.yaml)', read_only=True),
+    Param('rate', 500.0, 'control loop rate (timer)', 'Hz', lo=10.0, hi=2000.0, read_only=True),
+    Param('joint_state_timeout', 0.1, '/joint_states older than this are missing (STALE_INPUT)', 's',
+          lo=0.001, hi=10.0),
+    Param('proximity_timeout', 0.1, '/proximity older than this is missing (STALE_INPUT)', 's',
+          lo=0.001, hi=10.0),
+    Param('joy_timeout', 0.5, '/joy older than this ends manual mode', 's', lo=0.01, hi=10.0),
+    Param('deadman_button', 4, 'Joy button that must be held for manual mode (-1: none)', lo=-1, hi=63),
+    Param('joy_axes', [1, 0, 4, -1, -1, 3], 'Joy axis per twist component [vx vy vz wx wy wz] (-1: unused)'),
+    Param('joy_linear_scale', 0.2, 'TCP speed at full joystick deflection', 'm/s', lo=0.0, hi=5.0),
+    Param('joy_angular_scale', 0.2, 'TCP angular speed at full joystick deflection', 'rad/s', lo=0.0, hi=5.0),
+    Param('viz_rate', 10.0, 'rate of /visualization and the status republish', 'Hz', lo=0.1, hi=100.0),
+    Param('diagnostics_period', 1.0, 'period of /diagnostics', 's', lo=0.05, hi=60.0),
+)
+
+
+def controller_param_table() -> tuple[Param, ...]:
+    """One ROS parameter per :data:`boom_core.controller.PARAM_SPECS` row (same name, units, bounds)."""
+    rows = []
+    for s in PARAM_SPECS:
+        default = [float(v) for v in s.default] if s.length else s.default
+        lo = hi = None
+        if not s.length and not isinstance(s.default, bool):
+            lo, hi = s.lo, s.hi
+        text = s.description + (f' ({s.length} values)' if s.length else '')
+        rows.append(Param(s.name, default, text, s.units, lo=lo, hi=hi))
+    return tuple(rows)
+
+
+def _controller_values(values: dict) -> dict:
+    return {s.name: values[s.name] for s in PARAM_SPECS}
+
+
+class ControllerNode(Node):
+    """Runs :class:`boom_core.controller.Controller` on a timer (see module doc)."""
+
+    def __init__(self):
+        super().__init__(NODE_NAME)
+        self.p = declare_parameters(self, NODE_PARAMS)
+        self.cp = declare_parameters(self, controller_param_table())
+        try:
+            self.model = load_model(self.p['robot_file'] or None)
+            params = ControllerParams.from_dict(_controller_values(self.cp))
+        except (ModelError, ControllerConfigError) as exc:
+            raise ConfigError(str(exc)) from exc
+        self._check_joy_axes(self.p['joy_axes'])
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.ctrl = Controller(self.model, params)
+        self.period = 1.0 / self.p['rate']
+        self.ns = len(self.model.sensors)
+
+        self.joint = None                   # (receive time, q, qd) or (receive time, None, None) if invalid
+        self.prox = None                    # (receive time, ProximityReading | 'invalid')
+        self.joy = None                     # (receive time, twist | None)
+        self.traj = None                    # TcpTrajectory
+        self.traj_time = 0.0                # trajectory clock (absolute, node-clock seconds)
+        self.last_tick = None
+        self.status = None
+        self.last_out = None
+        self.counts = {'steps': 0, 'joint_refused': 0, 'proximity_refused': 0, 'trajectory_refused': 0,
+                       'trajectories': 0}
+        self.last_problem = ''
+        self._warned: dict[str, float] = {}
+
+        latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.pub_cmd = self.create_publisher(JointTrajectory, '/drive/command', 10)
+        self.pub_status = self.create_publisher(String, '/boom_controller/status', latched)
+        self.pub_viz = self.create_publisher(MarkerArray, '/visualization', 10)
+        self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.create_subscription(JointState, '/joint_states', self._on_joint_state, 10)
+        self.create_subscription(PointCloud2, '/proximity', self._on_proximity, 10)
+        self.create_subscription(MultiDOFJointTrajectory, '/tcp/trajectory', self._on_trajectory, 10)
+        self.create_subscription(Joy, '/joy', self._on_joy, 10)
+        self.create_timer(self.period, self._tick)
+        self.create_timer(1.0 / self.p['viz_rate'], self._publish_slow)
+        self.create_timer(self.p['diagnostics_period'], self._publish_diagnostics)
+        self.get_logger().info(f'controller running at {self.p["rate"]:.0f} Hz, {self.ns} sensors')
+
+    # ------------------------------------------------------------ parameters
+    @staticmethod
+    def _check_joy_axes(axes) -> str | None:
+        ok = isinstance(axes, (list, tuple)) and len(axes) == 6 and all(
+            isinstance(a, int) and not isinstance(a, bool) and a >= -1 for a in axes)
+        if not ok:
+            raise ConfigError(f'joy_axes: expected 6 integers >= -1, got {axes!r}')
+
+    def _on_set_parameters(self, params) -> SetParametersResult:
+        """Whole-set validation of controller parameters (arrays included); applied when accepted."""
+        changed = {p.name: p.value for p in params}
+        if 'joy_axes' in changed:
+            try:
+                self._check_joy_axes(list(changed['joy_axes']))
+            except ConfigError as exc:
+                return SetParametersResult(successful=False, reason=str(exc))
+        names = {s.name for s in PARAM_SPECS}
+        if not names & set(changed):
+            return SetParametersResult(successful=True)
+        merged = {**_controller_values(self.cp),
+                  **{k: (list(v) if isinstance(v, (list, tuple)) or hasattr(v, 'tolist') else v)
+                     for k, v in changed.items() if k in names}}
+        try:
+            new = ControllerParams.from_dict(merged)
+        except ControllerConfigError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        self.ctrl.set_params(new)
+        return SetParametersResult(successful=True)
+
+    # ------------------------------------------------------------ inputs
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _warn(self, kind: str, text: str) -> None:
+        self.last_problem = text
+        now = time.monotonic()
+        if now - self._warned.get(kind, -math.inf) >= LOG_THROTTLE:
+            self._warned[kind] = now
+            self.get_logger().warning(text)
+
+    def _on_joint_state(self, msg: JointState) -> None:
+        try:
+            sample = joint_state_from_msg(msg)
+            self.joint = (self._now(), sample.q, sample.qd)
+        except (JointMsgError, ValueError, TypeError) as exc:
+            self.counts['joint_refused'] += 1
+            self.joint = (self._now(), None, None)
+            self._warn('joint', f'/joint_states refused: {exc}')
+
+    def _on_proximity(self, msg: PointCloud2) -> None:
+        try:
+            self.prox = (self._now(), proximity_from_msg(msg, self.ns))
+        except (ProximityMsgError, ValueError, TypeError) as exc:
+            self.counts['proximity_refused'] += 1
+            self.prox = (self._now(), 'invalid')
+            self._warn('proximity', f'/proximity refused: {exc}')
+
+    def _on_trajectory(self, msg: MultiDOFJointTrajectory) -> None:
+        try:
+            traj = trajectory_from_msg(msg)
+        except (TrajectoryMsgError, ValueError, TypeError) as exc:
+            self.counts['trajectory_refused'] += 1
+            self._warn('trajectory', f'/tcp/trajectory refused (previous plan kept): {exc}')
+            return
+        self.traj = traj
+        self.traj_time = max(self._now(), traj.t0)
+        self.counts['trajectories'] += 1
+
+    def _on_joy(self, msg: Joy) -> None:
+        twist = joy_twist(msg.axes, msg.buttons, self.p['joy_axes'], self.p['deadman_button'],
+                          self.p['joy_linear_scale'], self.p['joy_angular_scale'])
+        self.joy = (self._now(), twist)
+
+    # ------------------------------------------------------------ loop
+    def _inputs(self, now: float):
+        """(q, qd, sensors) as the core expects them: None when missing/stale, NaN / a non-reading
+        object when the last message was refused (so that the core reports INVALID_INPUT)."""
+        q = qd = sensors = None
+        if self.joint is not None and now - self.joint[0] <= self.p['joint_state_timeout']:
+            _, q, qd = self.joint
+            if q is None:
+                q, qd = np.full(12, np.nan), np.zeros(12)
+        if self.prox is not None and now - self.prox[0] <= self.p['proximity_timeout']:
+            reading = self.prox[1]
+            if isinstance(reading, str):
+                sensors = reading
+            elif not (reading.flags & _STALE_FLAG).any():
+                sensors = reading.sensor_distances()
+        return q, qd, sensors
+
+    def _tick(self) -> None:
+        now = self._now()
+        dt = self.period if self.last_tick is None else min(max(now - self.last_tick, 0.25 * self.period),
+                                                             4.0 * self.period)
+        self.last_tick = now
+        q, qd, sensors = self._inputs(now)
+        twist = None
+        if self.joy is not None and now - self.joy[0] <= self.p['joy_timeout']:
+            twist = self.joy[1]
+        done = False
+        if twist is not None:
+            self.traj = None
+            out = self.ctrl.step_velocity(now, q, qd, twist, sensors, dt)
+        else:
+            setpoint = None
+            if self.traj is not None:
+                setpoint = TcpSetpoint.from_sample(self.traj.sample(self.traj_time))
+                done = self.traj_time >= self.traj.t0 + self.traj.duration
+            out = self.ctrl.step(now, q, qd, setpoint, sensors, dt)
+            if self.traj is not None:
+                self.traj_time += out.task_scale * dt
+        status = out.status
+        if done and status is ControlStatus.OK:
+            status = ControlStatus.TRAJECTORY_DONE
+        self.counts['steps'] += 1
+        self.last_out = out
+        if not out.info.get('no_reference'):
+            self.pub_cmd.publish(command_to_msg(now, out.q_cmd, out.qd_cmd, out.qdd_cmd))
+        if status is not self.status:
+            self.status = status
+            self.pub_status.publish(String(data=status.value))
+
+    def _publish_slow(self) -> None:
+        if self.status is not None:
+            self.pub_status.publish(String(data=self.status.value))
+        stamp = self.get_clock().now().to_msg()
+        sp_p = sp_r = pts = vec = ok = None
+        if self.traj is not None:
+            sp_p, sp_r = self.traj.sample(self.traj_time)[:2]
+        if self.prox is not None and not isinstance(self.prox[1], str):
+            r = self.prox[1]
+            pts, vec, ok = r.points, r.vector, (r.flags & int(ProximityFlag.NO_OBSTACLE_IN_RANGE)) == 0
+        self.pub_viz.publish(visualization_markers(stamp, sp_p, sp_r, pts, vec, ok))
+
+    def _publish_diagnostics(self) -> None:
+        status = self.status.value if self.status else 'STARTING'
+        level = 'OK' if status in ('OK', 'HOLD', 'TRAJECTORY_DONE') else (
+            'ERROR' if status in ('HALT_FOR_COLLISION', 'INVALID_INPUT', 'STARTING') else 'WARN')
+        values = dict(self.counts)
+        out = self.last_out
+        if out is not None:
+            values.update(min_distance=out.min_distance, task_scale=round(out.task_scale, 4),
+                          sigma_min=round(out.info.get('sigma_min', float('nan')), 4),
+                          pos_error=out.info.get('pos_error'), reason=out.info.get('reason', ''))
+        values['last_problem'] = self.last_problem
+        self.pub_diag.publish(diagnostic_array(self, level, status, values))
+
+
+def main(args=None) -> int:
+    return run_node(ControllerNode, args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

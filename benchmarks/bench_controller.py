@@ -1,0 +1,195 @@
+"""One full controller step vs Pink's solve_ik; the node's 500 Hz loop period vs a bare rclpy timer.
+
+Run: .venv/bin/python benchmarks/bench_controller.py [--no-node]
+
+* controller step: ``Controller.step`` = input validation, kinematics update (FK, J_tcp, Jdot qd),
+  the 16 sensor Jacobians (a sphere keeps several sensors inside d0), eq. 3 KKT, all p terms,
+  joint-limit box and SNS, integration - on a moving setpoint, states along a closed loop;
+* baseline (same run, same 12-joint pinocchio model from build_pinocchio_model): Pink 4.4
+  ``configuration.update(q)`` + ``pink.solve_ik(configuration, [FrameTask(tcp), PostureTask], dt,
+  solver='daqp')``. qpsolvers 4.13 passes ``primal_start`` which daqp 0.7.2 does not accept: a shim
+  drops that keyword (no other change to the call);
+* node loop: the period between consecutive ``_tick`` calls of ``ControllerNode`` at 500 Hz
+  (inputs kept fresh, so every tick runs the full step and publishes) next to a bare rclpy timer
+  at 500 Hz, both in this process with run_node's executor (EventsExecutor, spin_once 0.1 s).
+"""
+from __future__ import annotations
+
+import sys
+import time
+
+import numpy as np
+from benchutil import machine_line, report, time_calls
+
+from boom_core.controller import Controller, TcpSetpoint
+from boom_core.kinematics import TCP_FRAME, Kinematics, build_pinocchio_model
+from boom_core.model import load_model
+from boom_core.orientation import exp_so3
+from boom_core.proximity import SensorDistances
+
+DT = 0.002
+
+
+def sphere_sensors(points, centre, radius):
+    diff = points - centre
+    dist = np.linalg.norm(diff, axis=1)
+    d = dist - radius
+    return SensorDistances(d, -diff / dist[:, None] * d[:, None], np.zeros(len(d), dtype=int),
+                           np.zeros(len(d), dtype=int))
+
+
+def controller_inputs(model, n=512):
+    """n (q, qd, setpoint, sensors) tuples along a closed loop tracking a moving setpoint."""
+    kin = Kinematics(model)
+    ctrl = Controller(model)
+    q, qd = np.array(model.q_home), np.zeros(12)
+    kin.update(q)
+    p0, r0 = kin.tcp_position(), kin.tcp_rotation()
+    centre = kin.sensor_points()[7] + np.array([0.0, 0.0, 1.8])
+    out = []
+    for i in range(n):
+        t = i * DT
+        w = 0.5
+        sp = TcpSetpoint(p0 + 0.3 * np.array([np.sin(w * t), 1 - np.cos(w * t), 0.0]),
+                         exp_so3(np.array([0.0, 0.0, 0.1 * np.sin(w * t)])) @ r0,
+                         0.3 * w * np.array([np.cos(w * t), np.sin(w * t), 0.0]),
+                         0.3 * w * w * np.array([-np.sin(w * t), np.cos(w * t), 0.0]),
+                         np.array([0.0, 0.0, 0.1 * w * np.cos(w * t)]),
+                         np.array([0.0, 0.0, -0.1 * w * w * np.sin(w * t)]))
+        kin.update(q)
+        sensors = sphere_sensors(kin.sensor_points(), centre, 0.5)
+        out.append((q, qd, sp, sensors))
+        res = ctrl.step(t, q, qd, sp, sensors, DT)
+        q, qd = res.q_cmd, res.qd_cmd
+    return out
+
+
+def bench_step(model) -> dict:
+    inputs = controller_inputs(model)
+    ctrl = Controller(model)
+    near = []
+    i = [0]
+
+    def step():
+        k = i[0] = (i[0] + 1) % len(inputs)
+        q, qd, sp, sensors = inputs[k]
+        near.append(len(ctrl.step(k * DT, q, qd, sp, sensors, DT).info.get('near_sensors', ())))
+
+    samples = time_calls(step, 5000)
+    print(f'  sensors inside d0 per step: median {np.median(near):.0f} of {len(model.sensors)}')
+    return report('controller step (boom_core.controller)', samples)
+
+
+def _daqp_shim():
+    """qpsolvers 4.13 calls daqp.solve(..., primal_start=...), which daqp 0.7.2 rejects."""
+    import daqp
+    import qpsolvers.solvers.daqp_ as backend
+
+    class _Daqp:
+        solve = staticmethod(lambda *a, primal_start=None, **k: daqp.solve(*a, **k))
+    backend.daqp = _Daqp()
+
+
+def bench_pink(model) -> dict:
+    import pink
+    from pink.tasks import FrameTask, PostureTask
+    _daqp_shim()
+    kin = Kinematics(model)
+    pm = build_pinocchio_model(model)
+    rng = np.random.default_rng(0)
+    qs = [kin.joint_angles(model.q_home + rng.uniform(-0.02, 0.02, 12)) for _ in range(256)]
+    conf = pink.Configuration(pm, pm.createData(), qs[0])
+    frame = FrameTask(TCP_FRAME, position_cost=1.0, orientation_cost=1.0)
+    posture = PostureTask(cost=1e-3)
+    frame.set_target_from_configuration(conf)
+    posture.set_target(qs[0])
+    tasks = [frame, posture]
+    i = [0]
+
+    def solve():
+        k = i[0] = (i[0] + 1) % len(qs)
+        conf.update(qs[k])
+        pink.solve_ik(conf, tasks, DT, solver='daqp')
+
+    return report('Pink solve_ik (FrameTask+PostureTask, daqp)', time_calls(solve, 5000))
+
+
+def _timer_periods(node_factory, n: int) -> np.ndarray:
+    """Periods [s] between the first n+1 calls of the node's recorded timer callback."""
+    from rclpy.experimental import EventsExecutor
+    node, stamps = node_factory()
+    ex = EventsExecutor()
+    ex.add_node(node)
+    try:
+        while len(stamps) < n + 1:
+            ex.spin_once(timeout_sec=0.1)
+    finally:
+        ex.remove_node(node)
+        node.destroy_node()
+        ex.shutdown()
+    return np.diff(np.array(stamps[:n + 1]))
+
+
+def bench_node(model, n: int = 2500) -> tuple[dict, dict]:
+    import rclpy
+    from boom_ros.proximity_msgs import proximity_from_msg, proximity_to_msg
+    from rclpy.node import Node
+
+    from boom_controller_node.controller_node import ControllerNode
+
+    rclpy.init(args=['bench', '--ros-args', '-p', 'rate:=500.0'])
+    kin = Kinematics(model)
+    kin.update(model.q_home)
+    reading = proximity_from_msg(proximity_to_msg(
+        0.0, kin.sensor_points(), sphere_sensors(kin.sensor_points(), kin.sensor_points()[7] + [0, 0, 1.8], 0.5)))
+
+    class RecordedNode(ControllerNode):
+        """Records each tick and keeps the inputs fresh, so every tick runs the full step."""
+
+        def __init__(self):
+            self.stamps = []
+            super().__init__()
+
+        def _tick(self):
+            self.stamps.append(time.perf_counter())
+            now = self._now()
+            self.joint = (now, model.q_home, np.zeros(12))
+            self.prox = (now, reading)
+            super()._tick()
+
+    def controller_node():
+        node = RecordedNode()
+        return node, node.stamps
+
+    def bare_node():
+        node = Node('bare_timer')
+        stamps = []
+        node.create_timer(0.002, lambda: stamps.append(time.perf_counter()))
+        return node, stamps
+
+    try:
+        bare = report('bare rclpy timer at 500 Hz: period', _timer_periods(bare_node, n))
+        ctl = report('controller node loop at 500 Hz: period', _timer_periods(controller_node, n))
+    finally:
+        rclpy.try_shutdown()
+    return bare, ctl
+
+
+def main(argv=()) -> dict:
+    model = load_model()
+    print(machine_line())
+    step = bench_step(model)
+    pink = bench_pink(model)
+    print(f'ratio controller step / Pink solve_ik: p50 {step["p50"] / pink["p50"]:.2f}  '
+          f'p99 {step["p99"] / pink["p99"]:.2f}   (goal <= 0.8)')
+    out = {'step': step, 'pink': pink}
+    if '--no-node' not in argv:
+        bare, ctl = bench_node(model)
+        print(f'ratio node loop period / bare timer: p50 {ctl["p50"] / bare["p50"]:.3f}  '
+              f'p99 {ctl["p99"] / bare["p99"]:.3f}   (goal p99 <= 1.1)')
+        out.update(bare=bare, node=ctl)
+    return out
+
+
+if __name__ == '__main__':
+    main(sys.argv[1:])

@@ -20,7 +20,6 @@ import time
 
 import numpy as np
 from benchutil import machine_line, report, time_calls
-
 from boom_core.controller import Controller, TcpSetpoint
 from boom_core.kinematics import TCP_FRAME, Kinematics, build_pinocchio_model
 from boom_core.model import load_model
@@ -132,10 +131,9 @@ def _timer_periods(node_factory, n: int) -> np.ndarray:
 
 def bench_node(model, n: int = 2500) -> tuple[dict, dict]:
     import rclpy
+    from boom_controller_node.controller_node import ControllerNode
     from boom_ros.proximity_msgs import proximity_from_msg, proximity_to_msg
     from rclpy.node import Node
-
-    from boom_controller_node.controller_node import ControllerNode
 
     rclpy.init(args=['bench', '--ros-args', '-p', 'rate:=500.0'])
     kin = Kinematics(model)

@@ -25,8 +25,8 @@ boom_controller:
     repulsion_gain: 0.05          # Khatib gain k of eq. 4
     influence_distance: 2.0       # [m] d0 of eq. 4 (enlarge for moving obstacles, paper sec. 4)
     repulsion_min_distance: 0.1   # [m] clearance floor of kappa
-    slow_distance: 1.5            # [m] approaching sensors below this scale the task down
-    stop_distance: 0.4            # [m] task scale 0 at this clearance (approaching)
+    slow_distance: 0.4            # [m] approaching sensors below this scale the task down
+    stop_distance: 0.15           # [m] task scale 0 at this clearance (approaching)
     approach_speed_min: 0.005     # [m/s] clearance rate counting as "approaching"
     collision_distance: 0.0       # [m] clearance <= this -> HALT_FOR_COLLISION
     use_link_radius: true         # clearance = sensor distance - link radius
@@ -35,6 +35,6 @@ boom_controller:
     damping_max: 0.1              # largest task damping mu at rank loss
     singular_scale_min: 0.2       # task scale at rank loss (> 0: never a hard lock)
     brake_fraction: 0.9           # [-] of qdd_max assumed for braking before a position limit
-    drift_time: 0.1               # [s] reference -> measurement drift correction
+    drift_time: 1.0               # [s] reference -> measurement drift correction
     max_lead: 0.05                # [m | rad] largest |reference - measurement|
     max_iterations: 12            # SNS iterations

@@ -21,7 +21,7 @@ boom_planner:
     iterations_per_update: 30    # band iterations per tick
     patience_updates: 10         # ticks before an unconverged band counts as settled / blocked
     # trajectory (eq. 11-27)
-    spline_kind: interpolating   # interpolating | approximating
+    spline_kind: approximating   # interpolating | approximating
     vel: 0.5                     # [m/s] TCP limits (defaults: tcp_limits of config/boom.yaml)
     acc: 0.25                    # [m/s^2]
     ang_vel: 0.3                 # [rad/s]

@@ -8,6 +8,7 @@
 # leak [m/s or rad/s] constant drift velocity (leakage, load sinking), default 0.
 integration_step: 0.001      # [s] fixed internal step (1 kHz)
 accel_feedforward: true      # feed tau * qdd forward through the valve lag
+deadband_compensation: 1.0   # [-] fraction of the deadband the valve amplifier compensates (0 = none)
 actuators:
   s1:    {tau: 0.060, deadband: 0.005, v_sat: 0.18, kp: 4.0,  leak: 0.0}
   s2:    {tau: 0.060, deadband: 0.005, v_sat: 0.18, kp: 4.0,  leak: 0.0}

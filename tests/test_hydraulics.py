@@ -17,7 +17,9 @@ from boom_core.hydraulics import (
     DriveConfigError,
     DriveParams,
     advance,
+    DEADBAND_SMOOTHING,
     check_command,
+    compensate_deadband,
     drive_params_from_dict,
     flow,
     initial_state,
@@ -42,13 +44,13 @@ def drives_cfg():
         return yaml.safe_load(fh)
 
 
-def make_params(model, tau=0.05, kp=4.0, deadband=0.0, v_sat=None, leak=0.0, accel_ff=True):
+def make_params(model, tau=0.05, kp=4.0, deadband=0.0, v_sat=None, leak=0.0, accel_ff=True, comp=0.0):
     """Test-local parameters (independent of config/drives.yaml)."""
     full = np.ones(N)
     v_sat = 1.2 * np.asarray(model.qd_max) if v_sat is None else v_sat * full
     return DriveParams(tau=tau * full, deadband=deadband * full, v_sat=v_sat, kp=kp * full,
                        leak=leak * full, q_min=model.q_min, q_max=model.q_max, dt=DT,
-                       accel_feedforward=accel_ff)
+                       accel_feedforward=accel_ff, deadband_compensation=comp)
 
 
 def cmd(q, qd=None, qdd=None):
@@ -328,3 +330,45 @@ def test_initial_state_outside_limits_is_refused(model):
     q[6] = 99.0
     with pytest.raises(DriveConfigError, match='beta1: 99.0'):
         initial_state(p, q)
+
+
+def test_full_deadband_compensation_inverts_the_deadband_outside_its_linear_zone(model):
+    d = 0.05
+    p = make_params(model, deadband=d, comp=1.0)
+    u = np.linspace(-1.0, 1.0, 4001)
+    u = u[np.abs(u) >= DEADBAND_SMOOTHING * d]
+    out = np.array([flow(compensate_deadband(np.full(N, ui), p), p.deadband)[0] for ui in u])
+    np.testing.assert_allclose(out, u, atol=1e-12)
+
+
+def test_deadband_compensation_shrinks_the_stall_band_and_the_ramp_lag(model):
+    """Without compensation the steady error sits at the stall band d v_sat / kp; with a
+    compensated fraction c the residual band is (1 - c) d + (a share of) the linear zone."""
+    d, kp, rate = 0.02, 4.0, 0.2
+    target = mid(model) + 0.1 * (np.asarray(model.q_max) - model.q_min)
+    errors = {}
+    for comp in (0.0, 0.9, 1.0):
+        p = make_params(model, kp=kp, deadband=d, comp=comp)
+        s = advance(initial_state(p, mid(model)), cmd(target), p, 10.0)
+        errors[comp] = np.abs(target - s.q)
+        assert np.all(np.abs(s.qd) < 1e-6 * p.v_sat)
+    band = d * make_params(model).v_sat / kp
+    assert np.all(errors[0.9] <= (0.1 + DEADBAND_SMOOTHING) * band + 1e-12)
+    assert np.all(errors[1.0] <= DEADBAND_SMOOTHING * band + 1e-12)
+    assert np.all(errors[0.0] > 0.5 * band)
+    # a ramp at half the flow limit: the velocity feed-forward loses d of spool without compensation
+    lag = {}
+    for comp in (0.0, 1.0):
+        p = make_params(model, kp=kp, deadband=d, comp=comp)
+        v = rate * p.v_sat
+        s = initial_state(p, mid(model))
+        for k in range(3000):
+            t = (k + 1) * DT
+            s = step(s, cmd(mid(model) + v * t, v), p)
+        lag[comp] = np.abs(mid(model) + v * 3.0 - s.q)
+    assert np.all(lag[1.0] < 0.3 * lag[0.0])
+
+
+def test_deadband_compensation_outside_zero_one_is_refused(model):
+    with pytest.raises(DriveConfigError, match='deadband_compensation'):
+        make_params(model, deadband=0.01, comp=1.5)

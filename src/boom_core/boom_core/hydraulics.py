@@ -13,6 +13,15 @@ motor), closed by a decentralised position controller:
     \\phi(x) &= \\operatorname{sign}(x) \\frac{\\max(|x| - d, 0)}{1 - d}
                                                         &\\text{(deadband } d)
 
+and, in the valve amplifier, a calibrated deadband compensation of a fraction
+``c`` of the deadband (``c = 0``: none), linear through zero inside
+``|u| < u_s = DEADBAND_SMOOTHING * d`` so that it does not chatter:
+
+.. math::
+
+    u_c = \operatorname{clip}\big((1 - c d)\,u + c d\,\operatorname{clip}(u / u_s, -1, 1), -1, 1\big)
+
+(``c = 1`` inverts the deadband exactly for ``|u| >= u_s``: ``phi(u_c) = u``), and
 with end stops at ``[q_min, q_max]`` (position clamped, velocity zeroed while
 pushing into the stop; moving away is free). The term ``tau * qdd_ff``
 feeds the acceleration forward through the valve lag: in the linear region
@@ -54,6 +63,8 @@ from .model import JOINT_NAMES, BoomModel, ModelError, default_config_dir, load_
 DRIVE_FIELDS = {'tau': 's', 'deadband': '-', 'v_sat': 'm/s or rad/s', 'kp': '1/s',
                 'leak': 'm/s or rad/s'}
 DEFAULT_DT = 1e-3
+#: width of the linear zone of the deadband compensation, as a fraction of the deadband
+DEADBAND_SMOOTHING = 0.1
 
 
 class DriveConfigError(ModelError):
@@ -84,7 +95,8 @@ class DriveParams:
     ``v_sat`` [m/s | rad/s] saturated speed (full spool), ``kp`` [1/s]
     position gain, ``leak`` [m/s | rad/s] constant drift, ``q_min``/``q_max``
     end stops, ``dt`` [s] integration step, ``accel_feedforward`` enables
-    the ``tau * qdd_ff`` term. ``alpha = exp(-dt/tau)`` and
+    the ``tau * qdd_ff`` term, ``deadband_compensation`` [-] in ``[0, 1]`` the
+    compensated fraction of the deadband. ``alpha = exp(-dt/tau)`` and
     ``mean_weight = tau (1 - alpha) / dt`` are derived.
     """
 
@@ -97,6 +109,7 @@ class DriveParams:
     q_max: np.ndarray
     dt: float = DEFAULT_DT
     accel_feedforward: bool = True
+    deadband_compensation: float = 0.0
     names: tuple[str, ...] = JOINT_NAMES
     alpha: np.ndarray = field(init=False, repr=False)
     mean_weight: np.ndarray = field(init=False, repr=False)
@@ -124,6 +137,10 @@ class DriveParams:
             raise DriveConfigError(f'integration_step: {dt!r} s exceeds the smallest tau '
                                    f'{float(self.tau.min())!r} s')
         object.__setattr__(self, 'dt', dt)
+        comp = float(self.deadband_compensation)
+        if not (math.isfinite(comp) and 0.0 <= comp <= 1.0):
+            raise DriveConfigError(f'deadband_compensation: must be in [0, 1], got {self.deadband_compensation!r}')
+        object.__setattr__(self, 'deadband_compensation', comp)
         alpha = np.exp(-dt / self.tau)
         object.__setattr__(self, 'alpha', _frozen(alpha))
         object.__setattr__(self, 'mean_weight', _frozen(self.tau * (1.0 - alpha) / dt))
@@ -206,8 +223,17 @@ def feedforward(command: DriveCommand | None, params: DriveParams) -> tuple[np.n
 
 
 def spool_command(q: np.ndarray, q_cmd: np.ndarray, ff: np.ndarray, params: DriveParams) -> np.ndarray:
-    """``u = clip((ff + kp (q_cmd - q)) / v_sat, -1, 1)``, shape (12,) [-]."""
-    return np.clip((ff + params.kp * (q_cmd - q)) / params.v_sat, -1.0, 1.0)
+    """``u = clip((ff + kp (q_cmd - q)) / v_sat, -1, 1)`` then the deadband compensation, (12,) [-]."""
+    return compensate_deadband(np.clip((ff + params.kp * (q_cmd - q)) / params.v_sat, -1.0, 1.0), params)
+
+
+def compensate_deadband(u: np.ndarray, params: DriveParams) -> np.ndarray:
+    """Valve amplifier: :math:`u_c = clip((1 - c d) u + c d\,clip(u/u_s, -1, 1), -1, 1)` (module doc)."""
+    cd = params.deadband_compensation * params.deadband
+    if not cd.any():
+        return u
+    u_s = np.maximum(DEADBAND_SMOOTHING * params.deadband, 1e-12)
+    return np.clip((1.0 - cd) * u + cd * np.clip(u / u_s, -1.0, 1.0), -1.0, 1.0)
 
 
 def flow(x: np.ndarray, deadband: np.ndarray) -> np.ndarray:
@@ -238,12 +264,15 @@ def _substeps(q: np.ndarray, x: np.ndarray, target: tuple[np.ndarray, np.ndarray
         bias = ff * inv_vsat + gain * q_cmd   # u = bias - gain q
     dx = np.empty_like(q)
     xbar = np.empty_like(q)
+    comp = target is not None and bool((params.deadband_compensation * db).any())
     for _ in range(n):
         if target is not None:
             np.multiply(gain, q, out=u)
             np.subtract(bias, u, out=u)
             np.minimum(u, 1.0, out=u)
             np.maximum(u, -1.0, out=u)
+            if comp:
+                u[:] = compensate_deadband(u, params)
         np.subtract(x, u, out=dx)
         np.multiply(dx, weight, out=xbar)
         xbar += u
@@ -328,6 +357,7 @@ def drive_params_from_dict(cfg: Any, model: BoomModel, source: str = 'drives') -
     accel_ff = cfg.get('accel_feedforward', True)
     if not isinstance(accel_ff, bool):
         raise DriveConfigError(f'{source}.accel_feedforward: expected a bool, got {accel_ff!r}')
+    comp = _number(cfg, 'deadband_compensation', source) if 'deadband_compensation' in cfg else 0.0
     acts = cfg.get('actuators')
     if not isinstance(acts, Mapping):
         raise DriveConfigError(f'{source}.actuators: expected a mapping, got {acts!r}')
@@ -352,7 +382,7 @@ def drive_params_from_dict(cfg: Any, model: BoomModel, source: str = 'drives') -
                                    f'{float(model.qd_max[i])!r} of the robot description')
     try:
         return DriveParams(q_min=model.q_min, q_max=model.q_max, dt=dt, accel_feedforward=accel_ff,
-                           **{k: np.array(v) for k, v in values.items()})
+                           deadband_compensation=comp, **{k: np.array(v) for k, v in values.items()})
     except DriveConfigError as exc:
         raise DriveConfigError(f'{source}.{exc}') from exc
 

@@ -143,10 +143,10 @@ def summarize(model: BoomModel, log: RunLog, goal_position: np.ndarray, goal_rot
     for i in range(len(t)):
         if t[i] < motion_start or t[i] > end:
             continue
-        traj = log.trajectory_at(t[i])
-        if traj is None:
+        sp = log.setpoint_at(t[i])
+        if sp is None:
             continue
-        p_sp, r_sp = traj.sample(t[i])[:2]
+        p_sp, r_sp = sp
         sp_pos.append(p_sp)
         e_pos.append(np.linalg.norm(pos[i] - p_sp))
         e_ang.append(np.degrees(rotation_angle(r_sp, rot[i])))

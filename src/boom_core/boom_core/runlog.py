@@ -21,7 +21,9 @@ class RunLog:
     ``t_state``, ``q``, ``qd``: the measured joint states (n,), (n, 12), (n, 12);
     ``trajectories``: ``(t_received, TcpTrajectory)`` in arrival order;
     ``bands``: ``(t, nodes (m, 3))``; ``obstacles``: ``(t, ObstacleSet)`` whenever it changed;
-    ``statuses``: ``(t, source, text)`` status changes (controller, planner, drive).
+    ``statuses``: ``(t, source, text)`` status changes (controller, planner, drive);
+    ``setpoints``: ``(t, p (3,), R (3, 3))`` the TCP setpoint the controller used at t
+    (with its time scaling near obstacles the trajectory clock lags the wall clock).
     """
 
     scenario: str = ''
@@ -32,6 +34,7 @@ class RunLog:
     bands: list = field(default_factory=list)
     obstacles: list = field(default_factory=list)
     statuses: list = field(default_factory=list)
+    setpoints: list = field(default_factory=list)
 
     def add_state(self, t: float, q: np.ndarray, qd: np.ndarray) -> None:
         """Append one joint state sample."""
@@ -68,6 +71,20 @@ class RunLog:
             else:
                 break
         return best
+
+    def add_setpoint(self, t: float, p: np.ndarray, rot: np.ndarray) -> None:
+        """Append the setpoint the controller used at ``t``."""
+        self.setpoints.append((float(t), np.array(p, dtype=float), np.array(rot, dtype=float)))
+
+    def setpoint_at(self, t: float):
+        """``(p, R)`` of the controller's setpoint at ``t``: the logged one at or before t
+        when setpoints were logged, else the last received trajectory sampled at t; None before any."""
+        if self.setpoints:
+            times = [s[0] for s in self.setpoints]
+            i = int(np.searchsorted(times, t, side='right')) - 1
+            return None if i < 0 else self.setpoints[i][1:]
+        traj = self.trajectory_at(t)
+        return None if traj is None else traj.sample(t)[:2]
 
     def trajectory_at(self, t: float):
         """The trajectory the controller follows at ``t``: the last one received by then."""

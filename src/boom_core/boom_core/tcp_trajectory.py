@@ -204,3 +204,58 @@ class TcpTrajectory:
         return cls(t0=t0, times=np.zeros(1), positions=np.reshape(position, (1, 3)),
                    quaternions=matrix_to_quat(np.asarray(rotation, dtype=float)[None]),
                    velocities=z, accelerations=z, angular_velocities=z, angular_accelerations=z)
+
+
+class PlanFollower:
+    """The controller's side of the plan: a trajectory clock and the trajectories it switches between.
+
+    The planner publishes each new trajectory to start at ``t0`` (a lead time
+    ahead) from the state of the active one *at trajectory time* ``t0``. The
+    follower therefore keeps every received trajectory until its own clock
+    reaches that ``t0`` and only then switches: the setpoint stays continuous
+    even when the clock lags the wall clock (the controller's time scaling near
+    obstacles and singularities advances it by ``task_scale * dt`` per step).
+    A newer trajectory supersedes queued ones that start at or after its ``t0``.
+    """
+
+    def __init__(self):
+        self.clock: float | None = None
+        self._queue: list[TcpTrajectory] = []
+
+    @property
+    def active(self) -> TcpTrajectory | None:
+        """The trajectory sampled now (the first one holds its start pose until its t0)."""
+        return self._queue[0] if self._queue else None
+
+    def push(self, trajectory: TcpTrajectory, now: float) -> None:
+        """Queue a received trajectory; the clock starts at ``now`` with the first one."""
+        if self.clock is None:
+            self.clock = float(now)
+        self._queue = [tr for tr in self._queue if tr.t0 < trajectory.t0] + [trajectory]
+        self._switch()
+
+    def _switch(self) -> None:
+        while len(self._queue) > 1 and self._queue[1].t0 <= self.clock:
+            self._queue.pop(0)
+
+    def sample(self):
+        """``TcpTrajectory.sample`` of the active trajectory at the clock, or None without a plan."""
+        tr = self.active
+        return None if tr is None else tr.sample(self.clock)
+
+    def advance(self, dt: float) -> None:
+        """Advance the trajectory clock by ``dt`` [s] (the scaled period) and switch if due."""
+        if self.clock is not None:
+            self.clock += dt
+            self._switch()
+
+    @property
+    def done(self) -> bool:
+        """True once the clock is past the end of the last trajectory."""
+        tr = self.active
+        return tr is not None and len(self._queue) == 1 and self.clock >= tr.t0 + tr.duration
+
+    def clear(self) -> None:
+        """Forget the plan (manual mode takes over)."""
+        self.clock = None
+        self._queue = []

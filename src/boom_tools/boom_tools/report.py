@@ -216,8 +216,8 @@ def draw_report(model: BoomModel, log: RunLog, scenario: Scenario, summary: RunS
         rv = np.array([log_so3(rot[0].T @ r) for r in rot])
         sp = []
         for ti in t:
-            traj = log.trajectory_at(ti)
-            sp.append(log_so3(rot[0].T @ traj.sample(ti)[1]) if traj is not None else np.full(3, np.nan))
+            setpoint = log.setpoint_at(ti)
+            sp.append(log_so3(rot[0].T @ setpoint[1]) if setpoint is not None else np.full(3, np.nan))
         sp = np.array(sp)
         for j, name in enumerate('xyz'):
             ax.plot(t - t_ref, np.degrees(rv[:, j]), color=f'C{j}', label=f'TCP rotation vector {name}')
@@ -238,8 +238,8 @@ def draw_report(model: BoomModel, log: RunLog, scenario: Scenario, summary: RunS
     ax.axhline(scenario.safety_margin, color='C3', ls=':', label='safety margin')
     err = []
     for i, ti in enumerate(t):
-        traj = log.trajectory_at(ti)
-        err.append(np.linalg.norm(pos[i] - traj.sample(ti)[0]) * 1e3 if traj is not None else np.nan)
+        setpoint = log.setpoint_at(ti)
+        err.append(np.linalg.norm(pos[i] - setpoint[0]) * 1e3 if setpoint is not None else np.nan)
     ax2 = ax.twinx()
     ax2.plot(t - t_ref, err, color='C0', lw=0.8, label='TCP tracking error [mm]')
     ax2.set_ylabel('tracking error [mm]', color='C0')

@@ -1,0 +1,203 @@
+"""Deterministic lockstep closed loop of the whole graph, without ROS.
+
+Planner, proximity sensors, controller and drive run with exactly the
+functions the nodes call, each at its node's rate, on one simulated clock
+(no transport delay, no jitter): faster than real time, bit-for-bit
+repeatable. Data flow per controller tick (``dt_c = 1 / controller_rate``):
+
+1. the obstacle publisher's world: :func:`boom_core.scenario.obstacles_at` at
+   ``obstacle_rate``;
+2. ``/joint_states``: the drive state, sampled every ``1 / joint_state_rate``;
+3. ``/proximity``: :meth:`ProximityWorld.sensor_distances` of the sensor points
+   of the last joint state, every ``1 / proximity_rate``;
+4. ``/tcp/trajectory``: :meth:`Planner.update` every ``1 / planner_rate``;
+5. ``/drive/command``: :meth:`Controller.step` with the latest of each, the setpoint
+   from :class:`~boom_core.tcp_trajectory.PlanFollower` (switches at each trajectory's
+   t0 on the controller's trajectory clock, which runs at ``task_scale``);
+6. the drive integrates the command at its fixed 1 kHz step for ``dt_c``.
+
+The result is a :class:`~boom_core.runlog.RunLog`, judged by
+:mod:`boom_core.metrics` exactly like a recording of the node graph.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+import yaml
+
+from . import hydraulics
+from .controller import Controller, ControllerParams, TcpSetpoint
+from .kinematics import Kinematics
+from .model import BoomModel, default_config_dir
+from .orientation import quat_to_matrix
+from .obstacles import Pose
+from .planner import Planner, PlannerParams, initial_band_from_joint_line
+from .proximity import ProximityWorld
+from .runlog import RunLog
+from .scenario import Scenario, obstacles_at
+from .tcp_trajectory import PlanFollower
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """Rates [Hz] of the simulated nodes and the sensor range [m] (the nodes' defaults)."""
+
+    controller_rate: float = 500.0
+    joint_state_rate: float = 250.0
+    proximity_rate: float = 100.0
+    planner_rate: float = 20.0
+    obstacle_rate: float = 20.0
+    sensing_range: float = 2.0
+    joint_line_nodes: int = 50
+    log_rate: float = 50.0
+
+    def __post_init__(self):
+        for name in ('controller_rate', 'joint_state_rate', 'proximity_rate', 'planner_rate',
+                     'obstacle_rate', 'sensing_range', 'log_rate'):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f'SimConfig.{name}: must be finite and > 0, got {value!r}')
+
+
+def _every(rate: float, base_rate: float) -> int:
+    """Tick divider: run every ``n`` base ticks for ``rate`` (rounded, >= 1)."""
+    return max(1, int(round(base_rate / rate)))
+
+
+def goal_pose(model: BoomModel, scenario: Scenario, kin: Kinematics) -> tuple[np.ndarray, np.ndarray]:
+    """Goal TCP position and rotation: FK of ``goal.q`` or the given pose."""
+    if scenario.q_goal is not None:
+        kin.update(scenario.q_goal)
+        return kin.tcp_position(), kin.tcp_rotation()
+    return np.asarray(scenario.goal_position, float), quat_to_matrix(np.asarray(scenario.goal_orientation))
+
+
+@dataclass
+class SimResult:
+    """The run log plus what the loop itself observed."""
+
+    log: RunLog
+    wall_time_s: float
+    simulated_s: float
+    controller_steps: int
+
+
+def run_scenario(model: BoomModel, scenario: Scenario, controller_params: ControllerParams,
+                 planner_params: PlannerParams, drive_params: hydraulics.DriveParams,
+                 config: SimConfig = SimConfig(), duration: float | None = None,
+                 progress: Callable[[float, str], None] | None = None) -> SimResult:
+    """Run ``scenario`` in lockstep for ``duration`` [s] (default: the scenario's)."""
+    duration = scenario.duration if duration is None else float(duration)
+    rate = config.controller_rate
+    dt = 1.0 / rate
+    n_ticks = int(round(duration * rate))
+    every_js = _every(config.joint_state_rate, rate)
+    every_prox = _every(config.proximity_rate, rate)
+    every_plan = _every(config.planner_rate, rate)
+    every_obs = _every(config.obstacle_rate, rate)
+    every_log = _every(config.log_rate, rate)
+
+    kin = Kinematics(model)
+    controller = Controller(model, controller_params)
+    planner = Planner(model, planner_params)
+    goal_p, goal_r = goal_pose(model, scenario, kin)
+    kin.update(scenario.q_start)
+    start_p, start_r = kin.tcp_position(), kin.tcp_rotation()
+    if scenario.q_goal is not None:
+        nodes = initial_band_from_joint_line(model, scenario.q_start, scenario.q_goal, config.joint_line_nodes)
+    else:
+        nodes = np.vstack((start_p, goal_p))
+    planner.set_task(Pose(start_p, start_r), Pose(goal_p, goal_r), nodes)
+
+    state = hydraulics.initial_state(drive_params, scenario.q_start)
+    proximity = ProximityWorld()
+    log = RunLog(scenario=scenario.name)
+    meas_q, meas_qd = np.array(state.q), np.array(state.qd)
+    sensors = None
+    follower = PlanFollower()
+    setpoint = None
+    command = None
+    world = None
+    revision = None
+    wall0 = time.perf_counter()
+    for k in range(n_ticks):
+        t = k * dt
+        if k % every_obs == 0:
+            world = obstacles_at(scenario, t)
+            signature = tuple((o.id, o.pose.position.tobytes()) for o in world)
+            if signature != revision:
+                revision = signature
+                log.add_obstacles(t, world)
+                proximity.sync(world)
+        if k % every_js == 0:
+            meas_q, meas_qd = np.array(state.q), np.array(state.qd)
+        if k % every_prox == 0:
+            kin.update(meas_q)
+            sensors = proximity.sensor_distances(kin.sensor_points(), config.sensing_range)
+        if k % every_plan == 0:
+            update = planner.update(t, world)
+            if update.trajectory is not None:
+                follower.push(update.trajectory, t)
+                log.trajectories.append((t, update.trajectory))
+            if update.band_nodes is not None:
+                log.bands.append((t, np.array(update.band_nodes)))
+            log.add_status(t, 'planner', f'{update.status.name}: {update.reason}')
+        sample = follower.sample()
+        setpoint = TcpSetpoint.from_sample(sample) if sample is not None else None
+        out = controller.step(t, meas_q, meas_qd, setpoint, sensors, dt)
+        follower.advance(out.task_scale * dt)
+        if k % every_log == 0:
+            log.add_state(t, meas_q, meas_qd)
+            if setpoint is not None:
+                log.add_setpoint(t, setpoint.p, setpoint.R)
+        log.add_status(t, 'boom_controller', out.status.name)
+        command = hydraulics.DriveCommand(out.q_cmd, out.qd_cmd, out.qdd_cmd)
+        state = hydraulics.advance(state, command, drive_params, dt)
+        if progress is not None and k % int(rate) == 0:
+            progress(t, out.status.name)
+    log.add_state(n_ticks * dt, np.array(state.q), np.array(state.qd))
+    return SimResult(log=log, wall_time_s=time.perf_counter() - wall0, simulated_s=n_ticks * dt,
+                     controller_steps=n_ticks)
+
+
+def node_parameters(file_name: str, node_name: str, config_dir=None) -> dict:
+    """The ``ros__parameters`` of ``node_name`` in ``config/<file_name>`` (ROS params-file format)."""
+    path = (config_dir or default_config_dir()) / file_name
+    with open(path, encoding='utf-8') as fh:
+        doc = yaml.safe_load(fh) or {}
+    try:
+        return dict(doc[node_name]['ros__parameters'])
+    except (KeyError, TypeError):
+        raise ValueError(f'{path}: no {node_name}: ros__parameters: section') from None
+
+
+def _fields(cls, values: dict) -> dict:
+    names = {f.name for f in dataclasses.fields(cls)}
+    return {k: v for k, v in values.items() if k in names}
+
+
+def default_sim_setup(model: BoomModel, config_dir=None) -> dict:
+    """Keyword arguments of :func:`run_scenario` read from the nodes' own params files.
+
+    The simulation then runs the same parameters at the same rates as ``boom launch``.
+    """
+    ctl = node_parameters('boom_controller.yaml', 'boom_controller', config_dir)
+    pln = node_parameters('boom_planner.yaml', 'boom_planner', config_dir)
+    prox = node_parameters('proximity_sensor_sim.yaml', 'proximity_sensor_sim', config_dir)
+    drv = node_parameters('hydraulic_drive_sim.yaml', 'hydraulic_drive_sim', config_dir)
+    obs = node_parameters('boom_teleop.yaml', 'obstacle_publisher', config_dir)
+    config = SimConfig(controller_rate=float(ctl.get('rate', 500.0)),
+                       joint_state_rate=float(drv.get('rate', 250.0)),
+                       proximity_rate=float(prox.get('rate', 100.0)),
+                       planner_rate=float(pln.get('rate', 20.0)),
+                       obstacle_rate=float(obs.get('rate', 20.0)),
+                       sensing_range=float(prox.get('sensing_range', 2.0)),
+                       joint_line_nodes=int(pln.get('joint_line_nodes', 50)))
+    return dict(controller_params=ControllerParams.from_dict(_fields(ControllerParams, ctl)),
+                planner_params=PlannerParams.from_dict(_fields(PlannerParams, pln), model),
+                drive_params=hydraulics.load_drive_params(model=model), config=config)

@@ -100,19 +100,25 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.array((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0))
 
 
+def sensor_frame_name(index: int) -> str:
+    """Name of the pinocchio operational frame of proximity sensor ``index``."""
+    return f'sensor_{index}'
+
+
 class Kinematics:
     """Cached kinematics of one configuration: call :meth:`update`, then query.
 
     Shapes: q, qd (12,) in eq. 1 order; Jacobians have 12 columns in eq. 1 order.
     ``update`` runs pinocchio once (placements, joint Jacobians, bias
-    accelerations); every query is a few vectorized numpy operations on the
-    cached arrays.
+    accelerations) and extracts the TCP Jacobian and bias; every other query
+    reads pinocchio's data on demand (one C++ call per frame: each sensor is an
+    operational frame of the model, so its position and Jacobian come without
+    Python-side products), so a caller pays only for what it asks.
     """
 
     def __init__(self, model: BoomModel):
         self.model = model
         self.pin_model = build_pinocchio_model(model)
-        self.data = self.pin_model.createData()
         n = len(model.chain)
         chain_coords = [j.coordinate for j in model.chain]
         #: for chain joint k, the index of its actuator coordinate in q
@@ -127,19 +133,21 @@ class Kinematics:
                 if sup > 0:
                     support[jid, self.actuator_of_chain[sup - 1]] = 1.0
         self._support = support
-        self._tcp_joint = self._link_joint[model.tcp_link]
         self._tcp_frame = self.pin_model.getFrameId(TCP_FRAME)
+        #: pinocchio frame id of every proximity sensor (a point fixed on its link)
+        self._sensor_frames = [
+            self.pin_model.addFrame(pin.Frame(sensor_frame_name(i), self._link_joint[s.link],
+                                              pin.SE3(np.eye(3), np.asarray(s.offset, dtype=float)),
+                                              pin.FrameType.OP_FRAME))
+            for i, s in enumerate(model.sensors)]
+        self.data = self.pin_model.createData()
         sensor_joints = [self._link_joint[s.link] for s in model.sensors]
-        #: the joints whose placement the queries need, extracted once per update
-        self._tracked = sorted(set(sensor_joints) | {self._tcp_joint})
-        self._slot = {jid: i for i, jid in enumerate(self._tracked)}
-        self._sensor_slots = np.array([self._slot[j] for j in sensor_joints], dtype=int)
-        self._sensor_offsets = np.array([s.offset for s in model.sensors], dtype=float).reshape(-1, 3)
         self._sensor_mask = support[sensor_joints][:, None, :] if sensor_joints else np.zeros((0, 1, 12))
         self._caps_from = np.array([j.capsule_from for j in model.chain])
         self._caps_to = np.array([j.capsule_to for j in model.chain])
         self._zeros = np.zeros(n)
-        self._ones = np.ones(n)
+        self._zeros7 = np.zeros(n - 5)
+        self._ones7 = np.ones(n - 5)
         if n != 12 or [j.coordinate for j in model.chain if j.coordinate in LINKAGE_NAMES] != list(LINKAGE_NAMES):
             raise ValueError('the chain must have 12 joints and visit s1..s5 in order')
         self.update(model.q_home)
@@ -155,41 +163,57 @@ class Kinematics:
         """Compute placements, joint Jacobians and bias accelerations for (q, qd).
 
         s1..s5 are ``q[:5]`` (eq. 1 order); their transmission gives the joint
-        angles, :math:`T` and :math:`c` in actuator order; pinocchio then runs
-        once on the chain-ordered :math:`(\\theta, \\dot\\theta, 0)`.
+        angles, :math:`T` (``scale``, the diagonal) and :math:`T^{-1}c` in actuator order
+        (:math:`J_\\theta c = J (T^{-1} c)`); pinocchio then runs once on the chain-ordered
+        :math:`(\\theta, T\\dot q, 0)`.
         """
         q = np.asarray(q, dtype=float)
-        qd = self._zeros if qd is None else np.asarray(qd, dtype=float)
         th5, d1, d2 = transmission(self.model.linkages, q[:5])
-        qa = q.copy()
-        qa[:5] = th5
-        scale = self._ones.copy()
-        scale[:5] = d1
-        ct = self._zeros.copy()
-        ct[:5] = d2 * qd[:5] ** 2 / d1                 # T^-1 c: J_theta c = J_q (T^-1 c)
+        scale = np.concatenate((d1, self._ones7))
         chain = self.actuator_of_chain
+        theta = np.concatenate((th5, q[5:])).take(chain)
+        if qd is None:
+            vel = ct = self._zeros
+        else:
+            qd = np.asarray(qd, dtype=float)
+            vel = (scale * qd).take(chain)
+            qd5 = qd[:5]
+            ct = np.concatenate((d2 * (qd5 * qd5) / d1, self._zeros7))    # T^-1 c
         pm, data = self.pin_model, self.data
-        pin.forwardKinematics(pm, data, qa[chain], (scale * qd)[chain], self._zeros)
+        pin.forwardKinematics(pm, data, theta, vel, self._zeros)
         pin.computeJointJacobians(pm, data)
-        # world Jacobian columns in actuator order, times the transmission T
-        act = self.chain_of_actuator
-        jac = data.J[:, act] * scale
-        self._jv, self._jw, self._ct = jac[:3], jac[3:], ct
-        h = np.array([data.oMi[j].homogeneous for j in self._tracked])
-        self._rot, self._trans = h[:, :3, :3], h[:, :3, 3]
+        self._scale, self._ct = scale, ct
+        self._jac_world = None                         # extracted on demand
+        self._tcp_pose = None
         # TCP: frame Jacobian (world-aligned axes) and classical acceleration at qdd = 0
-        self._j_tcp = pin.getFrameJacobian(pm, data, self._tcp_frame, _WORLD_ALIGNED)[:, act] * scale
-        acc = pin.getFrameClassicalAcceleration(pm, data, self._tcp_frame, _WORLD_ALIGNED)
-        self._b_tcp = np.concatenate((acc.linear, acc.angular)) + self._j_tcp @ ct
+        self._j_tcp = self._frame_jacobian(self._tcp_frame)
+        acc = pin.getFrameClassicalAcceleration(pm, data, self._tcp_frame, _WORLD_ALIGNED).vector
+        self._b_tcp = acc + self._j_tcp @ ct
 
     # ------------------------------------------------------------- primitives
+    def _frame_jacobian(self, frame: int) -> np.ndarray:
+        """(6, 12) world-aligned Jacobian of a frame origin in actuator coordinates, :math:`J_\\theta T`."""
+        return pin.getFrameJacobian(self.pin_model, self.data, frame, _WORLD_ALIGNED)[:, self.chain_of_actuator] * self._scale
+
+    def _world_jacobian(self) -> tuple[np.ndarray, np.ndarray]:
+        """(J_v, J_w) (3, 12) each: the world joint Jacobian columns in actuator order, times T."""
+        if self._jac_world is None:
+            jac = self.data.J[:, self.chain_of_actuator] * self._scale
+            self._jac_world = (jac[:3], jac[3:])
+        return self._jac_world
+
+    def _tcp(self) -> np.ndarray:
+        """TCP placement (4, 4) world <- tcp of the current configuration."""
+        if self._tcp_pose is None:
+            self._tcp_pose = pin.updateFramePlacement(self.pin_model, self.data, self._tcp_frame).homogeneous
+        return self._tcp_pose
+
     def _point_jacobian(self, support: np.ndarray, point: np.ndarray) -> np.ndarray:
         """Linear Jacobian (3, 12) of a world point on a body: :math:`v = v_O + \\omega \\times p`."""
-        jw = self._jw
-        cross = np.array((point[1] * jw[2] - point[2] * jw[1],
-                          point[2] * jw[0] - point[0] * jw[2],
-                          point[0] * jw[1] - point[1] * jw[0]))
-        return (self._jv - cross) * support
+        jv, jw = self._world_jacobian()
+        x, y, z = point.tolist()
+        skew = np.array(((0.0, -z, y), (z, 0.0, -x), (-y, x, 0.0)))      # [p]x: [p]x w = p x w
+        return (jv - skew @ jw) * support
 
     def _point_bias(self, jid: int, rot: np.ndarray, offset: np.ndarray, jac: np.ndarray) -> np.ndarray:
         """Acceleration of a body point at :math:`\\ddot q = 0`: classical part plus :math:`J_\\theta c`.
@@ -204,15 +228,17 @@ class Kinematics:
         ap = a.linear + _cross(a.angular, offset) + _cross(w, vp)
         return rot @ ap + jac @ self._ct
 
+    def _sensor_frame_ids(self, index) -> list[int]:
+        return self._sensor_frames if index is None else [self._sensor_frames[i] for i in index]
+
     # ----------------------------------------------------------------- queries
     def tcp_position(self) -> np.ndarray:
         """TCP position in world [m], shape (3,)."""
-        i = self._slot[self._tcp_joint]
-        return self._rot[i] @ self.model.tcp_offset + self._trans[i]
+        return self._tcp()[:3, 3].copy()
 
     def tcp_rotation(self) -> np.ndarray:
         """TCP rotation matrix world <- tcp, shape (3, 3)."""
-        return self._rot[self._slot[self._tcp_joint]].copy()
+        return self._tcp()[:3, :3].copy()
 
     def link_pose(self, link: str) -> tuple[np.ndarray, np.ndarray]:
         """(position (3,), rotation (3, 3)) of a link frame in world."""
@@ -244,15 +270,21 @@ class Kinematics:
         rot = self.data.oMi[jid].rotation
         return self._point_bias(jid, rot, offset, self.point_jacobian(link, offset))
 
-    def sensor_points(self) -> np.ndarray:
-        """World positions of every proximity sensor [m], shape (ns, 3)."""
-        k = self._sensor_slots
-        return np.einsum('nij,nj->ni', self._rot[k], self._sensor_offsets) + self._trans[k]
+    def sensor_points(self, index=None) -> np.ndarray:
+        """World positions [m] of the proximity sensors ``index`` (sequence of sensor indices;
+        None: all), shape (len(index), 3)."""
+        pm, data = self.pin_model, self.data
+        pts = [pin.updateFramePlacement(pm, data, f).translation for f in self._sensor_frame_ids(index)]
+        return np.array(pts).reshape(-1, 3)
 
-    def sensor_jacobians(self, points: np.ndarray | None = None) -> np.ndarray:
-        """Linear Jacobians (ns, 3, 12) of the sensor points (eq. 4 uses :math:`J_i^T`)."""
-        pts = self.sensor_points() if points is None else points
-        return (self._jv[None] - _cross_columns(pts, self._jw)) * self._sensor_mask
+    def sensor_jacobians(self, index=None, points: np.ndarray | None = None) -> np.ndarray:
+        """Linear Jacobians :math:`J_i = (J_v - [p_i]_\\times J_\\omega)\\,M_i` (len(index), 3, 12) of the
+        sensors ``index`` (None: all), with :math:`M_i` the support mask of the sensor's link;
+        ``points``: their :meth:`sensor_points` if already known. Eq. 4 uses :math:`J_i^T`."""
+        pts = self.sensor_points(index) if points is None else points
+        mask = self._sensor_mask if index is None else self._sensor_mask[index]
+        jv, jw = self._world_jacobian()
+        return (jv[None] - _cross_columns(pts, jw)) * mask
 
     def link_capsules(self) -> tuple[np.ndarray, np.ndarray]:
         """Collision capsules in world: (segments (n_links, 2, 3) [m], radii (n_links,) [m])."""

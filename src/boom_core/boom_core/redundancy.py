@@ -95,14 +95,77 @@ def weighted_sigma_min(p_diag: np.ndarray, jac: np.ndarray) -> float:
     return float(np.sqrt(max(mu[0], 0.0)))
 
 
+@dataclass(frozen=True)
+class KktFactor:
+    """Factorisation of eq. 3 for one (P, J): everything that does not depend on (p, b).
+
+    ``p_inv`` (n,) :math:`P^{-1}` diagonal; ``jac`` (m, n) J; ``jw`` (m, n) :math:`J P^{-1}`;
+    ``chol`` the Cholesky factor of :math:`S + \\mu^2 I` (LAPACK potrf, upper), or None when it is
+    not positive definite; then ``eig`` = (eigenvectors (m, m), pseudo-inverse eigenvalues (m,)) of
+    :math:`S + \\mu^2 I` with the null directions dropped; ``sigma_min``, ``damping`` as in
+    :class:`KktSolution`.
+    """
+
+    p_inv: np.ndarray
+    jac: np.ndarray
+    jw: np.ndarray
+    chol: np.ndarray | None
+    eig: tuple[np.ndarray, np.ndarray] | None
+    sigma_min: float
+    damping: float
+
+    def solve(self, p: np.ndarray, rhs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(qdd, lam) of eq. 3 for the weighting vector p (n,) and b = ``rhs`` (m,) or (m, k):
+        :math:`(S + \\mu^2 I)\\lambda = J P^{-1} p - b`, :math:`\\ddot q = P^{-1}(p - J^T\\lambda)`."""
+        g = self.jw @ p
+        if rhs.ndim == 1:
+            r = g - rhs
+        else:
+            r = g[:, None] - rhs
+        if self.chol is not None:
+            lam = _lapack.dpotrs(self.chol, r)[0]
+        else:
+            vec, inv = self.eig
+            coef = vec.T @ r
+            lam = vec @ (coef * inv if rhs.ndim == 1 else coef * inv[:, None])
+        if rhs.ndim == 1:
+            return self.p_inv * (p - self.jac.T @ lam), lam
+        return self.p_inv[:, None] * (p[:, None] - self.jac.T @ lam), lam
+
+
+def kkt_factor(p_diag: np.ndarray, jac: np.ndarray, sigma_threshold: float = 0.0, damping_max: float = 0.0,
+               sigma_min: float | None = None, p_inv: np.ndarray | None = None) -> KktFactor:
+    """Factorise eq. 3 through the Schur complement :math:`S = J P^{-1} J^T` (m x m).
+
+    :math:`\\sigma_{min}` (if not given) is the square root of the smallest eigenvalue of S (LAPACK
+    syev, eigenvalues only), the damping :math:`\\mu^2` follows from :func:`singular_damping`;
+    :math:`S + \\mu^2 I` is factorised by Cholesky; if it is not positive definite (exact rank loss and
+    no damping) the minimum-norm solution of the singular system is used instead (eigendecomposition,
+    eigenvalues below :math:`10^{-12}\\mu_{max}` dropped). ``p_inv``: ``1 / p_diag`` if already known.
+    """
+    pinv = 1.0 / p_diag if p_inv is None else p_inv
+    jw = jac * pinv                          # J P^-1, (m, n)
+    schur = jw @ jac.T                       # S = J P^-1 J^T, (m, m), symmetric PSD
+    if sigma_min is None:
+        mu = _lapack.dsyev(schur, compute_v=0)[0]
+        sigma_min = float(np.sqrt(max(mu[0], 0.0)))
+    damping = singular_damping(sigma_min, sigma_threshold, damping_max)
+    a = schur + damping * np.eye(schur.shape[0]) if damping > 0.0 else schur
+    chol, info = _lapack.dpotrf(a)
+    eig = None
+    if info != 0 or sigma_min <= 0.0:
+        chol = None
+        mu, vec = np.linalg.eigh(a)
+        floor = 1e-12 * max(float(mu[-1]), 1e-300)
+        eig = (vec, np.where(mu > floor, 1.0 / np.where(mu > floor, mu, 1.0), 0.0))
+    return KktFactor(pinv, jac, jw, chol, eig, sigma_min, damping)
+
+
 def solve_kkt(p_diag: np.ndarray, jac: np.ndarray, p: np.ndarray, rhs: np.ndarray,
               sigma_threshold: float = 0.0, damping_max: float = 0.0,
               sigma_min: float | None = None) -> KktSolution:
-    """Solve eq. 3, :math:`[P\\; J^T; J\\; 0][\\ddot q; \\lambda] = [p; b]`, by the Schur complement.
-
-    :math:`S + \\mu^2 I` is factorised by Cholesky (LAPACK potrf/potrs); if it is not positive
-    definite (exact rank loss and no damping), the multipliers are the minimum-norm solution of the
-    singular system (eigendecomposition, null directions dropped).
+    """Solve eq. 3, :math:`[P\\; J^T; J\\; 0][\\ddot q; \\lambda] = [p; b]`, by the Schur complement
+    (:func:`kkt_factor`, then :meth:`KktFactor.solve`).
 
     :param p_diag: (n,) diagonal of P (> 0); :math:`P^{-1}x` is then ``x / p_diag`` (its Cholesky solve).
     :param jac: (m, n) task Jacobian J.
@@ -114,32 +177,11 @@ def solve_kkt(p_diag: np.ndarray, jac: np.ndarray, p: np.ndarray, rhs: np.ndarra
         regularised :math:`[P\\; J^T; J\\; -\\mu^2 I]`.
     :param sigma_min: :func:`weighted_sigma_min` of (p_diag, jac) when already known.
     """
-    pinv = 1.0 / p_diag
-    jw = jac * pinv                          # J P^-1, (m, n)
-    schur = jw @ jac.T                       # S = J P^-1 J^T, (m, m), symmetric PSD
-    if sigma_min is None:
-        mu = _lapack.dsyev(schur, compute_v=0)[0]
-        sigma_min = float(np.sqrt(max(mu[0], 0.0)))
-    damping = singular_damping(sigma_min, sigma_threshold, damping_max)
+    fac = kkt_factor(p_diag, jac, sigma_threshold, damping_max, sigma_min)
     rhs = np.asarray(rhs, dtype=float)
-    g = jw @ p
-    r = (g - rhs) if rhs.ndim == 1 else (g[:, None] - rhs)
-    a = schur + damping * np.eye(schur.shape[0]) if damping > 0.0 else schur
-    chol, info = _lapack.dpotrf(a)
-    if info == 0 and sigma_min > 0.0:
-        lam = _lapack.dpotrs(chol, r)[0]
-    else:
-        mu, vec = np.linalg.eigh(a)
-        floor = 1e-12 * max(float(mu[-1]), 1e-300)
-        inv = np.where(mu > floor, 1.0 / np.where(mu > floor, mu, 1.0), 0.0)
-        coef = vec.T @ r
-        lam = vec @ (coef * inv if rhs.ndim == 1 else coef * inv[:, None])
-    if rhs.ndim == 1:
-        qdd = pinv * (p - jac.T @ lam)
-    else:
-        qdd = pinv[:, None] * (p[:, None] - jac.T @ lam)
+    qdd, lam = fac.solve(p, rhs)
     residual = float(np.abs(jac @ qdd - rhs).max()) if rhs.size else 0.0
-    return KktSolution(qdd, lam, sigma_min, damping, residual)
+    return KktSolution(qdd, lam, fac.sigma_min, fac.damping, residual)
 
 
 # ------------------------------------------------------------------ p terms
@@ -302,7 +344,7 @@ def solve_saturated(p_diag: np.ndarray, jac: np.ndarray, p: np.ndarray, task_acc
                     bias: np.ndarray, lo: np.ndarray, hi: np.ndarray,
                     sigma_threshold: float = 0.0, damping_max: float = 0.0,
                     max_iter: int = 12, tol: float = 1e-9,
-                    sigma_min: float | None = None) -> SaturatedSolution:
+                    sigma_min: float | None = None, factor: KktFactor | None = None) -> SaturatedSolution:
     """Eq. 3 under the box ``lo <= qdd <= hi``: saturation in the nullspace (SNS) with task scaling.
 
     Right-hand side :math:`b(s) = s\\,a_{task} - \\dot J\\dot q` (``task_acc``, ``bias``): the TCP
@@ -321,23 +363,43 @@ def solve_saturated(p_diag: np.ndarray, jac: np.ndarray, p: np.ndarray, task_acc
        none was feasible even at s = 0, clip (``clamped`` = True: task not satisfied).
 
     With damping (near a singularity) the task is satisfied in the damped least-squares sense only.
-    ``sigma_min``: :func:`weighted_sigma_min` of the full (p_diag, jac), if already known.
+    ``sigma_min``: :func:`weighted_sigma_min` of the full (p_diag, jac), if already known;
+    ``factor``: :func:`kkt_factor` of the full (p_diag, jac, sigma_threshold, damping_max), if already
+    known. The common case, s = 1 inside the box with nothing saturated (step 2 at the first
+    iteration), returns right after the first solve.
     """
+    if factor is None:
+        factor = kkt_factor(p_diag, jac, sigma_threshold, damping_max, sigma_min)
+    rhs = np.empty((jac.shape[0], 2))                          # s = 0 and s = 1
+    rhs[:, 0] = -bias
+    rhs[:, 1] = task_acc - bias
+    qdd, lam = factor.solve(p, rhs)
+    x0, x1 = qdd[:, 0], qdd[:, 1] - qdd[:, 0]
+    full = x0 + x1
+    if not (np.count_nonzero(full > hi + tol) or np.count_nonzero(full < lo - tol)):
+        return SaturatedSolution(full, 1.0, np.zeros(p_diag.shape[0], dtype=bool), False, 1, factor.sigma_min,
+                                 factor.damping, _residual(jac, full, task_acc, bias, 1.0))
+    first = KktSolution(qdd, lam, factor.sigma_min, factor.damping, float(np.abs(jac @ qdd - rhs).max()))
+    return _sns(first, p_diag, jac, p, task_acc, bias, rhs, lo, hi, sigma_threshold, damping_max, max_iter, tol)
+
+
+def _sns(first: KktSolution, p_diag: np.ndarray, jac: np.ndarray, p: np.ndarray, task_acc: np.ndarray,
+         bias: np.ndarray, rhs: np.ndarray, lo: np.ndarray, hi: np.ndarray, sigma_threshold: float,
+         damping_max: float, max_iter: int, tol: float) -> SaturatedSolution:
+    """The SNS iteration of :func:`solve_saturated` (steps 1-4); ``first``: the solve of the full
+    task for the right-hand sides ``rhs`` = [b(0), b(1)] (m, 2)."""
+    sigma_min = first.sigma_min
     n = p_diag.shape[0]
     sat = np.zeros(n, dtype=bool)
     fixed = np.zeros(n)
     best = None
     last = None
-    rhs = np.empty((jac.shape[0], 2))                          # s = 0 and s = 1
-    rhs[:, 0] = -bias
-    rhs[:, 1] = task_acc - bias
     res_tol = 1e-6 * (1.0 + float(np.abs(rhs).max()))
     it = 0
     for it in range(1, max_iter + 1):
         free = ~sat
         if it == 1:
-            sol = solve_kkt(p_diag, jac, p, rhs, sigma_threshold, damping_max, sigma_min)
-            sigma_min = sol.sigma_min
+            sol = first
         else:
             if not free.any():
                 break

@@ -28,6 +28,6 @@ boom_planner:
     ang_acc: 0.3                 # [rad/s^2]
     sample_dt: 0.1               # [s] trajectory sample period
     replan_tolerance: 0.05       # [m] band deviation that triggers a new trajectory
-    safety_margin: 0.1           # [m] smallest TCP clearance (< d0)
+    safety_margin: 0.5           # [m] smallest TCP clearance (< d0): brush radius 0.2 + boom margin 0.15 + tracking
     lead_time: 0.2               # [s] a new trajectory starts this long after the tick
     conflict_horizon: 5.0        # [s] stop at once when the active trajectory conflicts this soon

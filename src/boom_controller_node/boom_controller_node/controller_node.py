@@ -8,7 +8,10 @@ Thin wrapper of :class:`boom_core.controller.Controller` (all the math lives the
 * a timer at ``rate`` runs one control step and publishes ``/drive/command``
   (trajectory_msgs/JointTrajectory, one point q, qd, qdd) once a valid joint state was received;
 * ``/boom_controller/status`` (std_msgs/String, transient local: the ControlStatus name, on change
-  and at ``viz_rate``), ``/visualization`` (MarkerArray at ``viz_rate``), ``/diagnostics``.
+  and at ``viz_rate``), ``/boom_controller/setpoint`` (geometry_msgs/PoseStamped at
+  ``setpoint_rate``: the TCP setpoint the step used, stamped with the step time, so that a
+  recording shows what was tracked), ``/visualization`` (MarkerArray at ``viz_rate``),
+  ``/diagnostics``.
 
 Inputs and safety:
 
@@ -19,9 +22,11 @@ Inputs and safety:
   INVALID_INPUT (brake) until a valid one arrives; nothing non-finite is ever published
   (the core guarantees finite in-limit commands, joint_msgs refuses non-finite values);
 * the trajectory is a plan, not a stream: it has no timeout. Before any trajectory the core holds
-  the TCP pose (HOLD). The trajectory clock starts at max(now, t0) on reception and advances by
-  ``task_scale * dt`` per step (the core's time scaling near obstacles / singularities); past the
-  end the final pose is held (TRAJECTORY_DONE);
+  the TCP pose (HOLD). :class:`boom_core.tcp_trajectory.PlanFollower` keeps the trajectory clock
+  (started at the first reception, advanced by ``task_scale * dt`` per step: the core's time
+  scaling near obstacles / singularities) and switches to a new trajectory when that clock
+  reaches its t0, where the planner made it continue the active one; past the end the final
+  pose is held (TRAJECTORY_DONE);
 * manual mode: while the deadman button is held (and /joy is fresh), the joystick twist replaces
   the trajectory (``Controller.step_velocity``); using the joystick discards the current trajectory,
   so that releasing the deadman holds the pose reached instead of jumping back to the plan.
@@ -42,8 +47,10 @@ from boom_core.controller import (
     TcpSetpoint,
 )
 from boom_core.model import ModelError, load_model
+from boom_core.orientation import matrix_to_quat
+from boom_core.tcp_trajectory import PlanFollower
 from boom_core.proximity import ProximityFlag
-from boom_ros.joint_msgs import JointMsgError, command_to_msg, joint_state_from_msg
+from boom_ros.joint_msgs import JointMsgError, command_to_msg, joint_state_from_msg, sec_to_stamp
 from boom_ros.node_utils import (
     ConfigError,
     Param,
@@ -54,6 +61,7 @@ from boom_ros.node_utils import (
 from boom_ros.proximity_msgs import ProximityMsgError, proximity_from_msg
 from boom_ros.trajectory_msgs import TrajectoryMsgError, trajectory_from_msg
 from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
@@ -81,6 +89,8 @@ NODE_PARAMS = (
     Param('joy_linear_scale', 0.2, 'TCP speed at full joystick deflection', 'm/s', lo=0.0, hi=5.0),
     Param('joy_angular_scale', 0.2, 'TCP angular speed at full joystick deflection', 'rad/s', lo=0.0, hi=5.0),
     Param('viz_rate', 10.0, 'rate of /visualization and the status republish', 'Hz', lo=0.1, hi=100.0),
+    Param('setpoint_rate', 50.0, 'rate of /boom_controller/setpoint (rounded to a divisor of rate)', 'Hz',
+          lo=1.0, hi=1000.0),
     Param('diagnostics_period', 1.0, 'period of /diagnostics', 's', lo=0.05, hi=60.0),
 )
 
@@ -123,8 +133,10 @@ class ControllerNode(Node):
         self.joint = None                   # (receive time, q, qd) or (receive time, None, None) if invalid
         self.prox = None                    # (receive time, ProximityReading | 'invalid')
         self.joy = None                     # (receive time, twist | None)
-        self.traj = None                    # TcpTrajectory
-        self.traj_time = 0.0                # trajectory clock (absolute, node-clock seconds)
+        self.follower = PlanFollower()      # trajectories and the trajectory clock
+        self.setpoint = None                # TcpSetpoint of the last step
+        self._setpoint_every = max(1, round(self.p['rate'] / self.p['setpoint_rate']))
+        self._ticks_since_setpoint = self._setpoint_every
         self.last_tick = None
         self.status = None
         self.last_out = None
@@ -140,7 +152,9 @@ class ControllerNode(Node):
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.create_subscription(JointState, '/joint_states', self._on_joint_state, 10)
         self.create_subscription(PointCloud2, '/proximity', self._on_proximity, 10)
-        self.create_subscription(MultiDOFJointTrajectory, '/tcp/trajectory', self._on_trajectory, 10)
+        self.pub_setpoint = self.create_publisher(PoseStamped, '/boom_controller/setpoint', 10)
+        plan_qos = QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.create_subscription(MultiDOFJointTrajectory, '/tcp/trajectory', self._on_trajectory, plan_qos)
         self.create_subscription(Joy, '/joy', self._on_joy, 10)
         self.create_timer(self.period, self._tick)
         self.create_timer(1.0 / self.p['viz_rate'], self._publish_slow)
@@ -211,8 +225,7 @@ class ControllerNode(Node):
             self.counts['trajectory_refused'] += 1
             self._warn('trajectory', f'/tcp/trajectory refused (previous plan kept): {exc}')
             return
-        self.traj = traj
-        self.traj_time = max(self._now(), traj.t0)
+        self.follower.push(traj, self._now())
         self.counts['trajectories'] += 1
 
     def _on_joy(self, msg: Joy) -> None:
@@ -247,17 +260,21 @@ class ControllerNode(Node):
         if self.joy is not None and now - self.joy[0] <= self.p['joy_timeout']:
             twist = self.joy[1]
         done = False
+        self.setpoint = None
         if twist is not None:
-            self.traj = None
+            self.follower.clear()
             out = self.ctrl.step_velocity(now, q, qd, twist, sensors, dt)
         else:
-            setpoint = None
-            if self.traj is not None:
-                setpoint = TcpSetpoint.from_sample(self.traj.sample(self.traj_time))
-                done = self.traj_time >= self.traj.t0 + self.traj.duration
-            out = self.ctrl.step(now, q, qd, setpoint, sensors, dt)
-            if self.traj is not None:
-                self.traj_time += out.task_scale * dt
+            sample = self.follower.sample()
+            if sample is not None:
+                self.setpoint = TcpSetpoint.from_sample(sample)
+                done = self.follower.done
+            out = self.ctrl.step(now, q, qd, self.setpoint, sensors, dt)
+            self.follower.advance(out.task_scale * dt)
+        self._ticks_since_setpoint += 1
+        if self.setpoint is not None and self._ticks_since_setpoint >= self._setpoint_every:
+            self._ticks_since_setpoint = 0
+            self.pub_setpoint.publish(setpoint_msg(now, self.setpoint))
         status = out.status
         if done and status is ControlStatus.OK:
             status = ControlStatus.TRAJECTORY_DONE
@@ -274,8 +291,8 @@ class ControllerNode(Node):
             self.pub_status.publish(String(data=self.status.value))
         stamp = self.get_clock().now().to_msg()
         sp_p = sp_r = pts = vec = ok = None
-        if self.traj is not None:
-            sp_p, sp_r = self.traj.sample(self.traj_time)[:2]
+        if self.setpoint is not None:
+            sp_p, sp_r = self.setpoint.p, self.setpoint.R
         if self.prox is not None and not isinstance(self.prox[1], str):
             r = self.prox[1]
             pts, vec, ok = r.points, r.vector, (r.flags & int(ProximityFlag.NO_OBSTACLE_IN_RANGE)) == 0
@@ -293,6 +310,17 @@ class ControllerNode(Node):
                           pos_error=out.info.get('pos_error'), reason=out.info.get('reason', ''))
         values['last_problem'] = self.last_problem
         self.pub_diag.publish(diagnostic_array(self, level, status, values))
+
+
+def setpoint_msg(t: float, sp: TcpSetpoint) -> PoseStamped:
+    """The setpoint pose as a PoseStamped in "world", stamped ``t`` [s]."""
+    msg = PoseStamped()
+    msg.header.frame_id = 'world'
+    msg.header.stamp = sec_to_stamp(t)
+    msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = (float(v) for v in sp.p)
+    x, y, z, w = (float(v) for v in matrix_to_quat(sp.R))
+    msg.pose.orientation.x, msg.pose.orientation.y, msg.pose.orientation.z, msg.pose.orientation.w = x, y, z, w
+    return msg
 
 
 def main(args=None) -> int:

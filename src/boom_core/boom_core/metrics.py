@@ -13,7 +13,8 @@ Definitions (all in "world", SI units; angles reported in degrees):
 * duration: from the first trajectory's start to the first time after which the
   TCP stays at the goal within tolerance; the time-optimal reference is the time
   law (:func:`boom_core.timing.plan_time_law`, within 1 % of TOPP-RA) on the
-  executed setpoint path from rest to rest under the same limits.
+  executed setpoint path (resampled at equal arc length) from rest to rest under
+  the same limits: what the motion would take with one plan and no slow-down.
 """
 from __future__ import annotations
 
@@ -100,20 +101,23 @@ def boom_clearance_series(model: BoomModel, log: RunLog, rate: float) -> tuple[n
 def optimal_duration(model: BoomModel, positions: np.ndarray, angle: float, spacing: float = 0.25) -> float:
     """Time-optimal rest-to-rest duration [s] along a sampled path under the model's TCP limits.
 
-    The path (k, 3) is resampled to nodes ``spacing`` apart and interpolated by the C2 spline.
+    The path (k, 3) is resampled at equal arc length (nodes ``spacing`` apart, so
+    that the uniform spline parameter of eq. 14 matches the geometry) and
+    interpolated by the C2 spline; the time law of :mod:`boom_core.timing` (within
+    1 % of TOPP-RA) gives the duration with the geodesic ``angle`` [rad].
     """
-    keep = [positions[0]]
-    for p in positions[1:]:
-        if np.linalg.norm(p - keep[-1]) >= spacing:
-            keep.append(p)
-    if np.linalg.norm(positions[-1] - keep[-1]) > 1e-6:
-        keep.append(positions[-1])
-    if len(keep) < 2:
+    pts = np.asarray(positions, dtype=float)
+    step = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    pts = pts[np.concatenate(([True], step > 1e-9))]
+    if len(pts) < 2:
         return 0.0
+    arc = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))))
+    n = max(1, int(np.ceil(arc[-1] / spacing)))
+    u = np.linspace(0.0, arc[-1], n + 1)
+    nodes = np.stack([np.interp(u, arc, pts[:, j]) for j in range(3)], axis=1)
     lim = model.tcp_limits
     limits = TcpLimits.from_norm_limits(lim['vel'], lim['acc'], lim['ang_vel'], lim['ang_acc'])
-    spline = BezierSpline.from_nodes(np.array(keep))
-    return float(plan_time_law(spline, limits, angle=min(angle, np.pi)).duration)
+    return float(plan_time_law(BezierSpline.from_nodes(nodes), limits, angle=min(angle, np.pi)).duration)
 
 
 def summarize(model: BoomModel, log: RunLog, goal_position: np.ndarray, goal_rotation: np.ndarray,

@@ -320,6 +320,7 @@ class Planner:
         self._updates = 0
         self._conflict_updates = 0
         self._done = False
+        self._stop_reason = ''
 
     @property
     def band_nodes(self) -> np.ndarray:
@@ -382,8 +383,11 @@ class Planner:
                 conflict = f'{conflict} (conflict within {self.params.conflict_horizon} s, stopping)'
             if active is None and not settled and goal_clear >= margin:
                 return self._result(PlanStatus.PLANNING, report.clearance, f'relaxing: {conflict}')
-            if active is not None and self._kind == 'stop' and not deviated:
-                return self._result(PlanStatus.BLOCKED, report.clearance, conflict)
+            if active is not None and self._kind == 'stop' and trajectory_clearance(
+                    active, packed, t_start, active.t0 + active.duration)[0] >= margin:
+                # the stop in progress stays safe: keep it (re-planning it at every band change
+                # would keep moving the stop point and never come to rest)
+                return self._result(PlanStatus.BLOCKED, report.clearance, self._stop_reason)
             return self._publish_stop(setpoint, packed, report.clearance, conflict)
         if active is None and not settled:
             return self._result(PlanStatus.PLANNING, report.clearance, 'relaxing the initial band')
@@ -414,14 +418,18 @@ class Planner:
 
     def _adopt(self, traj, kind, nodes, status, clearance, reason, packed) -> PlanUpdate:
         self._trajectory, self._kind, self._published_band = traj, kind, np.array(nodes)
+        if kind == 'stop':
+            self._stop_reason = reason
         return self._result(status, clearance, reason, traj, trajectory_clearance(traj, packed)[0])
 
     def _publish_goal(self, setpoint: TcpState, packed, clearance: float) -> PlanUpdate:
         nodes = self._cut(setpoint)
         try:
             traj = build_trajectory(setpoint.t, nodes, setpoint.v, setpoint.R, self._task[1].rotation, self.params)
-        except (TimeLawError, ValueError) as exc:
-            return self._result(self._hold_status(), clearance, f'no trajectory: {exc}')
+        except (TimeLawError, ValueError):
+            # a stable text: the status topic publishes on change
+            return self._result(self._hold_status(), clearance, 'active trajectory kept: the new band cannot '
+                                'be timed from the current speed')
         clear, t_clear = trajectory_clearance(traj, packed)
         if clear < self.params.safety_margin:
             return self._result(self._hold_status(), clearance, f'trajectory samples within the margin '

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .obstacles import ObstacleSet
+from .orientation import exp_so3, log_so3
 
 
 @dataclass
@@ -35,6 +36,9 @@ class RunLog:
     obstacles: list = field(default_factory=list)
     statuses: list = field(default_factory=list)
     setpoints: list = field(default_factory=list)
+    #: setpoints further apart than this [s] are not interpolated (a pause in the stream)
+    max_setpoint_gap: float = 0.2
+    _sp_times: np.ndarray | None = field(default=None, repr=False)
 
     def add_state(self, t: float, q: np.ndarray, qd: np.ndarray) -> None:
         """Append one joint state sample."""
@@ -77,14 +81,27 @@ class RunLog:
         self.setpoints.append((float(t), np.array(p, dtype=float), np.array(rot, dtype=float)))
 
     def setpoint_at(self, t: float):
-        """``(p, R)`` of the controller's setpoint at ``t``: the logged one at or before t
-        when setpoints were logged, else the last received trajectory sampled at t; None before any."""
-        if self.setpoints:
-            times = [s[0] for s in self.setpoints]
-            i = int(np.searchsorted(times, t, side='right')) - 1
-            return None if i < 0 else self.setpoints[i][1:]
-        traj = self.trajectory_at(t)
-        return None if traj is None else traj.sample(t)[:2]
+        """``(p, R)`` of the controller's setpoint at ``t``, or None before the first.
+
+        With logged setpoints: interpolated between the two around t (position
+        linearly, rotation along the geodesic :math:`R_i\exp(\alpha\log(R_i^T R_{i+1}))`),
+        held after the last; without: the last received trajectory sampled at t.
+        """
+        if not self.setpoints:
+            traj = self.trajectory_at(t)
+            return None if traj is None else traj.sample(t)[:2]
+        if self._sp_times is None or len(self._sp_times) != len(self.setpoints):
+            self._sp_times = np.array([s[0] for s in self.setpoints])
+        times = self._sp_times
+        i = int(np.searchsorted(times, t, side='right')) - 1
+        if i < 0:
+            return None
+        _, p0, r0 = self.setpoints[i]
+        if i + 1 >= len(times) or times[i + 1] - times[i] > self.max_setpoint_gap:
+            return p0, r0
+        _, p1, r1 = self.setpoints[i + 1]
+        alpha = (t - times[i]) / (times[i + 1] - times[i])
+        return p0 + alpha * (p1 - p0), r0 @ exp_so3(alpha * log_so3(r0.T @ r1))
 
     def trajectory_at(self, t: float):
         """The trajectory the controller follows at ``t``: the last one received by then."""

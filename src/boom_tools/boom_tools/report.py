@@ -26,11 +26,12 @@ from boom_core.metrics import RunSummary, boom_clearance_series, summarize, tcp_
 from boom_core.model import BoomModel, load_model
 from boom_core.obstacles import Box, Cylinder, ObstacleSet, Plane, Sphere
 from boom_core.orientation import log_so3, quat_to_matrix
+from boom_core.planner import initial_band_from_joint_line
 from boom_core.runlog import RunLog
 from boom_core.scenario import Scenario, load_scenario
 
 TOPICS = ('/joint_states', '/tcp/trajectory', '/planner/band', '/obstacles', '/boom_controller/status',
-          '/planner/status', '/hydraulic_drive_sim/status')
+          '/boom_controller/setpoint', '/planner/status', '/hydraulic_drive_sim/status')
 
 
 def goal_pose(model: BoomModel, scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
@@ -78,6 +79,11 @@ def read_mcap(path: str | pathlib.Path, scenario_name: str = '') -> RunLog:
                     log.add_state(sample.stamp, sample.q, sample.qd)
                 elif topic == '/tcp/trajectory':
                     log.trajectories.append((t_log, trajectory_from_msg(msg)))
+                elif topic == '/boom_controller/setpoint':
+                    o = msg.pose.orientation
+                    p = msg.pose.position
+                    log.add_setpoint(_stamp(msg), np.array([p.x, p.y, p.z]),
+                                     quat_to_matrix(np.array([o.x, o.y, o.z, o.w])))
                 elif topic == '/planner/band':
                     nodes = np.array([[p.pose.position.x, p.pose.position.y, p.pose.position.z] for p in msg.poses])
                     log.bands.append((t_log, nodes))
@@ -181,10 +187,13 @@ def draw_report(model: BoomModel, log: RunLog, scenario: Scenario, summary: RunS
             ax.annotate('', b[:2], a[:2], arrowprops=dict(arrowstyle='->', color='C3'))
             ax.text(*a[:2], f' {ob.id}', color='0.3')
             ax.text(*b[:2], f" {ob.id}'", color='C3')
+    if scenario.q_goal is not None:
+        glob = initial_band_from_joint_line(model, scenario.q_start, scenario.q_goal, 50)
+        ax.plot(glob[:, 0], glob[:, 1], ':', color='k', label='global path (joint-space line)')
     if log.bands:
-        first, last = log.bands[0][1], log.bands[-1][1]
-        ax.plot(first[:, 0], first[:, 1], ':', color='k', label='global path (joint space)')
-        ax.plot(last[:, 0], last[:, 1], '.-', color='C2', ms=3, lw=0.8, label='elastic band (last)')
+        mid_band = log.bands[len(log.bands) // 2][1]
+        ax.plot(mid_band[:, 0], mid_band[:, 1], '.-', color='C2', ms=3, lw=0.8,
+                label=f'elastic band at t={log.bands[len(log.bands) // 2][0] - t_ref:.0f} s')
     ax.plot(pos[:, 0], pos[:, 1], color='C0', lw=1.5, label='TCP executed')
     ax.set_aspect('equal')
     span = np.ptp(pos[:, :2], axis=0).max() if len(pos) else 10.0

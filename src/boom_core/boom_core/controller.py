@@ -46,11 +46,10 @@ from .model import BoomModel
 from .proximity import ProximityFlag, SensorDistances
 from .redundancy import (
     acceleration_bounds,
-    damping_acceleration,
+    kkt_factor,
     limit_acceleration,
     repulsion_term,
     solve_saturated,
-    weighted_sigma_min,
     weighting_diagonal,
 )
 
@@ -279,33 +278,44 @@ def _finite(x: Any, shape: tuple) -> np.ndarray | None:
     return arr
 
 
+def _flags(x: Any, n: int) -> np.ndarray | None:
+    """Sensor flags as an int array (n,), or None when not n finite numbers (integer arrays pass as is)."""
+    arr = np.asarray(x)
+    if arr.dtype.kind in 'iu' and arr.shape == (n,):
+        return arr
+    arr = _finite(x, (n,))
+    return None if arr is None else arr.astype(int)
+
+
 _SETPOINT_SIZE = 24
 
 
 def _valid_setpoint(sp: Any) -> np.ndarray | None:
-    """The setpoint packed as (p, R row-major, v, a, omega, omega_dot), shape (24,), when it is
-    well-formed, finite and R is a rotation (orthonormal to 1e-6, det > 0); else None."""
+    """The setpoint packed as (p, R row-major, v, omega, a, omega_dot), shape (24,), when it is
+    well-formed, finite and R is a rotation (columns orthonormal to 1e-6, det > 0); else None."""
     if not isinstance(sp, TcpSetpoint):
         return None
     try:
         flat = np.concatenate([np.asarray(x, dtype=float).reshape(-1) for x in
-                               (sp.p, sp.R, sp.v, sp.a, sp.omega, sp.omega_dot)])
+                               (sp.p, sp.R, sp.v, sp.omega, sp.a, sp.omega_dot)])
     except (TypeError, ValueError):
         return None
     if flat.shape != (_SETPOINT_SIZE,) or np.shape(sp.R) != (3, 3) or not np.isfinite(flat).all():
         return None
-    rot = flat[3:12].reshape(3, 3)
-    if np.abs(rot.T @ rot - _EYE3).max() > 1e-6:
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = flat[3:12].tolist()
+    gram = (r00 * r00 + r10 * r10 + r20 * r20 - 1.0, r01 * r01 + r11 * r11 + r21 * r21 - 1.0,
+            r02 * r02 + r12 * r12 + r22 * r22 - 1.0, r00 * r01 + r10 * r11 + r20 * r21,
+            r00 * r02 + r10 * r12 + r20 * r22, r01 * r02 + r11 * r12 + r21 * r22)    # R^T R - I
+    if max(map(abs, gram)) > 1e-6:
         return None
-    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = rot.tolist()
     if r00 * (r11 * r22 - r12 * r21) - r01 * (r10 * r22 - r12 * r20) + r02 * (r10 * r21 - r11 * r20) <= 0.0:
         return None
     return flat
 
 
-_EYE3 = np.eye(3)
-_VEL = np.r_[12:15, 18:21]          # packed setpoint: v, omega
-_ACC = np.r_[15:18, 21:24]          # packed setpoint: a, omega_dot
+# packed setpoint (24,): p, R, then the twist [v; omega] and its rate [a; omega_dot]
+_VEL = slice(12, 18)
+_ACC = slice(18, 24)
 _NO_OBSTACLE = int(ProximityFlag.NO_OBSTACLE_IN_RANGE)
 _PENETRATION = int(ProximityFlag.PENETRATION)
 
@@ -323,7 +333,7 @@ def obstacle_scale(clearance: np.ndarray, rate: np.ndarray, slow: float, stop: f
     ``-approach_speed``); 1 otherwise (moving away, standing, or far). Shape (ns,)."""
     if slow <= 0.0:
         return np.ones_like(clearance)
-    ramp = np.clip((clearance - stop) / (slow - stop), 0.0, 1.0)
+    ramp = np.minimum(np.maximum((clearance - stop) / (slow - stop), 0.0), 1.0)
     return np.where((clearance < slow) & (rate < -approach_speed), ramp, 1.0)
 
 
@@ -359,6 +369,7 @@ class Controller:
         radius = dict(zip(model.link_names, model.link_radii))
         self._sensor_radius = np.array([radius[s.link] for s in model.sensors], dtype=float)
         self._lim = (model.q_min, model.q_max, model.qd_max, model.qdd_max)
+        self._neg_qd_max, self._neg_qdd_max = -model.qd_max, -model.qdd_max
         self.set_params(params or ControllerParams())
         self.reset()
 
@@ -366,6 +377,8 @@ class Controller:
         """Replace the parameters (takes effect at the next step)."""
         self.params = params
         self._p_diag = weighting_diagonal(self.model.qdd_max, params.weight_scale)
+        self._p_inv = 1.0 / self._p_diag
+        self._neg_damping = -params.nullspace_damping          # a_damping = -D qd
         self._radius = self._sensor_radius if params.use_link_radius else np.zeros(self.n_sensors)
         #: clearance below which a sensor enters the repulsion or the scaling
         self._reach = max(params.influence_distance, params.slow_distance)
@@ -414,11 +427,10 @@ class Controller:
             parsed = self._parse_sensors(sensors)
             if parsed is None:
                 return self._brake(ControlStatus.INVALID_INPUT, qa, qda, {'reason': 'invalid sensor data'})
-            clear, normals, in_range, penetrating = parsed
-            if np.any(penetrating):
+            clear, near, normals, penetrating = parsed
+            if penetrating is not None:
                 return self._brake(ControlStatus.HALT_FOR_COLLISION, qa, qda,
-                                   {'reason': 'penetration', 'sensors': np.flatnonzero(penetrating).tolist()},
-                                   float(np.min(clear)))
+                                   {'reason': 'penetration', 'sensors': penetrating}, float(np.min(clear)))
         if manual:
             tw = _finite(twist, (6,))
             if tw is None:
@@ -430,30 +442,42 @@ class Controller:
             target = _valid_setpoint(setpoint)
             if target is None:
                 return self._brake(ControlStatus.INVALID_INPUT, qa, qda, {'reason': 'invalid setpoint'})
-        return self._solve(qa, qda, target, manual, clear, normals, in_range if sensors is not None else None)
+        return self._solve(qa, qda, target, manual, clear, near, normals) if clear is not None else \
+            self._solve(qa, qda, target, manual, None, None, None)
 
     def _parse_sensors(self, s: Any):
-        """(clearance, normals, in_range, penetrating) or None when malformed / non-finite.
+        """(clearance (ns,), near (k,), normals (k, 3), penetrating) or None when malformed / non-finite.
 
-        Clearance = distance - link radius (``use_link_radius``); n_i = -vector/distance (unit vector
-        obstacle -> sensor, both outside and inside, boom_core.proximity convention).
+        Clearance = distance - link radius (``use_link_radius``), raised to at least
+        ``influence_distance`` for sensors with nothing in range; ``near``: indices of the in-range
+        sensors with clearance below the reach of the repulsion or the scaling and a non-zero vector,
+        ``normals`` their n_i = -vector/distance (unit vector obstacle -> sensor, both outside and
+        inside, boom_core.proximity convention); ``penetrating``: None, or the list of sensors with
+        the PENETRATION flag or an in-range clearance <= ``collision_distance``.
         """
         ns = self.n_sensors
         if not isinstance(s, SensorDistances):
             return None
         d, vec = _finite(s.distance, (ns,)), _finite(s.vector, (ns, 3))
-        flags = _finite(s.flags, (ns,))
+        flags = _flags(s.flags, ns)
         if d is None or vec is None or flags is None:
             return None
-        flags = flags.astype(int)
         in_range = (flags & _NO_OBSTACLE) == 0
-        norm = np.sqrt(np.einsum('ij,ij->i', vec, vec))
-        ok = in_range & (norm > 1e-12)
-        normals = vec * (np.where(d < 0.0, 1.0, -1.0) / np.where(ok, norm, np.inf))[:, None]
         clear = d - self._radius
-        pen = ((flags & _PENETRATION) != 0) | (in_range & (clear <= self.params.collision_distance))
+        pen_flag = (flags & _PENETRATION) != 0
+        touch = in_range & (clear <= self.params.collision_distance)
+        penetrating = None
+        if np.count_nonzero(pen_flag) or np.count_nonzero(touch):
+            penetrating = (pen_flag | touch).nonzero()[0].tolist()
         clear = np.where(in_range, clear, np.maximum(clear, self.params.influence_distance))
-        return clear, normals, ok, pen
+        near = (in_range & (clear < self._reach)).nonzero()[0]
+        v = vec[near]
+        norm = np.sqrt(np.einsum('ij,ij->i', v, v))
+        if np.count_nonzero(norm > 1e-12) < near.size:
+            ok = norm > 1e-12
+            near, v, norm = near[ok], v[ok], norm[ok]
+        normals = v * (np.where(d[near] < 0.0, 1.0, -1.0) / norm)[:, None]
+        return clear, near, normals, penetrating
 
     def _limit_twist(self, tw: np.ndarray) -> np.ndarray:
         """Twist with |v| <= tcp_limits['vel'] and |omega| <= tcp_limits['ang_vel'] (directions kept)."""
@@ -481,14 +505,14 @@ class Controller:
         q_ref = np.minimum(np.maximum(q_ref, q - lead), q + lead)
         qd_ref = self._qd_ref + g * (qd - self._qd_ref)
         self._q_ref = np.minimum(np.maximum(q_ref, q_min), q_max)
-        self._qd_ref = np.minimum(np.maximum(qd_ref, -qd_max), qd_max)
+        self._qd_ref = np.minimum(np.maximum(qd_ref, self._neg_qd_max), qd_max)
 
     def _bounds(self) -> tuple[np.ndarray, np.ndarray]:
         q_min, q_max, qd_max, qdd_max = self._lim
         return acceleration_bounds(self._q_ref, self._qd_ref, q_min, q_max, qd_max, qdd_max, self._dt,
                                    self.params.brake_fraction)
 
-    def _solve(self, q, qd, target, manual, clear, normals, in_range) -> ControlOutput:
+    def _solve(self, q, qd, target, manual, clear, near, normals) -> ControlOutput:
         prm, kin = self.params, self.kin
         q_min, q_max, _, qdd_max = self._lim
         kin.update(q, qd)
@@ -496,25 +520,24 @@ class Controller:
         wd_meas = jac @ qd
         info: dict = {}
         status = ControlStatus.OK
-        # singularity monitor on the weighted Jacobian J P^-1/2
-        sig = weighted_sigma_min(self._p_diag, jac)
+        # eq. 3 factorised once; its Schur complement also gives the singularity monitor sigma_min(J P^-1/2)
+        factor = kkt_factor(self._p_diag, jac, prm.singular_threshold, prm.damping_max, p_inv=self._p_inv)
+        sig = factor.sigma_min
         s_sing = singularity_scale(sig, prm.singular_threshold, prm.singular_scale_min)
         # obstacles: repulsion (eq. 4, sensor Jacobians) and direction-aware scaling
         s_obs, p_ext, min_dist = 1.0, None, None
         if clear is not None:
             min_dist = float(clear.min())
-            near = in_range & (clear < self._reach)
-            if near.any():
-                idx = np.flatnonzero(near)
-                jacs = kin.sensor_jacobians()[idx]
-                nrm = normals[idx]
-                rate = np.einsum('si,sij,j->s', nrm, jacs, qd)
-                s_obs = float(obstacle_scale(clear[idx], rate, prm.slow_distance, prm.stop_distance,
+            if near.size:
+                jacs = kin.sensor_jacobians(near)
+                rate = np.einsum('si,sij,j->s', normals, jacs, qd)
+                d_near = clear[near]
+                s_obs = float(obstacle_scale(d_near, rate, prm.slow_distance, prm.stop_distance,
                                              prm.approach_speed_min).min())
-                p_ext = repulsion_term(jacs, nrm, clear[idx], prm.influence_distance,
+                p_ext = repulsion_term(jacs, normals, d_near, prm.influence_distance,
                                        prm.repulsion_gain, prm.repulsion_min_distance)
                 info['approach_rate'] = float(rate.min())
-                info['near_sensors'] = idx.tolist()
+                info['near_sensors'] = near.tolist()
         s = min(s_obs, s_sing)
         # task acceleration
         if manual:
@@ -529,29 +552,27 @@ class Controller:
             else:
                 self._hold_pose = None
             err = tcp_error(target[:3], target[3:12].reshape(3, 3), kin.tcp_position(), kin.tcp_rotation())
-            wd = target[_VEL]
-            wdd = target[_ACC]
-            task = s * (wdd + prm.kp * err) + prm.kd * (s * wd - wd_meas)
-            info['pos_error'] = float(math.sqrt(err[0] ** 2 + err[1] ** 2 + err[2] ** 2))
-            info['rot_error'] = float(math.sqrt(err[3] ** 2 + err[4] ** 2 + err[5] ** 2))
+            task = s * (target[_ACC] + prm.kp * err) + prm.kd * (s * target[_VEL] - wd_meas)
+            e0, e1, e2, e3, e4, e5 = err.tolist()
+            info['pos_error'] = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
+            info['rot_error'] = math.sqrt(e3 * e3 + e4 * e4 + e5 * e5)
         # p = P (a_limits + a_damping) + p_ext
         a_null = (limit_acceleration(q, q_min, q_max, qdd_max, prm.limit_margin, prm.limit_gain)
-                  + damping_acceleration(qd, prm.nullspace_damping))
+                  + self._neg_damping * qd)
         p = self._p_diag * a_null
         if p_ext is not None:
             p = p + p_ext
         lo, hi = self._bounds()
         sol = solve_saturated(self._p_diag, jac, p, task, bias, lo, hi, prm.singular_threshold,
-                              prm.damping_max, prm.max_iterations, sigma_min=sig)
-        out_of_limits = bool((q < q_min).any() or (q > q_max).any())
+                              prm.damping_max, prm.max_iterations, factor=factor)
         if s_obs < 1.0:
             status = ControlStatus.DECELERATE_NEAR_OBSTACLE
-        elif sol.scale < 1.0 or sol.clamped or out_of_limits:
+        elif sol.scale < 1.0 or sol.clamped or np.count_nonzero(q < q_min) or np.count_nonzero(q > q_max):
             status = ControlStatus.JOINT_LIMIT
         elif s_sing < 1.0:
             status = ControlStatus.DECELERATE_NEAR_SINGULARITY
         info.update(sigma_min=sig, damping=sol.damping, scale_obstacle=s_obs, scale_singularity=s_sing,
-                    scale_limits=sol.scale, saturated=np.flatnonzero(sol.saturated).tolist(),
+                    scale_limits=sol.scale, saturated=sol.saturated.nonzero()[0].tolist(),
                     clamped=sol.clamped, iterations=sol.iterations, task_residual=sol.residual)
         return self._command(status, sol.qdd, min_dist, s * sol.scale, info)
 
@@ -572,11 +593,11 @@ class Controller:
         if not np.isfinite(qdd).all():
             qdd = np.nan_to_num(qdd, nan=0.0, posinf=0.0, neginf=0.0)
             info['non_finite_qdd'] = True
-        qdd = np.minimum(np.maximum(qdd, -qdd_max), qdd_max)
+        qdd = np.minimum(np.maximum(qdd, self._neg_qdd_max), qdd_max)
         qd_ref = self._qd_ref
-        qd_cmd = np.minimum(np.maximum(qd_ref + qdd * dt, -qd_max), qd_max)
+        qd_cmd = np.minimum(np.maximum(qd_ref + qdd * dt, self._neg_qd_max), qd_max)
         q_cmd = np.minimum(np.maximum(self._q_ref + 0.5 * (qd_ref + qd_cmd) * dt, q_min), q_max)
-        qdd = np.minimum(np.maximum((qd_cmd - qd_ref) / dt, -qdd_max), qdd_max)
+        qdd = np.minimum(np.maximum((qd_cmd - qd_ref) / dt, self._neg_qdd_max), qdd_max)
         self._q_ref, self._qd_ref = q_cmd, qd_cmd
         return ControlOutput(status, q_cmd.copy(), qd_cmd.copy(), qdd, min_dist,
                              min(1.0, max(0.0, float(scale))), info)

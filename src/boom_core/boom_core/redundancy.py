@@ -212,7 +212,7 @@ def limit_gradient(q: np.ndarray, q_min: np.ndarray, q_max: np.ndarray, margin: 
     x = (np.asarray(q, dtype=float) - q_min) / rng
     lo = np.maximum(0.0, 1.0 - x / margin)
     hi = np.maximum(0.0, 1.0 - (1.0 - x) / margin)
-    return np.broadcast_to(gain, x.shape) * (-lo + hi) / (margin * rng)
+    return gain * (hi - lo) / (margin * rng)
 
 
 def limit_acceleration(q: np.ndarray, q_min: np.ndarray, q_max: np.ndarray, qdd_max: np.ndarray,
@@ -247,8 +247,7 @@ def repulsion_kappa(d: np.ndarray, d0: float, gain: np.ndarray | float, d_min: f
     :math:`d \\to 0` (the cap is :math:`\\kappa(d_{min})`). Shape (ns,).
     """
     d = np.maximum(np.asarray(d, dtype=float), d_min)
-    inside = d < d0
-    return np.where(inside, np.broadcast_to(gain, d.shape) * (1.0 / d - 1.0 / d0) / (d * d), 0.0)
+    return np.where(d < d0, gain * (1.0 / d - 1.0 / d0) / (d * d), 0.0)
 
 
 def repulsion_term(sensor_jacobians: np.ndarray, normals: np.ndarray, d: np.ndarray, d0: float,
@@ -261,7 +260,7 @@ def repulsion_term(sensor_jacobians: np.ndarray, normals: np.ndarray, d: np.ndar
     :param d: (ns,) distances [m]; the result is (n,).
     """
     kappa = repulsion_kappa(d, d0, gain, d_min)
-    if not np.any(kappa):
+    if not np.count_nonzero(kappa):
         return np.zeros(sensor_jacobians.shape[-1])
     force = kappa[:, None] * normals                          # (ns, 3)
     return np.einsum('sij,si->j', sensor_jacobians, force)
@@ -287,23 +286,25 @@ def acceleration_bounds(q: np.ndarray, qd: np.ndarray, q_min: np.ndarray, q_max:
     acceleration box :math:`|\\ddot q| \\le \\ddot q_{max}` (physical, always kept); if it lies
     outside, the nearest admissible acceleration (full braking) is both bounds. Beyond a limit the
     braking term turns negative and drives the axis back. Shapes (n,) [m/s^2 or rad/s^2].
+    Computed for both limits at once on the mirrored pair (x, xd, x_max) = (q, qd, q_max) and
+    (-q, -qd, -q_min): row 0 gives the upper bound, row 1 minus the lower one.
     """
     a_b2 = 2.0 * brake_fraction * qdd_max
-    step = qd * dt
-    room_hi = q_max - q - np.maximum(step, 0.0)
-    room_lo = q - q_min + np.minimum(step, 0.0)
-    v_hi = np.copysign(np.sqrt(a_b2 * np.abs(room_hi)), room_hi)
-    v_lo = -np.copysign(np.sqrt(a_b2 * np.abs(room_lo)), room_lo)
-    two_dt = 2.0 / dt
-    vmax = np.minimum(np.minimum(qd_max, v_hi), two_dt * (q_max - q) - qd)
-    vmin = np.maximum(np.maximum(-qd_max, v_lo), two_dt * (q_min - q) - qd)
-    bad = vmin > vmax
-    if bad.any():
-        mid = 0.5 * (vmin + vmax)
-        vmin, vmax = np.where(bad, mid, vmin), np.where(bad, mid, vmax)
-    lo = np.minimum(np.maximum((vmin - qd) / dt, -qdd_max), qdd_max)
-    hi = np.minimum(np.maximum((vmax - qd) / dt, -qdd_max), qdd_max)
-    return lo, hi
+    x, xd = _MIRROR * q, _MIRROR * qd                          # (2, n)
+    room = np.array((q_max, -q_min)) - x                     # distance to the limit ahead
+    brake_room = room - np.maximum(xd * dt, 0.0)
+    v_brake = np.copysign(np.sqrt(a_b2 * np.abs(brake_room)), brake_room)
+    v = np.minimum(np.minimum(qd_max, v_brake), (2.0 / dt) * room - xd)     # [vmax; -vmin]
+    if np.count_nonzero(v[0] + v[1] < 0.0):                  # vmin > vmax: meet in the middle
+        bad = v[0] + v[1] < 0.0
+        mid = 0.5 * (v[0] - v[1])
+        v = np.array((np.where(bad, mid, v[0]), np.where(bad, -mid, v[1])))
+    acc = np.minimum(np.maximum((v - xd) / dt, -qdd_max), qdd_max)
+    return -acc[1], acc[0]
+
+
+#: row signs of the mirrored (upper limit, lower limit) pair in :func:`acceleration_bounds`
+_MIRROR = np.array([[1.0], [-1.0]])
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,82 @@
+"""The 500 Hz shortcuts equal the general computations they replace.
+
+Oracles: the all-sensor queries indexed afterwards, the finite-difference-tested point Jacobian,
+solve_kkt's own factorisation, and the SNS iteration forced past its first solve.
+"""
+import numpy as np
+import pytest
+from boom_core.kinematics import Kinematics
+from boom_core.model import load_model
+from boom_core.redundancy import (
+    acceleration_bounds,
+    kkt_factor,
+    solve_kkt,
+    solve_saturated,
+    weighted_sigma_min,
+    weighting_diagonal,
+)
+
+
+@pytest.fixture(scope='module')
+def model():
+    return load_model()
+
+
+@pytest.fixture(scope='module')
+def kin(model):
+    return Kinematics(model)
+
+
+def test_sensor_queries_for_a_subset_equal_the_full_queries_indexed(model, kin):
+    rng = np.random.default_rng(11)
+    for _ in range(30):
+        kin.update(rng.uniform(model.q_min, model.q_max), rng.uniform(-model.qd_max, model.qd_max))
+        idx = np.sort(rng.choice(len(model.sensors), rng.integers(1, len(model.sensors)), replace=False))
+        np.testing.assert_allclose(kin.sensor_points(idx), kin.sensor_points()[idx], atol=1e-12)
+        np.testing.assert_allclose(kin.sensor_jacobians(idx), kin.sensor_jacobians()[idx], atol=1e-12)
+
+
+def test_sensor_jacobians_equal_the_point_jacobians_of_the_sensor_offsets(model, kin):
+    rng = np.random.default_rng(12)
+    kin.update(rng.uniform(model.q_min, model.q_max))
+    jacs = kin.sensor_jacobians()
+    for i, s in enumerate(model.sensors):
+        np.testing.assert_allclose(jacs[i], kin.point_jacobian(s.link, s.offset), atol=1e-12)
+
+
+def test_a_given_factorisation_gives_the_same_kkt_solution_and_sigma(model, kin):
+    rng = np.random.default_rng(13)
+    pd = weighting_diagonal(model.qdd_max, rng.uniform(0.5, 2.0, 12))
+    for _ in range(20):
+        kin.update(rng.uniform(model.q_min + 0.05, model.q_max - 0.05))
+        jac = kin.jacobian_tcp()
+        p, b = rng.normal(size=12), rng.normal(size=(6, 2))
+        fac = kkt_factor(pd, jac, 0.2, 0.1)
+        assert fac.sigma_min == pytest.approx(weighted_sigma_min(pd, jac), rel=1e-12)
+        ref = solve_kkt(pd, jac, p, b, 0.2, 0.1)
+        np.testing.assert_allclose(fac.solve(p, b)[0], ref.qdd, rtol=1e-12, atol=1e-12)
+
+
+def test_unsaturated_result_is_the_plain_kkt_solution_and_a_given_factorisation_changes_nothing(model, kin):
+    """Covers both the first-solve return and the SNS loop (tight boxes force saturation)."""
+    rng = np.random.default_rng(14)
+    pd = weighting_diagonal(model.qdd_max)
+    loops = 0
+    for _ in range(40):
+        q = rng.uniform(model.q_min + 0.05, model.q_max - 0.05)
+        qd = rng.uniform(-0.5, 0.5, 12) * model.qd_max
+        kin.update(q, qd)
+        jac, bias = kin.jacobian_tcp(), kin.bias_tcp()
+        lo, hi = acceleration_bounds(q, qd, model.q_min, model.q_max, model.qd_max,
+                                     model.qdd_max * rng.uniform(0.05, 1.0), 0.002)
+        task, p = rng.normal(size=6) * 0.3, rng.normal(size=12) * 0.1
+        a = solve_saturated(pd, jac, p, task, bias, lo, hi, 0.2, 0.1)
+        b = solve_saturated(pd, jac, p, task, bias, lo, hi, 0.2, 0.1, factor=kkt_factor(pd, jac, 0.2, 0.1))
+        np.testing.assert_allclose(a.qdd, b.qdd, atol=1e-12)
+        assert (a.scale, a.iterations, a.clamped) == (b.scale, b.iterations, b.clamped)
+        assert np.all(a.qdd >= lo - 1e-9) and np.all(a.qdd <= hi + 1e-9)
+        if a.iterations == 1:
+            assert a.scale == 1.0 and not a.saturated.any()
+            np.testing.assert_allclose(a.qdd, solve_kkt(pd, jac, p, task - bias, 0.2, 0.1).qdd, atol=1e-10)
+        loops += a.iterations > 1
+    assert 0 < loops < 40

@@ -39,9 +39,10 @@ $(VENV)/.deps: requirements.txt | $(VPY)
 
 # Non-editable installs: `pip install -e` skips data_files and so never registers
 # the packages in the ament index.
-$(VENV)/.installed: $(VENV)/.deps $(SOURCES)
+$(VENV)/.installed: $(VENV)/.deps $(SOURCES) Makefile tools/link_ament_executables.py
 	cd src && ../$(VPY) -m pip install --quiet --no-deps --no-build-isolation --force-reinstall $(addprefix ./,$(PKGS))
 	rm -rf $(addsuffix /build,$(addprefix src/,$(PKGS))) src/*/*.egg-info
+	$(VPY) tools/link_ament_executables.py $(PKGS) > /dev/null
 	touch $@
 
 clean:

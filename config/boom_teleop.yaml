@@ -10,4 +10,6 @@ joy_teleop:
 obstacle_publisher:
   ros__parameters:
     rate: 2.0               # Hz, periodic republish (plus on every change)
+    timeline_rate: 20.0     # Hz, timeline sampling (moving obstacles are republished at it)
     frame_id: world
+    wait_for_subscribers: 2 # start the timeline once the planner and the proximity sensors listen

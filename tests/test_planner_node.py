@@ -53,7 +53,9 @@ def _trajectories(collector):
 
 def test_planner_publishes_and_replans_continuously_then_exits_cleanly(launch_nodes, ros_node, scenario, model):  # noqa: F811
     path, q0, q1 = scenario
-    proc = launch_nodes(MODULE, params_file=PARAMS_FILE, params={'scenario': str(path)})
+    # the test node plays the controller: the planner waits until that node subscribes
+    proc = launch_nodes(MODULE, params_file=PARAMS_FILE,
+                        params={'scenario': str(path), 'wait_for_controller': ros_node.node.get_name()})
     traj_col = ros_node.subscribe('/tcp/trajectory', MultiDOFJointTrajectory, qos=LATCHED)
     status = ros_node.subscribe('/planner/status', String, qos=LATCHED)
     obstacles = ObstacleSet([Sphere(id=3, pose=Pose([0.0, 0.0, -80.0]), radius=0.5)])

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 from boom_core.orientation import Geodesic, log_so3
 from boom_core.spline import BezierSpline
-from boom_core.tcp_trajectory import TcpTrajectory, quintic_hermite
+from boom_core.tcp_trajectory import PlanFollower, TcpTrajectory, quintic_hermite
 from boom_core.timing import TcpLimits, plan_time_law
 from scipy.spatial.transform import Rotation
 
@@ -128,3 +128,49 @@ def test_invalid_samples_are_rejected_with_the_field_name():
     with pytest.raises(ValueError, match='quaternions'):
         TcpTrajectory(**dict(kw, quaternions=np.tile([0, 0, 0, 1.0], (traj.n, 1)) * (np.arange(traj.n) % 2)[:, None]
                              + np.tile([1.0, 0, 0, 0], (traj.n, 1)) * (1 - np.arange(traj.n) % 2)[:, None]))
+
+
+def _replan_from(traj, t0):
+    """A second trajectory that continues ``traj`` from trajectory time t0 (as the planner does)."""
+    return traj.from_state_at(t0)
+
+
+def test_follower_executes_a_late_first_trajectory_from_its_start():
+    traj = _plan(t0=2.0)[3]
+    follower = PlanFollower()
+    follower.push(traj, now=5.0)           # received 3 s after its start time
+    assert follower.clock == traj.t0
+    np.testing.assert_allclose(follower.sample()[0], traj.positions[0])
+
+
+def test_follower_switches_at_the_new_t0_on_its_own_clock_continuously():
+    traj = _plan(t0=0.0)[3]
+    follower = PlanFollower()
+    follower.push(traj, now=0.0)
+    for _ in range(100):                   # the controller's time scaling: clock at half speed
+        follower.advance(0.005)
+    new = _replan_from(traj, 1.0)          # planned to start at trajectory time 1.0 s
+    follower.push(new, now=1.0)
+    assert follower.active is traj         # the clock (0.5 s) has not reached the new t0 yet
+    while follower.clock < 1.0 - 1e-12:
+        assert follower.active is traj
+        follower.advance(0.002)
+    assert follower.active is new
+    # the switch is seamless: the new plan continues the old one at the follower's clock
+    for a, b in zip(follower.sample(), traj.sample(follower.clock)):
+        np.testing.assert_allclose(a, b, atol=1e-6)
+
+
+def test_a_newer_trajectory_supersedes_queued_ones_that_start_later():
+    traj = _plan(t0=0.0)[3]
+    follower = PlanFollower()
+    follower.push(traj, now=0.0)
+    later, earlier = traj.from_state_at(3.0), traj.from_state_at(2.0)
+    follower.push(later, now=0.1)
+    follower.push(earlier, now=0.2)
+    follower.advance(2.5)
+    assert follower.active is earlier      # 'later' was dropped: it started after 'earlier'
+    follower.advance(100.0)
+    assert follower.done
+    follower.clear()
+    assert follower.sample() is None

@@ -228,9 +228,14 @@ class PlanFollower:
         return self._queue[0] if self._queue else None
 
     def push(self, trajectory: TcpTrajectory, now: float) -> None:
-        """Queue a received trajectory; the clock starts at ``now`` with the first one."""
+        """Queue a received trajectory.
+
+        The clock starts with the first one at ``min(now, t0)``: a plan that
+        arrives late (transport, a slow start) is executed from its beginning,
+        delayed, instead of jumping into its middle.
+        """
         if self.clock is None:
-            self.clock = float(now)
+            self.clock = min(float(now), trajectory.t0)
         self._queue = [tr for tr in self._queue if tr.t0 < trajectory.t0] + [trajectory]
         self._switch()
 

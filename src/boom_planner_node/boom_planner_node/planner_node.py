@@ -68,6 +68,8 @@ NODE_PARAMS = (
     Param('rate', 20.0, 'band relaxation / replanning rate', 'Hz', lo=1.0, hi=200.0, read_only=True),
     Param('joint_line_nodes', 50, 'samples of the joint-space straight line (global path)', lo=2, hi=2000),
     Param('wait_for_obstacles', True, 'plan only after the first /obstacles message'),
+    Param('wait_for_controller', 'boom_controller', 'plan only once this node subscribes /tcp/trajectory, '
+          'so that it receives the first trajectory from its start (empty: do not wait)'),
     Param('diagnostics_period', 1.0, 'period of /diagnostics', 's', lo=0.05, hi=60.0, read_only=True),
 )
 
@@ -238,6 +240,10 @@ class PlannerNode(Node):
         self.q_start = sample.q
         self.start_pose = Pose(*forward_tcp(self.model, sample.q))
 
+    def _controller_listens(self) -> bool:
+        return any(info.node_name == self.p['wait_for_controller']
+                   for info in self.get_subscriptions_info_by_topic('/tcp/trajectory'))
+
     def _refuse(self, text: str) -> None:
         self.counts['refused'] += 1
         self.get_logger().warn(text, throttle_duration_sec=LOG_THROTTLE)
@@ -265,6 +271,8 @@ class PlannerNode(Node):
 
     def _tick(self) -> None:
         if self.p['wait_for_obstacles'] and not self.have_obstacles:
+            return
+        if self.p['wait_for_controller'] and not self.task_set and not self._controller_listens():
             return
         if not self.task_set and not self._set_task():
             return

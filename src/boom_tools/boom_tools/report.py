@@ -191,9 +191,9 @@ def draw_report(model: BoomModel, log: RunLog, scenario: Scenario, summary: RunS
         glob = initial_band_from_joint_line(model, scenario.q_start, scenario.q_goal, 50)
         ax.plot(glob[:, 0], glob[:, 1], ':', color='k', label='global path (joint-space line)')
     if log.bands:
-        mid_band = log.bands[len(log.bands) // 2][1]
-        ax.plot(mid_band[:, 0], mid_band[:, 1], '.-', color='C2', ms=3, lw=0.8,
-                label=f'elastic band at t={log.bands[len(log.bands) // 2][0] - t_ref:.0f} s')
+        t_band, band = log.bands[-1]
+        ax.plot(band[:, 0], band[:, 1], '.-', color='C2', ms=3, lw=0.8,
+                label=f'elastic band (last published, t = {t_band - t_ref:.1f} s)')
     ax.plot(pos[:, 0], pos[:, 1], color='C0', lw=1.5, label='TCP executed')
     ax.set_aspect('equal')
     span = np.ptp(pos[:, :2], axis=0).max() if len(pos) else 10.0

@@ -108,7 +108,7 @@ def test_tcp_error_rotation_part_equals_the_log_of_the_relative_rotation():
 def test_obstacle_scale_slows_only_sensors_that_approach():
     clearance = np.array([1.0, 1.0, 0.2, 3.0])
     rate = np.array([-0.1, 0.1, -0.1, -0.1])
-    np.testing.assert_allclose(obstacle_scale(clearance, rate, 1.5, 0.4),
+    np.testing.assert_allclose([obstacle_scale(c, r, 1.5, 0.4) for c, r in zip(clearance, rate)],
                                [(1.0 - 0.4) / 1.1, 1.0, 0.0, 1.0])
 
 

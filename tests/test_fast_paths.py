@@ -80,3 +80,14 @@ def test_unsaturated_result_is_the_plain_kkt_solution_and_a_given_factorisation_
             np.testing.assert_allclose(a.qdd, solve_kkt(pd, jac, p, task - bias, 0.2, 0.1).qdd, atol=1e-10)
         loops += a.iterations > 1
     assert 0 < loops < 40
+
+
+def test_sensor_normal_rows_equal_the_normals_times_the_sensor_jacobians(model, kin):
+    rng = np.random.default_rng(15)
+    for _ in range(10):
+        kin.update(rng.uniform(model.q_min, model.q_max), rng.uniform(-model.qd_max, model.qd_max))
+        idx = np.sort(rng.choice(len(model.sensors), rng.integers(1, len(model.sensors)), replace=False))
+        normals = rng.normal(size=(len(idx), 3))
+        normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+        ref = np.einsum('si,sij->sj', normals, kin.sensor_jacobians()[idx])
+        np.testing.assert_allclose(kin.sensor_normal_rows(idx.tolist(), normals), ref, atol=1e-12)

@@ -131,7 +131,7 @@ def test_repulsion_changes_only_the_nullspace_motion(model, kin):
     normals = rng.normal(size=(len(model.sensors), 3))
     normals /= np.linalg.norm(normals, axis=1, keepdims=True)
     d = rng.uniform(0.3, 1.5, len(model.sensors))
-    p_ext = repulsion_term(jacs, normals, d, 2.0, 0.5, 0.1)
+    p_ext = repulsion_term(np.einsum('si,sij->sj', normals, jacs), d, 2.0, 0.5, 0.1)
     b = rng.normal(size=6)
     base = solve_kkt(pd, jac, np.zeros(12), b)
     pushed = solve_kkt(pd, jac, p_ext, b)
@@ -160,7 +160,7 @@ def test_repulsion_is_the_negative_gradient_of_the_khatib_potential(model, kin):
     assert np.sum(d < d0) >= 2
     normals = (x - centre) / np.linalg.norm(x - centre, axis=1, keepdims=True)
     kin.update(q)
-    p_ext = repulsion_term(kin.sensor_jacobians(), normals, d, d0, k, 1e-6)
+    p_ext = repulsion_term(np.einsum('si,sij->sj', normals, kin.sensor_jacobians()), d, d0, k, 1e-6)
     h = 1e-6
     grad = np.array([(energy(q + h * e) - energy(q - h * e)) / (2 * h) for e in np.eye(12)])
     np.testing.assert_allclose(p_ext, -grad, rtol=1e-5, atol=1e-7)

@@ -326,15 +326,14 @@ def no_obstacles(n_sensors: int, sensing_range: float = 10.0) -> SensorDistances
                            np.full(n_sensors, -1), np.full(n_sensors, int(ProximityFlag.NO_OBSTACLE_IN_RANGE)))
 
 
-def obstacle_scale(clearance: np.ndarray, rate: np.ndarray, slow: float, stop: float,
-                   approach_speed: float = 0.0) -> np.ndarray:
-    """Direction-aware task scale per sensor: :math:`\\mathrm{clip}((c - d_{stop})/(d_{slow} - d_{stop}), 0, 1)`
-    where the clearance c is below :math:`d_{slow}` *and* decreasing (:math:`\\dot d = n_i^T J_i \\dot q <`
-    ``-approach_speed``); 1 otherwise (moving away, standing, or far). Shape (ns,)."""
-    if slow <= 0.0:
-        return np.ones_like(clearance)
-    ramp = np.minimum(np.maximum((clearance - stop) / (slow - stop), 0.0), 1.0)
-    return np.where((clearance < slow) & (rate < -approach_speed), ramp, 1.0)
+def obstacle_scale(clearance: float, rate: float, slow: float, stop: float, approach_speed: float = 0.0) -> float:
+    """Direction-aware task scale of one sensor: :math:`\\mathrm{clip}((c - d_{stop})/(d_{slow} - d_{stop}), 0, 1)`
+    where the clearance c [m] is below :math:`d_{slow}` *and* decreasing (:math:`\\dot d = n_i^T J_i \\dot q <`
+    ``-approach_speed`` [m/s]); 1 otherwise (moving away, standing, or far)."""
+    if slow <= 0.0 or clearance >= slow or rate >= -approach_speed:
+        return 1.0
+    ramp = (clearance - stop) / (slow - stop)
+    return 0.0 if ramp < 0.0 else ramp
 
 
 def singularity_scale(sigma_min: float, threshold: float, scale_min: float) -> float:
@@ -379,9 +378,12 @@ class Controller:
         self._p_diag = weighting_diagonal(self.model.qdd_max, params.weight_scale)
         self._p_inv = 1.0 / self._p_diag
         self._neg_damping = -params.nullspace_damping          # a_damping = -D qd
-        self._radius = self._sensor_radius if params.use_link_radius else np.zeros(self.n_sensors)
+        self._radius_list = (self._sensor_radius if params.use_link_radius else np.zeros(self.n_sensors)).tolist()
         #: clearance below which a sensor enters the repulsion or the scaling
         self._reach = max(params.influence_distance, params.slow_distance)
+        n = self.n_sensors
+        self._obstacle_args = ((params.slow_distance,) * n, (params.stop_distance,) * n,
+                               (params.approach_speed_min,) * n)
 
     def reset(self) -> None:
         """Forget the reference state and any latched hold pose."""
@@ -430,7 +432,7 @@ class Controller:
             clear, near, normals, penetrating = parsed
             if penetrating is not None:
                 return self._brake(ControlStatus.HALT_FOR_COLLISION, qa, qda,
-                                   {'reason': 'penetration', 'sensors': penetrating}, float(np.min(clear)))
+                                   {'reason': 'penetration', 'sensors': penetrating}, min(clear))
         if manual:
             tw = _finite(twist, (6,))
             if tw is None:
@@ -446,14 +448,16 @@ class Controller:
             self._solve(qa, qda, target, manual, None, None, None)
 
     def _parse_sensors(self, s: Any):
-        """(clearance (ns,), near (k,), normals (k, 3), penetrating) or None when malformed / non-finite.
+        """(clearance (ns,) list, near (k,) list, normals (k, 3), penetrating) or None when malformed /
+        non-finite.
 
         Clearance = distance - link radius (``use_link_radius``), raised to at least
         ``influence_distance`` for sensors with nothing in range; ``near``: indices of the in-range
         sensors with clearance below the reach of the repulsion or the scaling and a non-zero vector,
         ``normals`` their n_i = -vector/distance (unit vector obstacle -> sensor, both outside and
         inside, boom_core.proximity convention); ``penetrating``: None, or the list of sensors with
-        the PENETRATION flag or an in-range clearance <= ``collision_distance``.
+        the PENETRATION flag or an in-range clearance <= ``collision_distance``. One pass on Python
+        floats over the sensors (a handful of them are near).
         """
         ns = self.n_sensors
         if not isinstance(s, SensorDistances):
@@ -462,22 +466,28 @@ class Controller:
         flags = _flags(s.flags, ns)
         if d is None or vec is None or flags is None:
             return None
-        in_range = (flags & _NO_OBSTACLE) == 0
-        clear = d - self._radius
-        pen_flag = (flags & _PENETRATION) != 0
-        touch = in_range & (clear <= self.params.collision_distance)
-        penetrating = None
-        if np.count_nonzero(pen_flag) or np.count_nonzero(touch):
-            penetrating = (pen_flag | touch).nonzero()[0].tolist()
-        clear = np.where(in_range, clear, np.maximum(clear, self.params.influence_distance))
-        near = (in_range & (clear < self._reach)).nonzero()[0]
-        v = vec[near]
-        norm = np.sqrt(np.einsum('ij,ij->i', v, v))
-        if np.count_nonzero(norm > 1e-12) < near.size:
-            ok = norm > 1e-12
-            near, v, norm = near[ok], v[ok], norm[ok]
-        normals = v * (np.where(d[near] < 0.0, 1.0, -1.0) / norm)[:, None]
-        return clear, near, normals, penetrating
+        prm = self.params
+        collision, d0, reach = prm.collision_distance, prm.influence_distance, self._reach
+        clear, near, normals, pen = [], [], [], []
+        dist = d.tolist()
+        for i, (di, ri, fi) in enumerate(zip(dist, self._radius_list, flags.tolist())):
+            c = di - ri
+            if fi & _NO_OBSTACLE:
+                if fi & _PENETRATION:
+                    pen.append(i)
+                clear.append(c if c > d0 else d0)
+                continue
+            if fi & _PENETRATION or c <= collision:
+                pen.append(i)
+            clear.append(c)
+            if c < reach:
+                x, y, z = vec[i].tolist()
+                norm = math.sqrt(x * x + y * y + z * z)
+                if norm > 1e-12:
+                    f = (1.0 if di < 0.0 else -1.0) / norm
+                    near.append(i)
+                    normals.append((x * f, y * f, z * f))
+        return clear, near, normals, (pen or None)
 
     def _limit_twist(self, tw: np.ndarray) -> np.ndarray:
         """Twist with |v| <= tcp_limits['vel'] and |omega| <= tcp_limits['ang_vel'] (directions kept)."""
@@ -527,17 +537,16 @@ class Controller:
         # obstacles: repulsion (eq. 4, sensor Jacobians) and direction-aware scaling
         s_obs, p_ext, min_dist = 1.0, None, None
         if clear is not None:
-            min_dist = float(clear.min())
-            if near.size:
-                jacs = kin.sensor_jacobians(near)
-                rate = np.einsum('si,sij,j->s', normals, jacs, qd)
-                d_near = clear[near]
-                s_obs = float(obstacle_scale(d_near, rate, prm.slow_distance, prm.stop_distance,
-                                             prm.approach_speed_min).min())
-                p_ext = repulsion_term(jacs, normals, d_near, prm.influence_distance,
+            min_dist = min(clear)
+            if near:
+                rows = kin.sensor_normal_rows(near, np.array(normals))      # n_i^T J_i, (k, 12)
+                rate = rows @ qd                                            # distance rates [m/s]
+                d_near = [clear[i] for i in near]
+                s_obs = min(map(obstacle_scale, d_near, rate.tolist(), *self._obstacle_args))
+                p_ext = repulsion_term(rows, np.array(d_near), prm.influence_distance,
                                        prm.repulsion_gain, prm.repulsion_min_distance)
                 info['approach_rate'] = float(rate.min())
-                info['near_sensors'] = near.tolist()
+                info['near_sensors'] = near
         s = min(s_obs, s_sing)
         # task acceleration
         if manual:

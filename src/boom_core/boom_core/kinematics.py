@@ -146,8 +146,7 @@ class Kinematics:
         self._caps_from = np.array([j.capsule_from for j in model.chain])
         self._caps_to = np.array([j.capsule_to for j in model.chain])
         self._zeros = np.zeros(n)
-        self._zeros7 = np.zeros(n - 5)
-        self._ones7 = np.ones(n - 5)
+        self._scale = np.ones(n)                 # T diagonal (actuator order), s1..s5 set by update
         if n != 12 or [j.coordinate for j in model.chain if j.coordinate in LINKAGE_NAMES] != list(LINKAGE_NAMES):
             raise ValueError('the chain must have 12 joints and visit s1..s5 in order')
         self.update(model.q_home)
@@ -169,36 +168,39 @@ class Kinematics:
         """
         q = np.asarray(q, dtype=float)
         th5, d1, d2 = transmission(self.model.linkages, q[:5])
-        scale = np.concatenate((d1, self._ones7))
-        chain = self.actuator_of_chain
-        theta = np.concatenate((th5, q[5:])).take(chain)
+        scale, chain = self._scale, self.actuator_of_chain      # T diagonal, ones beyond s5
+        scale[:5] = d1
+        theta = q.copy()
+        theta[:5] = th5
+        theta = theta.take(chain)
         if qd is None:
-            vel = ct = self._zeros
+            vel, ct = self._zeros, self._zeros[:5]
         else:
             qd = np.asarray(qd, dtype=float)
             vel = (scale * qd).take(chain)
             qd5 = qd[:5]
-            ct = np.concatenate((d2 * (qd5 * qd5) / d1, self._zeros7))    # T^-1 c
+            ct = d2 * qd5 * qd5 / d1                # T^-1 c, (5,): zero beyond s5
         pm, data = self.pin_model, self.data
         pin.forwardKinematics(pm, data, theta, vel, self._zeros)
         pin.computeJointJacobians(pm, data)
-        self._scale, self._ct = scale, ct
+        self._ct = ct
         self._jac_world = None                         # extracted on demand
         self._tcp_pose = None
         # TCP: frame Jacobian (world-aligned axes) and classical acceleration at qdd = 0
         self._j_tcp = self._frame_jacobian(self._tcp_frame)
         acc = pin.getFrameClassicalAcceleration(pm, data, self._tcp_frame, _WORLD_ALIGNED).vector
-        self._b_tcp = acc + self._j_tcp @ ct
+        self._b_tcp = acc + self._j_tcp[:, :5] @ self._ct
 
     # ------------------------------------------------------------- primitives
     def _frame_jacobian(self, frame: int) -> np.ndarray:
         """(6, 12) world-aligned Jacobian of a frame origin in actuator coordinates, :math:`J_\\theta T`."""
-        return pin.getFrameJacobian(self.pin_model, self.data, frame, _WORLD_ALIGNED)[:, self.chain_of_actuator] * self._scale
+        jac = pin.getFrameJacobian(self.pin_model, self.data, frame, _WORLD_ALIGNED)
+        return jac.take(self.chain_of_actuator, axis=1) * self._scale
 
     def _world_jacobian(self) -> tuple[np.ndarray, np.ndarray]:
         """(J_v, J_w) (3, 12) each: the world joint Jacobian columns in actuator order, times T."""
         if self._jac_world is None:
-            jac = self.data.J[:, self.chain_of_actuator] * self._scale
+            jac = self.data.J.take(self.chain_of_actuator, axis=1) * self._scale
             self._jac_world = (jac[:3], jac[3:])
         return self._jac_world
 
@@ -226,7 +228,7 @@ class Kinematics:
         w = v.angular
         vp = v.linear + _cross(w, offset)
         ap = a.linear + _cross(a.angular, offset) + _cross(w, vp)
-        return rot @ ap + jac @ self._ct
+        return rot @ ap + jac[:, :5] @ self._ct
 
     def _sensor_frame_ids(self, index) -> list[int]:
         return self._sensor_frames if index is None else [self._sensor_frames[i] for i in index]
@@ -285,6 +287,17 @@ class Kinematics:
         mask = self._sensor_mask if index is None else self._sensor_mask[index]
         jv, jw = self._world_jacobian()
         return (jv[None] - _cross_columns(pts, jw)) * mask
+
+    def sensor_normal_rows(self, index, normals: np.ndarray) -> np.ndarray:
+        """Directional Jacobians :math:`n_i^T J_i` (len(index), 12) of the sensors ``index`` along the
+        unit vectors ``normals`` (len(index), 3): row i times :math:`\\dot q` is the rate of the
+        distance along :math:`n_i`. One pinocchio frame Jacobian per sensor (the columns of joints
+        not supporting the sensor's link are zero there), then the actuator columns :math:`J_\\theta T`."""
+        pm, data = self.pin_model, self.data
+        jac = np.array([pin.getFrameJacobian(pm, data, self._sensor_frames[i], _WORLD_ALIGNED)[:3]
+                        for i in index]).reshape(-1, 3, 12)
+        rows = np.matmul(np.asarray(normals, dtype=float)[:, None, :], jac)[:, 0]    # (k, 12) chain order
+        return rows.take(self.chain_of_actuator, axis=1) * self._scale
 
     def link_capsules(self) -> tuple[np.ndarray, np.ndarray]:
         """Collision capsules in world: (segments (n_links, 2, 3) [m], radii (n_links,) [m])."""

@@ -24,6 +24,7 @@ All functions are vectorized over linkages (arrays of shape (k,)).
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -41,9 +42,11 @@ class Linkages:
     def __post_init__(self):
         a, b = np.asarray(self.pivot_a, float), np.asarray(self.pivot_b, float)
         # derived constants of the law of cosines, cached for the 500 Hz loop
-        object.__setattr__(self, '_sum_sq', a * a + b * b)
-        object.__setattr__(self, '_inv_2ab', 0.5 / (a * b))
-        object.__setattr__(self, '_inv_ab', 1.0 / (a * b))
+        object.__setattr__(self, '_sum_sq', (a * a + b * b).tolist())
+        object.__setattr__(self, '_inv_2ab', (0.5 / (a * b)).tolist())
+        object.__setattr__(self, '_inv_ab', (1.0 / (a * b)).tolist())
+        object.__setattr__(self, '_offset', np.asarray(self.offset, float).tolist())
+        object.__setattr__(self, '_retracted', np.asarray(self.retracted_length, float).tolist())
 
 
 def cylinder_length(lk: Linkages, s: np.ndarray) -> np.ndarray:
@@ -71,19 +74,26 @@ def displacement(lk: Linkages, theta: np.ndarray) -> np.ndarray:
     return np.sqrt(a * a + b * b - 2.0 * a * b * np.cos(gamma)) - lk.retracted_length
 
 
-def transmission(lk: Linkages, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Angle and its first two derivatives with respect to s.
+def transmission(lk: Linkages, s: np.ndarray) -> np.ndarray:
+    """Angle and its first two derivatives with respect to s, stacked as rows.
 
-    Returns ``(theta [rad], dtheta/ds [rad/m], d2theta/ds2 [rad/m^2])``, each (k,).
+    Returns the (3, k) array ``[theta [rad]; dtheta/ds [rad/m]; d2theta/ds2 [rad/m^2]]``
+    (unpack as ``theta, d1, d2 = transmission(lk, s)``). Evaluated on Python floats (k = 5 in
+    the 500 Hz loop, where a dozen numpy calls on 5-vectors cost more than the arithmetic);
+    :math:`\\cos\\gamma` is clipped into [-1, 1].
     """
-    length = lk.retracted_length + s
-    l2 = length * length
-    cos_g = np.minimum(np.maximum((lk._sum_sq - l2) * lk._inv_2ab, -1.0), 1.0)
-    sin_g = np.sqrt(1.0 - cos_g * cos_g)
-    u = lk._inv_ab / sin_g                       # 1 / (a b sin gamma)
-    d1 = length * u
-    d2 = u * (1.0 - l2 * cos_g * u / sin_g)      # = u - L^2 cos / (a^2 b^2 sin^3)
-    return np.arccos(cos_g) - lk.offset, d1, d2
+    out = []
+    for s_i, r_i, ss, inv_2ab, inv_ab, off in zip(np.asarray(s, dtype=float).tolist(), lk._retracted,
+                                                  lk._sum_sq, lk._inv_2ab, lk._inv_ab, lk._offset):
+        length = r_i + s_i
+        l2 = length * length
+        cos_g = (ss - l2) * inv_2ab
+        cos_g = -1.0 if cos_g < -1.0 else (1.0 if cos_g > 1.0 else cos_g)
+        sin_g = math.sqrt(1.0 - cos_g * cos_g)
+        u = inv_ab / sin_g if sin_g > 0.0 else math.inf         # 1 / (a b sin gamma)
+        out.append((math.acos(cos_g) - off, length * u,
+                    u * (1.0 - l2 * cos_g * u / sin_g) if sin_g > 0.0 else math.inf))
+    return np.array(out).T.reshape(3, -1)
 
 
 def length_range(lk: Linkages) -> tuple[np.ndarray, np.ndarray]:

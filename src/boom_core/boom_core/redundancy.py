@@ -250,20 +250,18 @@ def repulsion_kappa(d: np.ndarray, d0: float, gain: np.ndarray | float, d_min: f
     return np.where(d < d0, gain * (1.0 / d - 1.0 / d0) / (d * d), 0.0)
 
 
-def repulsion_term(sensor_jacobians: np.ndarray, normals: np.ndarray, d: np.ndarray, d0: float,
-                   gain: np.ndarray | float, d_min: float) -> np.ndarray:
+def repulsion_term(rows: np.ndarray, d: np.ndarray, d0: float, gain: np.ndarray | float,
+                   d_min: float) -> np.ndarray:
     """Eq. 4 with the sensors' own Jacobians (paper-notes item 3):
-    :math:`p_{ext} = \\sum_i J_i^T (\\kappa_i n_i)` = :math:`-\\nabla_q \\sum_i U_i`.
+    :math:`p_{ext} = \\sum_i J_i^T (\\kappa_i n_i) = \\sum_i \\kappa_i (n_i^T J_i)` = :math:`-\\nabla_q \\sum_i U_i`.
 
-    :param sensor_jacobians: (ns, 3, n) linear Jacobians :math:`J_i` of the sensor points.
-    :param normals: (ns, 3) unit vectors from the obstacle to the sensor (away from it).
+    :param rows: (ns, n) the sensors' directional Jacobians :math:`n_i^T J_i`, with :math:`J_i` (3, n) the
+        linear Jacobian of sensor point i and :math:`n_i` the unit vector from the obstacle to the sensor
+        (away from it); row i times :math:`\\dot q` is the rate of change of distance i.
     :param d: (ns,) distances [m]; the result is (n,).
     """
     kappa = repulsion_kappa(d, d0, gain, d_min)
-    if not np.count_nonzero(kappa):
-        return np.zeros(sensor_jacobians.shape[-1])
-    force = kappa[:, None] * normals                          # (ns, 3)
-    return np.einsum('sij,si->j', sensor_jacobians, force)
+    return kappa @ rows
 
 
 # ------------------------------------------------------------------ joint limits

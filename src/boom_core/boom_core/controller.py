@@ -593,7 +593,11 @@ class Controller:
             info = {**info, 'no_reference': True}
         lo, hi = self._bounds()
         qdd = np.minimum(np.maximum(-self._qd_ref / self._dt, lo), hi)
-        return self._command(status, qdd, min_dist, 0.0, info)
+        out = self._command(status, qdd, min_dist, 0.0, info)
+        if info.get('no_reference'):
+            # a placeholder, not a reference: the first valid measurement initialises it
+            self._q_ref = self._qd_ref = None
+        return out
 
     def _command(self, status, qdd, min_dist, scale, info) -> ControlOutput:
         """Integrate qdd over dt from the reference and clip everything into the limits."""

@@ -10,6 +10,8 @@ from boom_core.model import load_model
 from boom_core.redundancy import (
     acceleration_bounds,
     kkt_factor,
+    limit_acceleration,
+    limit_gradient,
     solve_kkt,
     solve_saturated,
     weighted_sigma_min,
@@ -91,3 +93,14 @@ def test_sensor_normal_rows_equal_the_normals_times_the_sensor_jacobians(model, 
         normals /= np.linalg.norm(normals, axis=1, keepdims=True)
         ref = np.einsum('si,sij->sj', normals, kin.sensor_jacobians()[idx])
         np.testing.assert_allclose(kin.sensor_normal_rows(idx.tolist(), normals), ref, atol=1e-12)
+
+
+def test_dead_zone_limit_acceleration_is_the_scaled_negative_potential_gradient(model):
+    rng = np.random.default_rng(16)
+    span = model.q_max - model.q_min
+    for margin in (0.02, 0.05, 0.3, 0.5):
+        x = rng.uniform(-0.1, 1.1, 12)             # inside, in the margins and beyond the limits
+        q = model.q_min + x * span
+        ref = -0.3 * margin * model.qdd_max * span * limit_gradient(q, model.q_min, model.q_max, margin)
+        np.testing.assert_allclose(limit_acceleration(q, model.q_min, model.q_max, model.qdd_max, margin, 0.3),
+                                   ref, rtol=1e-9, atol=1e-12)

@@ -287,7 +287,7 @@ def _flags(x: Any, n: int) -> np.ndarray | None:
     return None if arr is None else arr.astype(int)
 
 
-_SETPOINT_SIZE = 24
+_SETPOINT_SHAPES = ((3,), (3, 3), (3,), (3,), (3,), (3,))
 
 
 def _valid_setpoint(sp: Any) -> np.ndarray | None:
@@ -295,12 +295,14 @@ def _valid_setpoint(sp: Any) -> np.ndarray | None:
     well-formed, finite and R is a rotation (columns orthonormal to 1e-6, det > 0); else None."""
     if not isinstance(sp, TcpSetpoint):
         return None
+    parts = (sp.p, sp.R, sp.v, sp.omega, sp.a, sp.omega_dot)
+    if any(np.shape(x) != shape for x, shape in zip(parts, _SETPOINT_SHAPES)):
+        return None
     try:
-        flat = np.concatenate([np.asarray(x, dtype=float).reshape(-1) for x in
-                               (sp.p, sp.R, sp.v, sp.omega, sp.a, sp.omega_dot)])
+        flat = np.concatenate((sp.p, np.reshape(sp.R, 9), *parts[2:]), dtype=float)
     except (TypeError, ValueError):
         return None
-    if flat.shape != (_SETPOINT_SIZE,) or np.shape(sp.R) != (3, 3) or not np.isfinite(flat).all():
+    if not math.isfinite(flat @ flat):           # NaN/inf (or an absurd > 1e154 entry)
         return None
     r00, r01, r02, r10, r11, r12, r20, r21, r22 = flat[3:12].tolist()
     gram = (r00 * r00 + r10 * r10 + r20 * r20 - 1.0, r01 * r01 + r11 * r11 + r21 * r21 - 1.0,
@@ -333,7 +335,7 @@ def obstacle_scale(clearance: float, rate: float, slow: float, stop: float, appr
     if slow <= 0.0 or clearance >= slow or rate >= -approach_speed:
         return 1.0
     ramp = (clearance - stop) / (slow - stop)
-    return 0.0 if ramp < 0.0 else ramp
+    return max(ramp, 0.0)
 
 
 def singularity_scale(sigma_min: float, threshold: float, scale_min: float) -> float:
@@ -475,7 +477,7 @@ class Controller:
             if fi & _NO_OBSTACLE:
                 if fi & _PENETRATION:
                     pen.append(i)
-                clear.append(c if c > d0 else d0)
+                clear.append(max(d0, c))
                 continue
             if fi & _PENETRATION or c <= collision:
                 pen.append(i)
@@ -603,14 +605,15 @@ class Controller:
         """Integrate qdd over dt from the reference and clip everything into the limits."""
         q_min, q_max, qd_max, qdd_max = self._lim
         dt = self._dt
-        if not np.isfinite(qdd).all():
+        if not math.isfinite(qdd @ qdd):        # NaN/inf (or an absurd > 1e154 entry, clipped below anyway)
             qdd = np.nan_to_num(qdd, nan=0.0, posinf=0.0, neginf=0.0)
             info['non_finite_qdd'] = True
+        neg_qd_max = self._neg_qd_max
         qdd = np.minimum(np.maximum(qdd, self._neg_qdd_max), qdd_max)
         qd_ref = self._qd_ref
-        qd_cmd = np.minimum(np.maximum(qd_ref + qdd * dt, self._neg_qd_max), qd_max)
-        q_cmd = np.minimum(np.maximum(self._q_ref + 0.5 * (qd_ref + qd_cmd) * dt, q_min), q_max)
-        qdd = np.minimum(np.maximum((qd_cmd - qd_ref) / dt, self._neg_qdd_max), qdd_max)
+        qd_cmd = np.minimum(np.maximum(qd_ref + qdd * dt, neg_qd_max), qd_max)
+        q_cmd = np.minimum(np.maximum(self._q_ref + (qd_ref + qd_cmd) * (0.5 * dt), q_min), q_max)
+        qdd = np.minimum(np.maximum((qd_cmd - qd_ref) * (1.0 / dt), self._neg_qdd_max), qdd_max)
         self._q_ref, self._qd_ref = q_cmd, qd_cmd
         return ControlOutput(status, q_cmd.copy(), qd_cmd.copy(), qdd, min_dist,
                              min(1.0, max(0.0, float(scale))), info)

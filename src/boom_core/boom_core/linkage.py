@@ -88,7 +88,7 @@ def transmission(lk: Linkages, s: np.ndarray) -> np.ndarray:
         length = r_i + s_i
         l2 = length * length
         cos_g = (ss - l2) * inv_2ab
-        cos_g = -1.0 if cos_g < -1.0 else (1.0 if cos_g > 1.0 else cos_g)
+        cos_g = -1.0 if cos_g < -1.0 else (min(cos_g, 1.0))
         sin_g = math.sqrt(1.0 - cos_g * cos_g)
         u = inv_ab / sin_g if sin_g > 0.0 else math.inf         # 1 / (a b sin gamma)
         out.append((math.acos(cos_g) - off, length * u,

@@ -222,9 +222,13 @@ def limit_acceleration(q: np.ndarray, q_min: np.ndarray, q_max: np.ndarray, qdd_
     Scaled so that :math:`|a_i| = g\\,\\ddot q_{max,i}\\,(1 - \\text{distance}/\\text{margin})/m`
     ... i.e. ``gain`` times the axis' acceleration capacity at the limit over the margin
     fraction; zero outside the margin. [m/s^2 or rad/s^2], shape (n,).
+    With :math:`t = (q_{mid} - q)/(m\\,(q_{max} - q_{min}))` and :math:`c = 1/(2m) - 1` this is the
+    dead-zone form :math:`a = g\\,\\ddot q_{max}\\,(t - \\mathrm{clip}(t, -c, c))` (for m <= 1/2 at most
+    one of the two margin terms of U is active).
     """
-    grad = limit_gradient(q, q_min, q_max, margin, 1.0)
-    return -gain * margin * qdd_max * (q_max - q_min) * grad
+    t = (0.5 * (q_max + q_min) - q) / (margin * (q_max - q_min))
+    c = 0.5 / margin - 1.0
+    return (t - np.minimum(np.maximum(t, -c), c)) * (gain * qdd_max)
 
 
 def damping_acceleration(qd: np.ndarray, gain: np.ndarray | float) -> np.ndarray:
@@ -240,18 +244,22 @@ def khatib_potential(d: np.ndarray, d0: float, gain: np.ndarray | float) -> np.n
     return np.where(inside, 0.5 * np.broadcast_to(gain, d.shape) * (1.0 / safe - 1.0 / d0) ** 2, 0.0)
 
 
-def repulsion_kappa(d: np.ndarray, d0: float, gain: np.ndarray | float, d_min: float) -> np.ndarray:
-    """Eq. 4 magnitude :math:`\\kappa_i = k_i (1/d_i - 1/d_0)/d_i^2` for :math:`d_i < d_0` (= :math:`-dU_i/dd_i`).
+def repulsion_kappa(d: np.ndarray, d0: float, gain: float, d_min: float) -> np.ndarray:
+    """Eq. 4 magnitude :math:`\\kappa_i = k (1/d_i - 1/d_0)/d_i^2` for :math:`d_i < d_0` (= :math:`-dU_i/dd_i`).
 
     :math:`d_i` is floored at ``d_min`` > 0 so that :math:`\\kappa` stays finite as
-    :math:`d \\to 0` (the cap is :math:`\\kappa(d_{min})`). Shape (ns,).
+    :math:`d \\to 0` (the cap is :math:`\\kappa(d_{min})`). Shape (ns,); evaluated on Python floats
+    (a few near sensors per step).
     """
-    d = np.maximum(np.asarray(d, dtype=float), d_min)
-    return np.where(d < d0, gain * (1.0 / d - 1.0 / d0) / (d * d), 0.0)
+    inv_d0 = 1.0 / d0
+    out = []
+    for di in np.asarray(d, dtype=float).tolist():
+        di = max(di, d_min)
+        out.append(gain * (1.0 / di - inv_d0) / (di * di) if di < d0 else 0.0)
+    return np.array(out)
 
 
-def repulsion_term(rows: np.ndarray, d: np.ndarray, d0: float, gain: np.ndarray | float,
-                   d_min: float) -> np.ndarray:
+def repulsion_term(rows: np.ndarray, d: np.ndarray, d0: float, gain: float, d_min: float) -> np.ndarray:
     """Eq. 4 with the sensors' own Jacobians (paper-notes item 3):
     :math:`p_{ext} = \\sum_i J_i^T (\\kappa_i n_i) = \\sum_i \\kappa_i (n_i^T J_i)` = :math:`-\\nabla_q \\sum_i U_i`.
 
@@ -369,15 +377,17 @@ def solve_saturated(p_diag: np.ndarray, jac: np.ndarray, p: np.ndarray, task_acc
     """
     if factor is None:
         factor = kkt_factor(p_diag, jac, sigma_threshold, damping_max, sigma_min)
+    b1 = task_acc - bias                                       # b(1)
+    full, lam = factor.solve(p, b1)
+    if not (np.count_nonzero(full > hi + tol) or np.count_nonzero(full < lo - tol)):
+        # J qdd - b = (J P^-1 p - S lam) - b = mu^2 lam, from (S + mu^2 I) lam = J P^-1 p - b
+        residual = factor.damping * max(map(abs, lam.tolist()))
+        return SaturatedSolution(full, 1.0, np.zeros(p_diag.shape[0], dtype=bool), False, 1, factor.sigma_min,
+                                 factor.damping, residual)
     rhs = np.empty((jac.shape[0], 2))                          # s = 0 and s = 1
     rhs[:, 0] = -bias
-    rhs[:, 1] = task_acc - bias
+    rhs[:, 1] = b1
     qdd, lam = factor.solve(p, rhs)
-    x0, x1 = qdd[:, 0], qdd[:, 1] - qdd[:, 0]
-    full = x0 + x1
-    if not (np.count_nonzero(full > hi + tol) or np.count_nonzero(full < lo - tol)):
-        return SaturatedSolution(full, 1.0, np.zeros(p_diag.shape[0], dtype=bool), False, 1, factor.sigma_min,
-                                 factor.damping, _residual(jac, full, task_acc, bias, 1.0))
     first = KktSolution(qdd, lam, factor.sigma_min, factor.damping, float(np.abs(jac @ qdd - rhs).max()))
     return _sns(first, p_diag, jac, p, task_acc, bias, rhs, lo, hi, sigma_threshold, damping_max, max_iter, tol)
 

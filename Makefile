@@ -25,7 +25,7 @@ bench: $(VENV)/.installed
 	$(VPY) benchmarks/run_all.py $(ARGS)
 
 lint: $(VENV)/.installed
-	$(VENV)/bin/ruff check src tests benchmarks
+	$(VENV)/bin/ruff check src tests benchmarks tools docs
 
 install: $(VENV)/.installed
 

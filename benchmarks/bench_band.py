@@ -4,7 +4,8 @@ Iteration: ``band_step`` on a 100-node band through the mixed 50-primitive scene
 of bench_proximity, with a fresh candidate selection (AABB / half-space lower
 bounds) and with reused candidates (what ``relax`` does while no node moved more
 than CANDIDATE_MARGIN). Baseline in the same run: the dense evaluation of every
-(node, obstacle) pair (``point_distances`` 100 x 50) that the pre-filter avoids. Replanning: relax a band to convergence, move the obstacle nearest to it
+(node, obstacle) pair (``point_distances`` 100 x 50) that the pre-filter avoids.
+Replanning: relax a band to convergence, move the obstacle nearest to it
 by 0.3 m, then time ``relax`` from the previous band (warm start, budget 400).
 Goals: iteration <= 0.3 ms, replanning <= 20 ms (>= 50 Hz).
 Run: .venv/bin/python benchmarks/bench_band.py
@@ -45,7 +46,8 @@ def main() -> dict:
                           time_calls(lambda: band_step(nodes, packed, d0, params), REPEATS)),
            'step_reuse': report('band_step (reused candidates, as in relax)',
                                 time_calls(lambda: band_step(nodes, packed, d0, params, cand), REPEATS)),
-           'dense': report('baseline: dense point_distances 100 x 50', time_calls(lambda: point_distances(nodes, packed), REPEATS))}
+           'dense': report('baseline: dense point_distances 100 x 50',
+                           time_calls(lambda: point_distances(nodes, packed), REPEATS))}
     settled, rep0 = relax(band, obs, params, 3000)
     print(f'cold relaxation: {rep0.status.value}, {rep0.iterations} iterations, clearance {rep0.clearance:.3f} m, '
           f'{rep0.node_count} nodes')

@@ -9,7 +9,6 @@ tracking RMS <= 15 mm and max <= 100 mm. Measured in five runs on this machine w
 work running: RMS 3.3-8.0 mm, max 20-53 mm (docs/benchmarks.md); the spikes come from late
 timer ticks under load (the drive catches up, the controller sees an older state).
 """
-import pathlib
 import sys
 
 import numpy as np

@@ -302,7 +302,7 @@ def relax(state: BandState, obstacles, params: BandParams,
     nodes = state.nodes
     status, max_force, it = BandStatus.MAX_ITERATIONS, float('inf'), 0
     candidates = None
-    for it in range(1, int(max_iterations) + 1):
+    for it in range(1, int(max_iterations) + 1):  # noqa: B007 - the count is reported
         if candidates is None or not candidates.valid_for(nodes):
             candidates = select_candidates(nodes, packed, d0_all, CANDIDATE_MARGIN)
         new, max_force = band_step(nodes, packed, d0_all, params, candidates)

@@ -19,7 +19,7 @@ and, in the valve amplifier, a calibrated deadband compensation of a fraction
 
 .. math::
 
-    u_c = \operatorname{clip}\big((1 - c d)\,u + c d\,\operatorname{clip}(u / u_s, -1, 1), -1, 1\big)
+    u_c = \\operatorname{clip}\\big((1 - c d)\\,u + c d\\,\\operatorname{clip}(u / u_s, -1, 1), -1, 1\\big)
 
 (``c = 1`` inverts the deadband exactly for ``|u| >= u_s``: ``phi(u_c) = u``), and
 with end stops at ``[q_min, q_max]`` (position clamped, velocity zeroed while
@@ -228,7 +228,7 @@ def spool_command(q: np.ndarray, q_cmd: np.ndarray, ff: np.ndarray, params: Driv
 
 
 def compensate_deadband(u: np.ndarray, params: DriveParams) -> np.ndarray:
-    """Valve amplifier: :math:`u_c = clip((1 - c d) u + c d\,clip(u/u_s, -1, 1), -1, 1)` (module doc)."""
+    """Valve amplifier: :math:`u_c = clip((1 - c d) u + c d\\,clip(u/u_s, -1, 1), -1, 1)` (module doc)."""
     cd = params.deadband_compensation * params.deadband
     if not cd.any():
         return u

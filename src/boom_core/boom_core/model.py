@@ -16,7 +16,8 @@ import math
 import os
 import pathlib
 from dataclasses import dataclass
-from typing import Any, Mapping
+from typing import Any
+from collections.abc import Mapping
 
 import numpy as np
 import yaml
@@ -123,7 +124,7 @@ def default_config_dir() -> pathlib.Path:
         from ament_index_python.packages import get_package_share_directory
         return pathlib.Path(get_package_share_directory('boom_core')) / 'config'
     except Exception as exc:  # pragma: no cover - depends on the install
-        raise ModelError(f'cannot find the config directory (set BOOM_CONFIG_DIR): {exc}')
+        raise ModelError(f'cannot find the config directory (set BOOM_CONFIG_DIR): {exc}') from exc
 
 
 # ---------------------------------------------------------------- validation
@@ -183,7 +184,7 @@ def _coordinates(cfg: Mapping) -> dict[str, np.ndarray]:
 def _linkages(cfg: Mapping, q_min: np.ndarray, q_max: np.ndarray) -> Linkages:
     section = _field(cfg, 'linkages', 'boom')
     rows = []
-    for i, name in enumerate(LINKAGE_NAMES):
+    for name in LINKAGE_NAMES:
         where = f'linkages.{name}'
         entry = _field(section, name, 'linkages')
         a = _number(entry, 'pivot_a', where, positive=True)

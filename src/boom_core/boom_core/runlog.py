@@ -84,7 +84,7 @@ class RunLog:
         """``(p, R)`` of the controller's setpoint at ``t``, or None before the first.
 
         With logged setpoints: interpolated between the two around t (position
-        linearly, rotation along the geodesic :math:`R_i\exp(\alpha\log(R_i^T R_{i+1}))`),
+        linearly, rotation along the geodesic :math:`R_i\\exp(\\alpha\\log(R_i^T R_{i+1}))`),
         held after the last; without: the last received trajectory sampled at t.
         """
         if not self.setpoints:

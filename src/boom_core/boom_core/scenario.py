@@ -186,7 +186,7 @@ def scenario_from_dict(doc: Any, model: BoomModel, source: str = '<dict>') -> Sc
         raise ScenarioError(str(exc)) from None
     timeline = parse_timeline(doc.get('obstacle_timeline'))
     known = set(obstacles.ids) | {ev.obstacle_id for ev in timeline if ev.action == 'add'}
-    for i, ev in enumerate(timeline):
+    for ev in timeline:
         if ev.action in ('move', 'remove') and ev.obstacle_id not in known:
             raise ScenarioError(f'obstacle_timeline: {ev.action} of unknown obstacle id {ev.obstacle_id}')
     expect = doc.get('expect') or {}

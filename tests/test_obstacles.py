@@ -171,6 +171,12 @@ def test_obstacle_set_add_move_remove_and_velocity_estimate():
     obs.move(1, Pose([0.5, 0, 0]))
     est = with_estimated_velocities(prev, obs, 0.25)
     np.testing.assert_allclose(est.get(1).velocity, [2.0, 0, 0])
+    # only_missing: a given velocity wins over the estimate
+    given = ObstacleSet([obs.get(1).moved(obs.get(1).pose, velocity=[0.0, 1.0, 0.0])])
+    np.testing.assert_allclose(with_estimated_velocities(prev, given, 0.25, only_missing=True).get(1).velocity,
+                               [0.0, 1.0, 0.0])
+    np.testing.assert_allclose(with_estimated_velocities(prev, obs, 0.25, only_missing=True).get(1).velocity,
+                               [2.0, 0, 0])
     obs.remove(1)
     with pytest.raises(ObstacleError, match='not in the obstacle set'):
         obs.remove(1)

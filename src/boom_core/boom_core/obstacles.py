@@ -320,19 +320,21 @@ class ObstacleSet:
         return obstacle_id in self._items
 
 
-def with_estimated_velocities(previous: ObstacleSet, current: ObstacleSet, dt: float) -> ObstacleSet:
+def with_estimated_velocities(previous: ObstacleSet, current: ObstacleSet, dt: float,
+                              only_missing: bool = False) -> ObstacleSet:
     """Copy of ``current`` whose velocities are finite differences of the poses.
 
     .. math:: v_k = (p_k^{current} - p_k^{previous}) / dt   [m/s]
 
-    for every id present in both sets; obstacles new in ``current`` keep their own
+    for every id present in both sets (with ``only_missing``: only for obstacles
+    whose velocity is not given); obstacles new in ``current`` keep their own
     velocity (or none). ``dt`` [s] must be finite and > 0.
     """
     if not np.isfinite(dt) or dt <= 0:
         raise ObstacleError(f'dt must be finite and > 0 [s], got {dt!r}')
     out = ObstacleSet()
     for ob in current:
-        if ob.id in previous:
+        if ob.id in previous and not (only_missing and ob.velocity is not None):
             v = (ob.pose.position - previous.get(ob.id).pose.position) / dt
             ob = dataclasses.replace(ob, velocity=v)
         out.add(ob)

@@ -28,7 +28,7 @@ from __future__ import annotations
 import numpy as np
 from boom_core.kinematics import forward_tcp
 from boom_core.model import JOINT_NAMES, ModelError, load_model
-from boom_core.obstacles import ObstacleError, ObstacleSet, Pose
+from boom_core.obstacles import ObstacleError, ObstacleSet, Pose, with_estimated_velocities
 from boom_core.planner import (
     Planner,
     PlannerError,
@@ -140,6 +140,7 @@ class PlannerNode(Node):
         except PlannerError as exc:
             raise ConfigError(str(exc)) from exc
         self.obstacles = ObstacleSet()
+        self._obstacles_time: float | None = None
         self.have_obstacles = False
         self.q_start = self.q_goal = None
         self.start_pose = self.goal_pose = None
@@ -196,7 +197,14 @@ class PlannerNode(Node):
 
     # -- inputs ----------------------------------------------------------
     def _on_obstacles(self, msg: MarkerArray) -> None:
-        self.obstacles, errors = apply_marker_array(self.obstacles, msg)
+        now = self._now()
+        obstacles, errors = apply_marker_array(self.obstacles, msg)
+        if self._obstacles_time is not None and now - self._obstacles_time > 1e-3:
+            # obstacles published without a velocity: estimate it from successive messages, so
+            # that the band's influence distance grows for moving ones (paper sec. 4)
+            obstacles = with_estimated_velocities(self.obstacles, obstacles, now - self._obstacles_time,
+                                                  only_missing=True)
+        self.obstacles, self._obstacles_time = obstacles, now
         self.have_obstacles = True
         for err in errors:
             self._refuse(f'/obstacles: {err}')

@@ -45,7 +45,7 @@ from .kinematics import Kinematics
 from .model import BoomModel
 from .proximity import ProximityFlag, SensorDistances
 from .redundancy import (
-    acceleration_bounds,
+    AccelerationBox,
     kkt_factor,
     limit_acceleration,
     repulsion_term,
@@ -268,12 +268,15 @@ class ControlOutput:
 
 
 def _finite(x: Any, shape: tuple) -> np.ndarray | None:
-    """``x`` as a float array of ``shape`` when it has that shape and is finite, else None."""
+    """``x`` as a float array of ``shape`` when it has that shape and is finite, else None.
+
+    Finite test: :math:`x \\cdot x` is finite (one BLAS call; an entry above 1e154 counts as non-finite,
+    far beyond any physical input)."""
     try:
         arr = np.asarray(x, dtype=float)
     except (TypeError, ValueError):
         return None
-    if arr.shape != shape or not np.isfinite(arr).all():
+    if arr.shape != shape or not math.isfinite(np.vdot(arr, arr)):
         return None
     return arr
 
@@ -302,7 +305,7 @@ def _valid_setpoint(sp: Any) -> np.ndarray | None:
         flat = np.concatenate((sp.p, np.reshape(sp.R, 9), *parts[2:]), dtype=float)
     except (TypeError, ValueError):
         return None
-    if not math.isfinite(flat @ flat):           # NaN/inf (or an absurd > 1e154 entry)
+    if not math.isfinite(flat @ flat):           # NaN/inf (or an absurd > 1e154 entry, see _finite)
         return None
     r00, r01, r02, r10, r11, r12, r20, r21, r22 = flat[3:12].tolist()
     gram = (r00 * r00 + r10 * r10 + r20 * r20 - 1.0, r01 * r01 + r11 * r11 + r21 * r21 - 1.0,
@@ -379,6 +382,7 @@ class Controller:
         self.params = params
         self._p_diag = weighting_diagonal(self.model.qdd_max, params.weight_scale)
         self._p_inv = 1.0 / self._p_diag
+        self._box = AccelerationBox.of(*self._lim, params.brake_fraction)
         self._neg_damping = -params.nullspace_damping          # a_damping = -D qd
         self._radius_list = (self._sensor_radius if params.use_link_radius else np.zeros(self.n_sensors)).tolist()
         #: clearance below which a sensor enters the repulsion or the scaling
@@ -520,9 +524,7 @@ class Controller:
         self._qd_ref = np.minimum(np.maximum(qd_ref, self._neg_qd_max), qd_max)
 
     def _bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        q_min, q_max, qd_max, qdd_max = self._lim
-        return acceleration_bounds(self._q_ref, self._qd_ref, q_min, q_max, qd_max, qdd_max, self._dt,
-                                   self.params.brake_fraction)
+        return self._box.bounds(self._q_ref, self._qd_ref, self._dt)
 
     def _solve(self, q, qd, target, manual, clear, near, normals) -> ControlOutput:
         prm, kin = self.params, self.kin
@@ -542,12 +544,12 @@ class Controller:
             min_dist = min(clear)
             if near:
                 rows = kin.sensor_normal_rows(near, np.array(normals))      # n_i^T J_i, (k, 12)
-                rate = rows @ qd                                            # distance rates [m/s]
+                rate = (rows @ qd).tolist()                                 # distance rates [m/s]
                 d_near = [clear[i] for i in near]
-                s_obs = min(map(obstacle_scale, d_near, rate.tolist(), *self._obstacle_args))
-                p_ext = repulsion_term(rows, np.array(d_near), prm.influence_distance,
+                s_obs = min(map(obstacle_scale, d_near, rate, *self._obstacle_args))
+                p_ext = repulsion_term(rows, d_near, prm.influence_distance,
                                        prm.repulsion_gain, prm.repulsion_min_distance)
-                info['approach_rate'] = float(rate.min())
+                info['approach_rate'] = min(rate)
                 info['near_sensors'] = near
         s = min(s_obs, s_sing)
         # task acceleration

@@ -295,18 +295,42 @@ def acceleration_bounds(q: np.ndarray, qd: np.ndarray, q_min: np.ndarray, q_max:
     Computed for both limits at once on the mirrored pair (x, xd, x_max) = (q, qd, q_max) and
     (-q, -qd, -q_min): row 0 gives the upper bound, row 1 minus the lower one.
     """
-    a_b2 = 2.0 * brake_fraction * qdd_max
-    x, xd = _MIRROR * q, _MIRROR * qd                          # (2, n)
-    room = np.array((q_max, -q_min)) - x                     # distance to the limit ahead
-    brake_room = room - np.maximum(xd * dt, 0.0)
-    v_brake = np.copysign(np.sqrt(a_b2 * np.abs(brake_room)), brake_room)
-    v = np.minimum(np.minimum(qd_max, v_brake), (2.0 / dt) * room - xd)     # [vmax; -vmin]
-    if np.count_nonzero(v[0] + v[1] < 0.0):                  # vmin > vmax: meet in the middle
-        bad = v[0] + v[1] < 0.0
-        mid = 0.5 * (v[0] - v[1])
-        v = np.array((np.where(bad, mid, v[0]), np.where(bad, -mid, v[1])))
-    acc = np.minimum(np.maximum((v - xd) / dt, -qdd_max), qdd_max)
-    return -acc[1], acc[0]
+    return AccelerationBox.of(q_min, q_max, qd_max, qdd_max, brake_fraction).bounds(q, qd, dt)
+
+
+@dataclass(frozen=True, eq=False)
+class AccelerationBox:
+    """The constants of :func:`acceleration_bounds` for one set of limits (built once per controller).
+
+    ``room0`` (2, n) = [q_max; -q_min], ``a_b2`` = 2 ``brake_fraction`` qdd_max, ``qd_max``, ``qdd_max``
+    and ``neg_qdd_max`` (n,) each.
+    """
+
+    room0: np.ndarray
+    a_b2: np.ndarray
+    qd_max: np.ndarray
+    qdd_max: np.ndarray
+    neg_qdd_max: np.ndarray
+
+    @classmethod
+    def of(cls, q_min, q_max, qd_max, qdd_max, brake_fraction: float = 0.9) -> AccelerationBox:
+        qdd_max = np.asarray(qdd_max, dtype=float)
+        return cls(np.array((q_max, -np.asarray(q_min, dtype=float))), 2.0 * brake_fraction * qdd_max,
+                   np.asarray(qd_max, dtype=float), qdd_max, -qdd_max)
+
+    def bounds(self, q: np.ndarray, qd: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """(lo, hi) (n,) each, see :func:`acceleration_bounds`."""
+        room = self.room0 - _MIRROR * q                            # distance to the limit ahead, (2, n)
+        xd = _MIRROR * qd
+        brake_room = room - np.maximum(xd * dt, 0.0)
+        v_brake = np.copysign(np.sqrt(self.a_b2 * np.abs(brake_room)), brake_room)
+        v = np.minimum(np.minimum(self.qd_max, v_brake), (2.0 / dt) * room - xd)     # [vmax; -vmin]
+        if np.count_nonzero(v[0] + v[1] < 0.0):                  # vmin > vmax: meet in the middle
+            bad = v[0] + v[1] < 0.0
+            mid = 0.5 * (v[0] - v[1])
+            v = np.array((np.where(bad, mid, v[0]), np.where(bad, -mid, v[1])))
+        acc = np.minimum(np.maximum((v - xd) * (1.0 / dt), self.neg_qdd_max), self.qdd_max)
+        return -acc[1], acc[0]
 
 
 #: row signs of the mirrored (upper limit, lower limit) pair in :func:`acceleration_bounds`

@@ -11,10 +11,12 @@ Run: .venv/bin/python benchmarks/bench_controller.py [--no-node]
   drops that keyword (no other change to the call);
 * node loop: the period between consecutive ``_tick`` calls of ``ControllerNode`` at 500 Hz
   (inputs kept fresh, so every tick runs the full step and publishes) next to a bare rclpy timer
-  at 500 Hz, both in this process with run_node's executor (EventsExecutor, spin_once 0.1 s).
+  at 500 Hz, both in this process with run_node's executor (EventsExecutor, spin_once 0.1 s), in
+  alternating blocks (the shared machine's load drifts over seconds); also the duration of one tick.
 """
 from __future__ import annotations
 
+import gc
 import sys
 import time
 
@@ -129,7 +131,9 @@ def _timer_periods(node_factory, n: int) -> np.ndarray:
     return np.diff(np.array(stamps[:n + 1]))
 
 
-def bench_node(model, n: int = 2500) -> tuple[dict, dict]:
+def bench_node(model, n: int = 2500, blocks: int = 5) -> tuple[dict, dict]:
+    """Bare timer and controller node alternately, ``blocks`` blocks of n / blocks periods each (pooled),
+    so that both see the same background load of the shared machine."""
     import rclpy
     from boom_controller_node.controller_node import ControllerNode
     from boom_ros.proximity_msgs import proximity_from_msg, proximity_to_msg
@@ -149,14 +153,17 @@ def bench_node(model, n: int = 2500) -> tuple[dict, dict]:
             super().__init__()
 
         def _tick(self):
-            self.stamps.append(time.perf_counter())
+            t0 = time.perf_counter()
+            self.stamps.append(t0)
             now = self._now()
             self.joint = (now, model.q_home, np.zeros(12))
             self.prox = (now, reading)
             super()._tick()
+            tick_s.append(time.perf_counter() - t0)
 
     def controller_node():
         node = RecordedNode()
+        gc.freeze()                     # as the node's main() does
         return node, node.stamps
 
     def bare_node():
@@ -165,11 +172,16 @@ def bench_node(model, n: int = 2500) -> tuple[dict, dict]:
         node.create_timer(0.002, lambda: stamps.append(time.perf_counter()))
         return node, stamps
 
+    tick_s, bare_s, ctl_s = [], [], []
     try:
-        bare = report('bare rclpy timer at 500 Hz: period', _timer_periods(bare_node, n))
-        ctl = report('controller node loop at 500 Hz: period', _timer_periods(controller_node, n))
+        for _ in range(blocks):
+            bare_s.append(_timer_periods(bare_node, n // blocks))
+            ctl_s.append(_timer_periods(controller_node, n // blocks))
     finally:
         rclpy.try_shutdown()
+    report('controller node: one _tick (step + publish)', np.array(tick_s))
+    bare = report('bare rclpy timer at 500 Hz: period', np.concatenate(bare_s))
+    ctl = report('controller node loop at 500 Hz: period', np.concatenate(ctl_s))
     return bare, ctl
 
 

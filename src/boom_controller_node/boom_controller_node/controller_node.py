@@ -33,6 +33,7 @@ Inputs and safety:
 """
 from __future__ import annotations
 
+import gc
 import math
 import sys
 import time
@@ -323,8 +324,17 @@ def setpoint_msg(t: float, sp: TcpSetpoint) -> PoseStamped:
     return msg
 
 
+def _frozen_node() -> ControllerNode:
+    """The node, then ``gc.freeze()``: everything built so far (modules, model, pinocchio data,
+    messages) lives for the whole run, and a full collection of that heap takes ~20 ms, ten
+    periods at 500 Hz; frozen, a collection scans only what the loop itself allocates."""
+    node = ControllerNode()
+    gc.freeze()
+    return node
+
+
 def main(args=None) -> int:
-    return run_node(ControllerNode, args)
+    return run_node(_frozen_node, args)
 
 
 if __name__ == '__main__':

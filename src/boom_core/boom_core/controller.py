@@ -47,7 +47,7 @@ from .proximity import ProximityFlag, SensorDistances
 from .redundancy import (
     AccelerationBox,
     kkt_factor,
-    limit_acceleration,
+    LimitPush,
     repulsion_term,
     solve_saturated,
     weighting_diagonal,
@@ -383,6 +383,8 @@ class Controller:
         self._p_diag = weighting_diagonal(self.model.qdd_max, params.weight_scale)
         self._p_inv = 1.0 / self._p_diag
         self._box = AccelerationBox.of(*self._lim, params.brake_fraction)
+        self._limit_push = LimitPush.of(self.model.q_min, self.model.q_max, self.model.qdd_max,
+                                        params.limit_margin, params.limit_gain)
         self._neg_damping = -params.nullspace_damping          # a_damping = -D qd
         self._radius_list = (self._sensor_radius if params.use_link_radius else np.zeros(self.n_sensors)).tolist()
         #: clearance below which a sensor enters the repulsion or the scaling
@@ -570,8 +572,7 @@ class Controller:
             info['pos_error'] = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
             info['rot_error'] = math.sqrt(e3 * e3 + e4 * e4 + e5 * e5)
         # p = P (a_limits + a_damping) + p_ext
-        a_null = (limit_acceleration(q, q_min, q_max, qdd_max, prm.limit_margin, prm.limit_gain)
-                  + self._neg_damping * qd)
+        a_null = self._limit_push.acceleration(q) + self._neg_damping * qd
         p = self._p_diag * a_null
         if p_ext is not None:
             p = p + p_ext

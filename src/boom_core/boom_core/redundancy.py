@@ -226,9 +226,30 @@ def limit_acceleration(q: np.ndarray, q_min: np.ndarray, q_max: np.ndarray, qdd_
     dead-zone form :math:`a = g\\,\\ddot q_{max}\\,(t - \\mathrm{clip}(t, -c, c))` (for m <= 1/2 at most
     one of the two margin terms of U is active).
     """
-    t = (0.5 * (q_max + q_min) - q) / (margin * (q_max - q_min))
-    c = 0.5 / margin - 1.0
-    return (t - np.minimum(np.maximum(t, -c), c)) * (gain * qdd_max)
+    return LimitPush.of(q_min, q_max, qdd_max, margin, gain).acceleration(q)
+
+
+@dataclass(frozen=True, eq=False)
+class LimitPush:
+    """The constants of :func:`limit_acceleration` for one set of limits (built once per controller):
+    ``mid`` = :math:`q_{mid}/(m\\,\\Delta q)`, ``inv`` = :math:`1/(m\\,\\Delta q)`, ``c`` = :math:`1/(2m) - 1`,
+    ``amp`` = :math:`g\\,\\ddot q_{max}`, so that :math:`t = mid - inv\\,q`."""
+
+    mid: np.ndarray
+    inv: np.ndarray
+    c: float
+    amp: np.ndarray
+
+    @classmethod
+    def of(cls, q_min, q_max, qdd_max, margin: float, gain: float) -> LimitPush:
+        inv = 1.0 / (margin * (np.asarray(q_max, dtype=float) - q_min))
+        return cls(0.5 * (q_max + np.asarray(q_min, dtype=float)) * inv, inv, 0.5 / margin - 1.0,
+                   gain * np.asarray(qdd_max, dtype=float))
+
+    def acceleration(self, q: np.ndarray) -> np.ndarray:
+        """:math:`a = g\\,\\ddot q_{max}\\,(t - \\mathrm{clip}(t, -c, c))` (n,), see :func:`limit_acceleration`."""
+        t = self.mid - self.inv * q
+        return (t - np.minimum(np.maximum(t, -self.c), self.c)) * self.amp
 
 
 def damping_acceleration(qd: np.ndarray, gain: np.ndarray | float) -> np.ndarray:

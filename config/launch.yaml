@@ -18,6 +18,6 @@ nodes:
   - {name: obstacles, package: boom_teleop, executable: obstacle_publisher,
      params: boom_teleop.yaml, required: true, scenario_param: scenario_file}
   - {name: joy, package: boom_teleop, executable: joy_teleop,
-     params: boom_teleop.yaml, required: false}
+     params: boom_teleop.yaml, required: false, scenario_param: timeline_file}
 record:
   topics: all

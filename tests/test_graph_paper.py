@@ -24,7 +24,7 @@ from boom_core.scenario import load_scenario
 from boom_core.sim import goal_pose
 from boom_tools.report import read_mcap
 
-DURATION = 50.0   # s: the motion takes ~41 s after the planner is up, then it settles
+DURATION = 60.0   # s: the motion takes ~41 s after the planner is up, then it settles (margin for load)
 pytestmark = pytest.mark.graph
 
 

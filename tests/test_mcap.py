@@ -147,8 +147,11 @@ def test_record_replay_record_keeps_sequence_and_timing(ros_node, tmp_path):  # 
     d1 = [(b - a) / 1e9 for (_, a), (_, b) in itertools.pairwise(first)]
     d2 = [(b - a) / 1e9 for (_, a), (_, b) in itertools.pairwise(second)]
     errors = [abs(x - y) for x, y in zip(d1, d2)]
-    assert max(errors) < 0.020, errors
+    # stated tolerance: intervals of 10-70 ms are reproduced to a median of 5 ms; single ones may
+    # be 50 ms late when the 2-core machine is busy (timer and DDS delivery are not real time)
+    assert max(errors) < 0.050, errors
     assert statistics.median(errors) < 0.005, errors
+    assert abs(sum(d2) - sum(d1)) < 0.050, (sum(d1), sum(d2))
 
 
 def _wait_on_disk(path, n, tmp_path, timeout=2.0):

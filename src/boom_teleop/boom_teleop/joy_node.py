@@ -98,6 +98,10 @@ class JoyTeleop(Node):
         try:
             with open(self.p['timeline_file'], encoding='utf-8') as f:
                 doc = yaml.safe_load(f) or {}
+            if source == 'auto' and isinstance(doc, dict) and 'joy_timeline' not in doc:
+                # a scenario without a joystick script (boom launch passes every scenario)
+                self.source_name = f'none ({self.p["timeline_file"]} has no joy_timeline): zero input'
+                return _Idle(n_axes, n_buttons)
             self.timeline = parse_joy_timeline(doc.get('joy_timeline'), n_axes, n_buttons)
         except (OSError, TeleopError, TypeError, ValueError) as exc:
             raise ConfigError(f'timeline_file {self.p["timeline_file"]!r}: {exc}') from exc

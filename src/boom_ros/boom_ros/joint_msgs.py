@@ -1,6 +1,6 @@
 """``sensor_msgs/JointState`` and ``trajectory_msgs/JointTrajectory`` <-> arrays.
 
-Conventions (.team/API.md): 12 coordinates named ``JOINT_NAMES`` (paper
+Conventions (docs/interfaces.md): 12 coordinates named ``JOINT_NAMES`` (paper
 eq. 1 order), SI units (m, rad, per s, per s^2); ``header.stamp`` is the
 time of the sample. Incoming messages may list the joints in any order:
 they are reordered by name. Parsing validates names (exactly the expected
@@ -125,7 +125,7 @@ def joint_state_from_msg(msg: JointState, names: Sequence[str] = JOINT_NAMES,
 
 
 def command_to_msg(stamp: float, q, qd, qdd, names: Sequence[str] = JOINT_NAMES) -> JointTrajectory:
-    """The drive command of .team/API.md: ``joint_names = names``, exactly one
+    """The drive command of docs/interfaces.md: ``joint_names = names``, exactly one
     point with positions ``q``, velocities ``qd``, accelerations ``qdd``
     (shape (n,) each, finite), ``time_from_start = 0``, stamp ``stamp`` [s]."""
     n = len(names)

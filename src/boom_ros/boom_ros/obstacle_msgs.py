@@ -1,6 +1,6 @@
 """Obstacles <-> ``visualization_msgs/MarkerArray`` (the /obstacles topic).
 
-Convention (.team/API.md, docs/obstacles.md); every marker in frame "world"
+Convention (docs/interfaces.md, docs/obstacles.md); every marker in frame "world"
 (an empty ``header.frame_id`` is read as "world"), SI units, ``marker.id`` =
 obstacle id:
 

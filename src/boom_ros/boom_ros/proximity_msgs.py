@@ -1,6 +1,6 @@
 """Proximity readings <-> ``sensor_msgs/PointCloud2`` (the /proximity topic).
 
-Convention (.team/API.md, docs/interfaces.md): one point per sensor, ``height = 1``,
+Convention (docs/interfaces.md): one point per sensor, ``height = 1``,
 ``width = ns``, little-endian, nine FLOAT64 fields (``count = 1``) at offsets
 0, 8, ..., 64 (``point_step = 72``):
 

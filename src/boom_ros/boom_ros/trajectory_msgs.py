@@ -1,6 +1,6 @@
 """TCP trajectory samples <-> ``trajectory_msgs/MultiDOFJointTrajectory`` (the /tcp/trajectory topic).
 
-Convention (.team/API.md): ``joint_names = ['tcp']``, ``header.frame_id = "world"``,
+Convention (docs/interfaces.md): ``joint_names = ['tcp']``, ``header.frame_id = "world"``,
 ``header.stamp`` = trajectory start time t0 [s]; point k carries, all in "world":
 
 ===================  ===============================  ==============

@@ -3,7 +3,7 @@
 Thin wrapper of :mod:`boom_core.hydraulics` (all the dynamics live there):
 
 * subscribes ``/drive/command`` (``trajectory_msgs/JointTrajectory``, one point
-  q, qd, qdd, .team/API.md); malformed commands (names, lengths, NaN/inf)
+  q, qd, qdd, docs/interfaces.md); malformed commands (names, lengths, NaN/inf)
   are **refused**: the valves close at once (HOLD) and the reason goes to
   the log (throttled) and ``/diagnostics``. Position set points outside the
   limits are **clamped** to the end stops (feedforward zeroed on those

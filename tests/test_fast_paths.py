@@ -8,6 +8,7 @@ import pytest
 from boom_core.kinematics import Kinematics
 from boom_core.model import load_model
 from boom_core.redundancy import (
+    AccelerationBox,
     acceleration_bounds,
     kkt_factor,
     limit_acceleration,
@@ -104,3 +105,29 @@ def test_dead_zone_limit_acceleration_is_the_scaled_negative_potential_gradient(
         ref = -0.3 * margin * model.qdd_max * span * limit_gradient(q, model.q_min, model.q_max, margin)
         np.testing.assert_allclose(limit_acceleration(q, model.q_min, model.q_max, model.qdd_max, margin, 0.3),
                                    ref, rtol=1e-9, atol=1e-12)
+
+
+def test_the_box_far_from_the_limits_equals_the_full_braking_computation(model):
+    """Oracle: the braking-distance / no-overshoot / velocity-limit formula of acceleration_bounds
+    evaluated directly for each limit (axes where the two velocity bounds cross are left out)."""
+    rng = np.random.default_rng(17)
+    box = AccelerationBox.of(model.q_min, model.q_max, model.qd_max, model.qdd_max, 0.9)
+    a_b2 = 2.0 * 0.9 * model.qdd_max
+    span, far = model.q_max - model.q_min, 0
+    for _ in range(200):
+        q = model.q_min + rng.uniform(-0.05, 1.05, 12) * span
+        qd = rng.uniform(-1.2, 1.2, 12) * model.qd_max
+        dt = float(rng.choice([0.001, 0.002, 0.01]))
+        lo, hi = box.bounds(q, qd, dt)
+        v, acc = [], []
+        for room, xd in ((model.q_max - q, qd), (q - model.q_min, -qd)):
+            br = room - np.maximum(xd * dt, 0.0)
+            v.append(np.minimum(np.minimum(model.qd_max, np.sign(br) * np.sqrt(a_b2 * np.abs(br))),
+                                2.0 * room / dt - xd))
+            acc.append(np.clip((v[-1] - xd) / dt, -model.qdd_max, model.qdd_max))
+        ok = v[0] + v[1] >= 0.0
+        np.testing.assert_allclose(hi[ok], acc[0][ok], rtol=1e-12, atol=1e-9)
+        np.testing.assert_allclose(-lo[ok], acc[1][ok], rtol=1e-12, atol=1e-9)
+        far += not np.any(np.minimum(model.q_max - q, q - model.q_min)
+                          < (np.abs(qd) + model.qd_max) * dt + model.qd_max ** 2 / a_b2)
+    assert far > 0

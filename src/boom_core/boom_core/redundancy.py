@@ -324,7 +324,8 @@ class AccelerationBox:
     """The constants of :func:`acceleration_bounds` for one set of limits (built once per controller).
 
     ``room0`` (2, n) = [q_max; -q_min], ``a_b2`` = 2 ``brake_fraction`` qdd_max, ``qd_max``, ``qdd_max``
-    and ``neg_qdd_max`` (n,) each.
+    and ``neg_qdd_max`` (n,) each; ``stop_room`` (n,) = :math:`\\dot q_{max}^2 / a_{b2}` (1 + 1e-9), the
+    braking distance from full speed.
     """
 
     room0: np.ndarray
@@ -332,17 +333,28 @@ class AccelerationBox:
     qd_max: np.ndarray
     qdd_max: np.ndarray
     neg_qdd_max: np.ndarray
+    stop_room: np.ndarray
 
     @classmethod
     def of(cls, q_min, q_max, qd_max, qdd_max, brake_fraction: float = 0.9) -> AccelerationBox:
-        qdd_max = np.asarray(qdd_max, dtype=float)
-        return cls(np.array((q_max, -np.asarray(q_min, dtype=float))), 2.0 * brake_fraction * qdd_max,
-                   np.asarray(qd_max, dtype=float), qdd_max, -qdd_max)
+        qdd_max, qd_max = np.asarray(qdd_max, dtype=float), np.asarray(qd_max, dtype=float)
+        a_b2 = 2.0 * brake_fraction * qdd_max
+        return cls(np.array((q_max, -np.asarray(q_min, dtype=float))), a_b2, qd_max, qdd_max, -qdd_max,
+                   qd_max * qd_max / a_b2 * (1.0 + 1e-9))
 
     def bounds(self, q: np.ndarray, qd: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
-        """(lo, hi) (n,) each, see :func:`acceleration_bounds`."""
+        """(lo, hi) (n,) each, see :func:`acceleration_bounds`.
+
+        Far from both limits, room :math:`\\ge \\dot q_{max}^2/a_{b2} + (\\dot q_{max} + |\\dot q|)\\,dt` on
+        every axis, the braking and overshoot terms are both at least :math:`\\dot q_{max}` (the
+        brake room is then :math:`\\ge \\dot q_{max}^2/a_{b2}`, and :math:`2\\,room/dt - \\dot x \\ge \\dot q_{max}`),
+        so the velocity bounds are :math:`\\pm\\dot q_{max}` exactly and the square roots are skipped.
+        """
         room = self.room0 - _MIRROR * q                            # distance to the limit ahead, (2, n)
         xd = _MIRROR * qd
+        if not np.count_nonzero(room < (np.abs(qd) + self.qd_max) * dt + self.stop_room):
+            acc = np.minimum(np.maximum((self.qd_max - xd) * (1.0 / dt), self.neg_qdd_max), self.qdd_max)
+            return -acc[1], acc[0]
         brake_room = room - np.maximum(xd * dt, 0.0)
         v_brake = np.copysign(np.sqrt(self.a_b2 * np.abs(brake_room)), brake_room)
         v = np.minimum(np.minimum(self.qd_max, v_brake), (2.0 / dt) * room - xd)     # [vmax; -vmin]

@@ -158,7 +158,10 @@ class ControllerNode(Node):
         self.create_subscription(MultiDOFJointTrajectory, '/tcp/trajectory', self._on_trajectory, plan_qos)
         self.create_subscription(Joy, '/joy', self._on_joy, 10)
         self.create_timer(self.period, self._tick)
-        self.create_timer(1.0 / self.p['viz_rate'], self._publish_slow)
+        # markers and the status republish (~0.6 ms) run in the slack right after a control tick,
+        # never as an independent timer callback that could delay the next tick
+        self._slow_every = max(1, round(self.p['rate'] / self.p['viz_rate']))
+        self._ticks_since_slow = 0
         self.create_timer(self.p['diagnostics_period'], self._publish_diagnostics)
         self.get_logger().info(f'controller running at {self.p["rate"]:.0f} Hz, {self.ns} sensors')
 
@@ -286,6 +289,10 @@ class ControllerNode(Node):
         if status is not self.status:
             self.status = status
             self.pub_status.publish(String(data=status.value))
+        self._ticks_since_slow += 1
+        if self._ticks_since_slow >= self._slow_every:
+            self._ticks_since_slow = 0
+            self._publish_slow()
 
     def _publish_slow(self) -> None:
         if self.status is not None:

@@ -65,12 +65,15 @@ def visualization_markers(stamp, setpoint_p: np.ndarray | None, setpoint_r: np.n
         m.scale.x, m.scale.y, m.scale.z = 0.5, 0.06, 0.06
         out.markers.append(m)
     if sensor_points is not None:
-        for i, (p, v, ok) in enumerate(zip(sensor_points, vectors, in_range)):
+        pts, vec = np.asarray(sensor_points, dtype=float), np.asarray(vectors, dtype=float)
+        show = (np.asarray(in_range, dtype=bool) & np.isfinite(pts).all(axis=1)
+                & np.isfinite(vec).all(axis=1)).tolist()
+        for i, (p, q, ok) in enumerate(zip(pts.tolist(), (pts + vec).tolist(), show)):
             m = _marker('sensor_distance', i, Marker.ARROW, stamp, (0.9, 0.5, 0.1, 1.0))
-            if not ok or not (np.all(np.isfinite(p)) and np.all(np.isfinite(v))):
+            if not ok:
                 m.action = Marker.DELETE
             else:
-                m.points = [_point(p), _point(p + v)]
+                m.points = [Point(x=p[0], y=p[1], z=p[2]), Point(x=q[0], y=q[1], z=q[2])]
                 m.scale.x, m.scale.y, m.scale.z = 0.03, 0.06, 0.1
             out.markers.append(m)
     return out

@@ -128,6 +128,7 @@ class DriveNode(Node):
         except DriveConfigError as exc:
             raise ConfigError(str(exc)) from exc
         self.t_anchor = self._now()          # node-clock time of state.t = 0 [s]
+        self._published_t: float | None = None  # state.t of the last /joint_states
         self.command: DriveCommand | None = None
         self.command_time = -math.inf
         self.stopped = False
@@ -203,9 +204,13 @@ class DriveNode(Node):
             self.t_anchor += lag - self.p['max_catch_up']
             self.counts['overruns'] += 1
             lag = self.p['max_catch_up']
+        t_before = self.state.t
         self.state = advance(self.state, self.command if mode is DriveMode.RUNNING else None,
                              self.drives, lag)
-        self.pub_js.publish(joint_state_to_msg(self.t_anchor + self.state.t, self.state.q, self.state.qd))
+        if self.state.t > t_before or self._published_t is None:
+            # a tick that came early integrates no whole 1 kHz step: nothing new to publish
+            self._published_t = self.state.t
+            self.pub_js.publish(joint_state_to_msg(self.t_anchor + self.state.t, self.state.q, self.state.qd))
         if mode is not self.mode:
             self.get_logger().info(f'drive state {self.mode.value} -> {mode.value}')
             self.mode = mode

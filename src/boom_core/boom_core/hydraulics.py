@@ -55,9 +55,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-import yaml
 
-from .model import JOINT_NAMES, BoomModel, ModelError, default_config_dir, load_model
+from .model import JOINT_NAMES, BoomModel, ModelError, default_config_dir, load_model, read_config_yaml
 
 #: per-actuator fields of config/drives.yaml and their units
 DRIVE_FIELDS = {'tau': 's', 'deadband': '-', 'v_sat': 'm/s or rad/s', 'kp': '1/s',
@@ -392,11 +391,5 @@ def load_drive_params(path: str | os.PathLike | None = None, model: BoomModel | 
     (default :func:`boom_core.model.load_model`)."""
     path = pathlib.Path(path) if path is not None else default_config_dir() / 'drives.yaml'
     model = model if model is not None else load_model()
-    try:
-        with open(path, encoding='utf-8') as fh:
-            cfg = yaml.safe_load(fh)
-    except OSError as exc:
-        raise DriveConfigError(f'cannot read drive parameters {path}: {exc}') from exc
-    except yaml.YAMLError as exc:
-        raise DriveConfigError(f'{path}: invalid YAML: {exc}') from exc
+    cfg = read_config_yaml(path, 'drive parameters', DriveConfigError)
     return drive_params_from_dict(cfg, model, source=str(path))

@@ -283,14 +283,18 @@ def model_from_dict(cfg: Mapping, source: str = '<dict>') -> BoomModel:
         source=source)
 
 
+def read_config_yaml(path: str | os.PathLike, what: str, error: type[ValueError] = ModelError):
+    """Parsed YAML of a configuration file; ``error`` naming ``what`` and the path otherwise."""
+    try:
+        with open(path, encoding='utf-8') as fh:
+            return yaml.safe_load(fh)
+    except OSError as exc:
+        raise error(f'cannot read {what} {path}: {exc}') from exc
+    except yaml.YAMLError as exc:
+        raise error(f'{path}: invalid YAML: {exc}') from exc
+
+
 def load_model(path: str | os.PathLike | None = None) -> BoomModel:
     """Load and validate the robot description (default: ``config/boom.yaml``)."""
     path = pathlib.Path(path) if path is not None else default_config_dir() / 'boom.yaml'
-    try:
-        with open(path, encoding='utf-8') as fh:
-            cfg = yaml.safe_load(fh)
-    except OSError as exc:
-        raise ModelError(f'cannot read robot description {path}: {exc}') from exc
-    except yaml.YAMLError as exc:
-        raise ModelError(f'{path}: invalid YAML: {exc}') from exc
-    return model_from_dict(cfg, source=str(path))
+    return model_from_dict(read_config_yaml(path, 'robot description'), source=str(path))

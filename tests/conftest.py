@@ -21,3 +21,20 @@ os.environ.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
 os.environ['PYTHONUNBUFFERED'] = '1'
 if 'AMENT_PREFIX_PATH' not in os.environ:
     os.environ['AMENT_PREFIX_PATH'] = sys.prefix
+
+
+import pytest  # noqa: E402  (after the path set-up above)
+
+
+@pytest.fixture(scope='session')
+def model():
+    """The robot description of config/boom.yaml (read-only, shared by every test)."""
+    from boom_core.model import load_model
+    return load_model()
+
+
+@pytest.fixture(scope='module')
+def kin(model):
+    """A Kinematics of the shared model (stateful: one per test module)."""
+    from boom_core.kinematics import Kinematics
+    return Kinematics(model)

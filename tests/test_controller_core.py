@@ -25,16 +25,6 @@ DT = 0.002
 
 
 @pytest.fixture(scope='module')
-def model():
-    return load_model()
-
-
-@pytest.fixture(scope='module')
-def kin(model):
-    return Kinematics(model)
-
-
-@pytest.fixture(scope='module')
 def free(model):
     return no_obstacles(len(model.sensors))
 

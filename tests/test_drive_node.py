@@ -5,7 +5,7 @@ import time
 
 import numpy as np
 import pytest
-from boom_core.model import JOINT_NAMES, load_model
+from boom_core.model import JOINT_NAMES
 from boom_ros.joint_msgs import command_to_msg
 from diagnostic_msgs.msg import DiagnosticArray
 from harness import launch_nodes, launch_nodes_module, ros_node_module  # noqa: F401
@@ -22,11 +22,6 @@ NODE = '/hydraulic_drive_sim'
 N = len(JOINT_NAMES)
 PERIOD = 0.02  # [s] test-side command period (well inside the 0.1 s timeout)
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-
-
-@pytest.fixture(scope='module')
-def model():
-    return load_model()
 
 
 @pytest.fixture(scope='module')

@@ -5,8 +5,6 @@ solve_kkt's own factorisation, and the SNS iteration forced past its first solve
 """
 import numpy as np
 import pytest
-from boom_core.kinematics import Kinematics
-from boom_core.model import load_model
 from boom_core.redundancy import (
     AccelerationBox,
     acceleration_bounds,
@@ -18,16 +16,6 @@ from boom_core.redundancy import (
     weighted_sigma_min,
     weighting_diagonal,
 )
-
-
-@pytest.fixture(scope='module')
-def model():
-    return load_model()
-
-
-@pytest.fixture(scope='module')
-def kin(model):
-    return Kinematics(model)
 
 
 def test_sensor_queries_for_a_subset_equal_the_full_queries_indexed(model, kin):

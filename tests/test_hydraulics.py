@@ -26,16 +26,11 @@ from boom_core.hydraulics import (
     load_drive_params,
     step,
 )
-from boom_core.model import JOINT_NAMES, default_config_dir, load_model
+from boom_core.model import JOINT_NAMES, default_config_dir
 from scipy.linalg import expm
 
 N = len(JOINT_NAMES)
 DT = 1e-3
-
-
-@pytest.fixture(scope='module')
-def model():
-    return load_model()
 
 
 @pytest.fixture(scope='module')

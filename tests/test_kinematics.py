@@ -3,22 +3,11 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from boom_core.kinematics import Kinematics, forward_tcp
+from boom_core.kinematics import forward_tcp
 from boom_core.linkage import displacement, joint_angle, transmission
-from boom_core.model import load_model
 
 N_CONFIGS = 100
 H = 1e-6
-
-
-@pytest.fixture(scope='module')
-def model():
-    return load_model()
-
-
-@pytest.fixture(scope='module')
-def kin(model):
-    return Kinematics(model)
 
 
 def random_states(model, n, seed):

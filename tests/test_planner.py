@@ -5,7 +5,6 @@ import numpy as np
 import pytest
 from boom_core.distances import point_distances
 from boom_core.kinematics import forward_tcp
-from boom_core.model import load_model
 from boom_core.obstacles import ObstacleSet, Pose, Sphere
 from boom_core.planner import (
     Planner,
@@ -19,11 +18,6 @@ from boom_core.planner import (
 from scipy.spatial.transform import Rotation
 
 DT = 0.05  # s between updates (20 Hz)
-
-
-@pytest.fixture(scope='module')
-def model():
-    return load_model()
 
 
 @pytest.fixture(scope='module')

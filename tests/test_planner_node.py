@@ -7,7 +7,6 @@ import pytest
 import yaml
 from boom_core.distances import point_distances
 from boom_core.kinematics import forward_tcp
-from boom_core.model import load_model
 from boom_core.obstacles import ObstacleSet, Pose, Sphere
 from boom_ros.obstacle_msgs import obstacles_to_marker_array
 from boom_ros.trajectory_msgs import trajectory_from_msg
@@ -23,11 +22,6 @@ pytestmark = pytest.mark.graph
 PARAMS_FILE = pathlib.Path(__file__).resolve().parents[1] / 'config' / 'boom_planner.yaml'
 MODULE = 'boom_planner_node.planner_node'
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-
-
-@pytest.fixture(scope='module')
-def model():
-    return load_model()
 
 
 @pytest.fixture

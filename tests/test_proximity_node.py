@@ -11,7 +11,6 @@ import time
 import numpy as np
 import pytest
 from boom_core.kinematics import Kinematics
-from boom_core.model import load_model
 from boom_core.obstacles import ObstacleSet, Pose, Sphere
 from boom_core.proximity import SensorDistances
 from boom_ros.joint_msgs import joint_state_to_msg
@@ -43,11 +42,6 @@ LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
 SENSOR = 4          # sensor the test sphere is placed near
 RADIUS = 0.3        # [m]
 GAP = 0.45          # [m] sphere surface -> sensor SENSOR
-
-
-@pytest.fixture(scope='module')
-def model():
-    return load_model()
 
 
 @pytest.fixture(scope='module')

@@ -6,8 +6,6 @@ scipy.optimize.linprog for the feasibility of the saturated task, a discrete bra
 import numpy as np
 import pytest
 import scipy.linalg
-from boom_core.kinematics import Kinematics
-from boom_core.model import load_model
 from boom_core.redundancy import (
     acceleration_bounds,
     damping_acceleration,
@@ -24,16 +22,6 @@ from boom_core.redundancy import (
     weighting_diagonal,
 )
 from scipy.optimize import linprog
-
-
-@pytest.fixture(scope='module')
-def model():
-    return load_model()
-
-
-@pytest.fixture(scope='module')
-def kin(model):
-    return Kinematics(model)
 
 
 def _random_case(rng, model, kin):

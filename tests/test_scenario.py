@@ -5,14 +5,8 @@ import numpy as np
 import pytest
 import yaml
 
-from boom_core.model import load_model
 from boom_core.scenario import (ScenarioError, change_times, list_scenarios, load_scenario, obstacles_at,
                                 scenario_from_dict, scenario_path)
-
-
-@pytest.fixture(scope='module')
-def model():
-    return load_model()
 
 
 @pytest.fixture(scope='module')

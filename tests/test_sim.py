@@ -8,17 +8,11 @@ import numpy as np
 import pytest
 
 from boom_core.metrics import summarize
-from boom_core.model import load_model
 from boom_core.scenario import list_scenarios, load_scenario
 from boom_core.sim import default_sim_setup, goal_pose, run_scenario
 from boom_core.kinematics import Kinematics
 from boom_core.orientation import log_so3
 from boom_core.planner import initial_band_from_joint_line
-
-
-@pytest.fixture(scope='module')
-def model():
-    return load_model()
 
 
 _RUNS = {}

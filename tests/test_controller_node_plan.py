@@ -1,0 +1,114 @@
+"""boom_controller follows a /tcp/trajectory through its topics (a kinematic drive in the test node).
+
+The test node plays drive and sensors: it feeds every received /drive/command back as the next
+/joint_states (a perfect drive) and publishes "nothing in range" on /proximity. The controller
+must track the published trajectory, publish the setpoint it tracks, and end at its final pose.
+"""
+import pathlib
+import threading
+
+import numpy as np
+import pytest
+from boom_core.controller import no_obstacles
+from boom_core.kinematics import Kinematics
+from boom_core.orientation import Geodesic
+from boom_core.spline import BezierSpline
+from boom_core.tcp_trajectory import TcpTrajectory
+from boom_core.timing import TcpLimits, plan_time_law
+from boom_ros.joint_msgs import command_from_msg, joint_state_to_msg
+from boom_ros.proximity_msgs import proximity_to_msg
+from boom_ros.trajectory_msgs import trajectory_to_msg
+from geometry_msgs.msg import PoseStamped
+from harness import launch_nodes, ros_node  # noqa: F401
+from rclpy.qos import DurabilityPolicy, QoSProfile
+from sensor_msgs.msg import JointState, PointCloud2
+from std_msgs.msg import String
+from trajectory_msgs.msg import JointTrajectory
+
+pytestmark = pytest.mark.graph
+PARAMS_FILE = pathlib.Path(__file__).resolve().parents[1] / 'config' / 'boom_controller.yaml'
+LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+class EchoDrive:
+    """Publishes /joint_states = the last /drive/command (every 4 ms) and an empty /proximity."""
+
+    def __init__(self, node, model):
+        self.node, self.kin = node, Kinematics(model)
+        self.q = np.array(model.q_home)
+        self.free = no_obstacles(len(model.sensors))
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self.commands = node.subscribe('/drive/command', JointTrajectory, qos=10)
+        self._thread = threading.Thread(target=self._run, daemon=True)
+
+    def _run(self):
+        t = 0.0
+        while not self._stop.wait(0.004):
+            t += 0.004
+            with self.commands.cond:
+                last = self.commands.items[-1].msg if self.commands.items else None
+            with self._lock:
+                if last is not None:
+                    self.q = np.array(command_from_msg(last).q)
+                q = self.q.copy()
+            self.node.publish('/joint_states', joint_state_to_msg(t, q, np.zeros(12)))
+            self.kin.update(q)
+            self.node.publish('/proximity', proximity_to_msg(t, self.kin.sensor_points(), self.free))
+
+    def start(self):
+        self._thread.start()
+        return self
+
+    def stop(self):
+        self._stop.set()
+        self._thread.join(timeout=5.0)
+
+
+def _trajectory(model, t0):
+    """0.6 m up and 0.3 m sideways from the home TCP pose with a 20 deg turn, under the TCP limits."""
+    kin = Kinematics(model)
+    kin.update(model.q_home)
+    p0, r0 = kin.tcp_position(), kin.tcp_rotation()
+    nodes = p0 + np.outer(np.linspace(0.0, 1.0, 6), [0.0, 0.3, 0.6])
+    c, s = np.cos(np.radians(20.0)), np.sin(np.radians(20.0))
+    r1 = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ r0
+    spline = BezierSpline.from_nodes(nodes)
+    geo = Geodesic.between(r0, r1)
+    law = plan_time_law(spline, TcpLimits.from_norm_limits(0.3, 0.2, 0.2, 0.2), geo.angle, t0=t0)
+    return TcpTrajectory.from_plan(spline, law, geo, 0.1)
+
+
+def test_controller_tracks_a_published_trajectory_and_ends_at_its_final_pose(launch_nodes, ros_node, model):  # noqa: F811
+    proc = launch_nodes('boom_controller_node.controller_node', params_file=PARAMS_FILE)
+    ros_node.publisher('/joint_states', JointState)
+    ros_node.publisher('/proximity', PointCloud2)
+    drive = EchoDrive(ros_node, model)
+    setpoints = ros_node.subscribe('/boom_controller/setpoint', PoseStamped, qos=10)
+    status = ros_node.subscribe('/boom_controller/status', String, qos=LATCHED)
+    ros_node.wait_for_subscribers('/joint_states', timeout=20.0)
+    drive.start()
+    try:
+        status.wait(lambda items: bool(items) and items[-1].msg.data == 'HOLD', 20.0)
+        now = ros_node.node.get_clock().now().nanoseconds * 1e-9
+        traj = _trajectory(model, now + 0.5)
+        ros_node.publish('/tcp/trajectory', trajectory_to_msg(traj), qos=LATCHED, wait_for_subscribers=1)
+        status.wait(lambda items: bool(items) and items[-1].msg.data == 'TRAJECTORY_DONE',
+                    traj.duration + 20.0)
+        # the published setpoints are samples of the trajectory (the clock may lag, never lead)
+        for r in setpoints.items[-50:]:
+            p = r.msg.pose.position
+            assert np.min(np.linalg.norm(traj.positions - [p.x, p.y, p.z], axis=1)) < 0.05
+        kin = Kinematics(model)
+        deadline = ros_node.node.get_clock().now().nanoseconds * 1e-9 + 5.0
+        while True:   # the echo drive converges within a few control periods
+            with drive._lock:
+                kin.update(drive.q)
+            err = np.linalg.norm(kin.tcp_position() - traj.positions[-1])
+            if err < 1e-3 or ros_node.node.get_clock().now().nanoseconds * 1e-9 > deadline:
+                break
+            drive._stop.wait(0.05)
+        assert err < 1e-3, err
+    finally:
+        drive.stop()
+    assert proc.stop() == 0

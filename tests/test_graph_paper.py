@@ -5,7 +5,7 @@ publisher, joystick) with the params files of config/, exactly as `make demo` ru
 launcher records every topic. The recording is then read back and judged by the same
 boom_core.metrics code as the lockstep simulation. Bounds for the real graph (transport delays,
 timer jitter, a shared 2-core machine) are looser than the lockstep ones and stated here:
-tracking RMS <= 15 mm and max <= 100 mm. Measured in four runs on this machine with other
+tracking RMS <= 15 mm and max <= 100 mm. Measured in five runs on this machine with other
 work running: RMS 3.3-8.0 mm, max 20-53 mm (docs/benchmarks.md); the spikes come from late
 timer ticks under load (the drive catches up, the controller sees an older state).
 """

@@ -6,7 +6,7 @@ hydraulic_drive_sim:
     drives_file: ''             # '' -> config/drives.yaml
     rate: 250.0                 # [Hz] /joint_states publish rate (integration: 1 kHz)
     command_timeout: 0.1        # [s] hold after this command age (0 disables)
-    # initial_positions: [0.90, 1.30, 1.05, 0.85, 0.60, 0.30, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]  # default: home
-    scenario_file: ''           # scenario YAML with initial_q; overrides initial_positions
+    # initial_positions: [12 values, eq. 1 order]  # default: home of config/boom.yaml
+    scenario_file: ''           # scenario YAML whose start.q overrides initial_positions
     diagnostics_period: 1.0     # [s]
     max_catch_up: 0.1           # [s] largest time integrated in one tick

@@ -28,7 +28,7 @@ from boom_core.obstacles import Box, Cylinder, ObstacleSet, Plane, Sphere
 from boom_core.orientation import log_so3, quat_to_matrix
 from boom_core.planner import initial_band_from_joint_line
 from boom_core.runlog import RunLog
-from boom_core.scenario import Scenario, load_scenario
+from boom_core.scenario import Scenario, list_scenarios, load_scenario
 
 TOPICS = ('/joint_states', '/tcp/trajectory', '/planner/band', '/obstacles', '/boom_controller/status',
           '/boom_controller/setpoint', '/planner/status', '/hydraulic_drive_sim/status')
@@ -285,6 +285,17 @@ def format_summary(summary: RunSummary) -> str:
     ])
 
 
+def scenario_from_file_name(path: pathlib.Path) -> str:
+    """The scenario a recording's name mentions (``bags/<scenario>_<time>.mcap``, ``sample_<scenario>_...``)."""
+    words = path.stem.split('_')
+    known = sorted(list_scenarios(), key=len, reverse=True)
+    for i in range(len(words)):
+        for name in known:
+            if '_'.join(words[i:i + name.count('_') + 1]) == name:
+                return name
+    raise SystemExit(f'{path}: no scenario name in the file name; pass --scenario (known: {known})')
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog='boom report', description=__doc__.splitlines()[0])
     parser.add_argument('file', help='MCAP recording')
@@ -293,7 +304,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--json', default=None, help='also write the summary as JSON here')
     args = parser.parse_args(argv)
     path = pathlib.Path(args.file)
-    name = args.scenario or path.stem.split('_')[0]
+    name = args.scenario or scenario_from_file_name(path)
     model = load_model()
     scenario = load_scenario(name, model)
     log = read_mcap(path, scenario.name)

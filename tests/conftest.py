@@ -38,3 +38,12 @@ def kin(model):
     """A Kinematics of the shared model (stateful: one per test module)."""
     from boom_core.kinematics import Kinematics
     return Kinematics(model)
+
+
+@pytest.fixture(autouse=True, scope='module')
+def _no_process_outlives_its_module():
+    """Processes a test module started and did not stop (e.g. a test failed first) are stopped
+    when the module ends (module scope: module-wide node fixtures keep their processes)."""
+    yield
+    from harness import stop_leftovers
+    stop_leftovers()

@@ -64,6 +64,23 @@ def ros_args(name: str | None = None, params: dict | None = None,
     return args + list(extra)
 
 
+#: every NodeProcess started in this test session (stop_leftovers() ends the ones still running)
+_STARTED: list[NodeProcess] = []
+
+
+def stop_leftovers() -> list[str]:
+    """Stop (SIGINT -> SIGTERM -> SIGKILL) every started process still running; their names.
+
+    Run after each test (tests/conftest.py) so that a test failing before its own cleanup
+    leaves no node, launch or recorder behind for the following tests.
+    """
+    left = [p for p in _STARTED if p.running]
+    for p in left:
+        p.stop(sigterm_timeout=2.0, sigkill_timeout=2.0)
+    _STARTED[:] = [p for p in _STARTED if p.running]
+    return [p.name for p in left]
+
+
 class NodeProcess:
     """One node (or any command) as a child process with captured output.
 
@@ -101,6 +118,7 @@ class NodeProcess:
         self.proc = subprocess.Popen(self.cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                      stdin=subprocess.DEVNULL, env=self.env, cwd=self.cwd,
                                      start_new_session=True)
+        _STARTED.append(self)
         for stream_name in ('stdout', 'stderr'):
             t = threading.Thread(target=self._pump, args=(stream_name,),
                                  name=f'{self.name}-{stream_name}', daemon=True)

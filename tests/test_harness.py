@@ -84,3 +84,11 @@ def test_test_node_publish_waits_for_a_matched_subscription_and_collect_receives
         ros_node.publish('/harness_chatter', String(data='hi'), wait_for_subscribers=1)
         got = col.wait(lambda items: any(r.msg.data == 'hi' for r in items), timeout=5.0)
     assert got[0].msg.data == 'hi'
+
+
+def test_stop_leftovers_ends_a_process_a_test_did_not_stop():
+    from harness import stop_leftovers
+    proc = NodeProcess(cmd=[sys.executable, '-c', 'import time; time.sleep(60)'], name='leftover').start()
+    assert proc.running
+    assert 'leftover' in stop_leftovers()
+    assert not proc.running

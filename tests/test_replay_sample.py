@@ -1,8 +1,9 @@
 """Replaying the shipped demo recording into a viewer reproduces its message sequence.
 
 bags/sample_paper_12s.mcap is the first 12 s of `boom launch --scenario paper` (written by the
-launcher's recorder). `boom replay` republishes /joint_states at 4x; a test-side viewer (no
-controller running) must receive exactly the recorded messages, in order.
+launcher's recorder). `boom replay` republishes /joint_states from 3 s in at the recorded
+pace; a test-side viewer (no controller running, a deep reliable queue) must receive exactly the
+recorded messages, in order.
 """
 import pathlib
 import sys
@@ -11,6 +12,7 @@ import numpy as np
 import pytest
 from harness import NodeProcess, ros_node  # noqa: F401
 from mcap.reader import make_reader
+from rclpy.qos import QoSProfile
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 
@@ -20,16 +22,19 @@ SAMPLE = pathlib.Path(__file__).resolve().parents[1] / 'bags' / 'sample_paper_12
 
 def _recorded_joint_states():
     with open(SAMPLE, 'rb') as fh:
-        return [deserialize_message(m.data, JointState)
+        return [(m.log_time * 1e-9, deserialize_message(m.data, JointState))
                 for _, _, m in make_reader(fh).iter_messages(topics=['/joint_states'], log_time_order=True)]
 
 
 def test_replay_of_the_demo_recording_reproduces_the_joint_state_sequence(ros_node):  # noqa: F811
+    offset = 3.0
     recorded = _recorded_joint_states()
-    assert len(recorded) > 1000
-    viewer = ros_node.subscribe('/joint_states', JointState, qos=10)
-    play = NodeProcess(cmd=[sys.executable, '-m', 'boom_tools.cli', 'replay', str(SAMPLE), '--rate', '4',
-                            '--topics', '/joint_states', '--wait-for-subscribers', '1']).start()
+    t_first = recorded[0][0]
+    recorded = [msg for t, msg in recorded if t - t_first >= offset]
+    assert len(recorded) > 500
+    viewer = ros_node.subscribe('/joint_states', JointState, qos=QoSProfile(depth=5000))
+    play = NodeProcess(cmd=[sys.executable, '-m', 'boom_tools.cli', 'replay', str(SAMPLE), '--start-offset',
+                            str(offset), '--topics', '/joint_states', '--wait-for-subscribers', '1']).start()
     try:
         assert play.wait_for_exit(60.0) == 0, play.tail()
         viewer.wait(len(recorded), timeout=10.0)

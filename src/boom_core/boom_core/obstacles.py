@@ -25,6 +25,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .orientation import matrix_to_quat, quat_to_matrix
+
 #: A quaternion is accepted when | ||q|| - 1 | <= this, then normalised.
 QUATERNION_NORM_TOL = 1e-3
 #: A rotation matrix is accepted when ||R^T R - I||_max <= this and det R > 0.
@@ -66,34 +68,12 @@ def quaternion_to_rotation(quaternion_xyzw, what: str = 'quaternion') -> np.ndar
     if abs(norm - 1.0) > QUATERNION_NORM_TOL:
         raise ObstacleError(f'{what} must be a unit quaternion (|norm - 1| <= {QUATERNION_NORM_TOL}), '
                             f'got norm {norm:.6g}')
-    x, y, z, w = q / norm
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+    return quat_to_matrix(q)
 
 
 def rotation_to_quaternion(rotation: np.ndarray) -> np.ndarray:
     """Unit quaternion ``(x, y, z, w)`` with w >= 0 of a rotation matrix (3,3)."""
-    m = np.asarray(rotation, dtype=float)
-    tr = np.trace(m)
-    diag = np.diag(m)
-    i = int(np.argmax(np.r_[tr, diag]))
-    if i == 0:
-        w = 0.5 * np.sqrt(1.0 + tr)
-        q = np.array([(m[2, 1] - m[1, 2]), (m[0, 2] - m[2, 0]), (m[1, 0] - m[0, 1]), 0.0]) / (4 * w)
-        q[3] = w
-    else:
-        a = i - 1
-        b, c = (a + 1) % 3, (a + 2) % 3
-        s = 0.5 * np.sqrt(max(1.0 + m[a, a] - m[b, b] - m[c, c], 0.0))
-        q = np.empty(4)
-        q[a] = s
-        q[b] = (m[b, a] + m[a, b]) / (4 * s)
-        q[c] = (m[c, a] + m[a, c]) / (4 * s)
-        q[3] = (m[c, b] - m[b, c]) / (4 * s)
-    q /= np.linalg.norm(q)
-    return q if q[3] >= 0 else -q
+    return matrix_to_quat(rotation)
 
 
 @dataclass(frozen=True)

@@ -64,15 +64,18 @@ class RunSummary:
         return {k: (float(v) if isinstance(v, (np.floating,)) else v) for k, v in d.items()}
 
 
-def tcp_poses(model: BoomModel, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """TCP positions (n, 3) and rotations (n, 3, 3) for configurations (n, 12)."""
+def tcp_poses(model: BoomModel, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """TCP positions (n, 3), rotations (n, 3, 3) and speeds :math:`\\|J_{lin}\\dot q\\|` (n,) [m/s]
+    of joint states q, qd (n, 12)."""
     kin = Kinematics(model)
     pos = np.empty((len(q), 3))
     rot = np.empty((len(q), 3, 3))
-    for i, qi in enumerate(q):
+    speed = np.empty(len(q))
+    for i, (qi, qdi) in enumerate(zip(q, qd)):
         kin.update(qi)
         pos[i], rot[i] = kin.tcp_position(), kin.tcp_rotation()
-    return pos, rot
+        speed[i] = np.linalg.norm(kin.jacobian_tcp()[:3] @ qdi)
+    return pos, rot, speed
 
 
 def rotation_angle(r_a: np.ndarray, r_b: np.ndarray) -> float:
@@ -125,12 +128,7 @@ def summarize(model: BoomModel, log: RunLog, goal_position: np.ndarray, goal_rot
               goal_tol_deg: float = 0.1, rest_speed: float = 1e-3) -> RunSummary:
     """Compute the :class:`RunSummary` of ``log`` against the goal pose."""
     t, q, qd = log.arrays()
-    pos, rot = tcp_poses(model, q)
-    kin = Kinematics(model)
-    speeds = np.empty(len(t))
-    for i in range(len(t)):
-        kin.update(q[i])
-        speeds[i] = np.linalg.norm(kin.jacobian_tcp()[:3] @ qd[i])
+    pos, rot, speeds = tcp_poses(model, q, qd)
     pos_err = np.linalg.norm(pos - goal_position, axis=1)
     ang_err = np.degrees([rotation_angle(goal_rotation, r) for r in rot])
     at_goal = (pos_err <= goal_tol_m) & (ang_err <= goal_tol_deg)

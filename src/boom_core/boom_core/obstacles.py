@@ -299,6 +299,11 @@ class ObstacleSet:
     def __contains__(self, obstacle_id) -> bool:
         return obstacle_id in self._items
 
+    def pose_signature(self) -> tuple:
+        """Ids and poses as one comparable value: equal for two sets with the same geometry in place
+        (``revision`` counts edits of one set; this compares sets, e.g. successive timeline samples)."""
+        return tuple((o.id, o.pose.position.tobytes(), o.pose.rotation.tobytes()) for o in self._items.values())
+
 
 def with_estimated_velocities(previous: ObstacleSet, current: ObstacleSet, dt: float,
                               only_missing: bool = False) -> ObstacleSet:

@@ -69,9 +69,10 @@ def _every(rate: float, base_rate: float) -> int:
     return max(1, int(round(base_rate / rate)))
 
 
-def goal_pose(model: BoomModel, scenario: Scenario, kin: Kinematics) -> tuple[np.ndarray, np.ndarray]:
+def goal_pose(model: BoomModel, scenario: Scenario, kin: Kinematics | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Goal TCP position and rotation: FK of ``goal.q`` or the given pose."""
     if scenario.q_goal is not None:
+        kin = kin or Kinematics(model)
         kin.update(scenario.q_goal)
         return kin.tcp_position(), kin.tcp_rotation()
     return np.asarray(scenario.goal_position, float), quat_to_matrix(np.asarray(scenario.goal_orientation))
@@ -129,7 +130,7 @@ def run_scenario(model: BoomModel, scenario: Scenario, controller_params: Contro
         t = k * dt
         if k % every_obs == 0:
             world = obstacles_at(scenario, t)
-            signature = tuple((o.id, o.pose.position.tobytes()) for o in world)
+            signature = world.pose_signature()
             if signature != revision:
                 revision = signature
                 log.add_obstacles(t, world)

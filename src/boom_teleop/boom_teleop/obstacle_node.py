@@ -51,10 +51,6 @@ def load_scenario(path: str):
         raise ConfigError(f'scenario_file {path!r}: {exc}') from exc
 
 
-def _signature(world: ObstacleSet) -> tuple:
-    return tuple((o.id, o.pose.position.tobytes(), o.pose.rotation.tobytes()) for o in world)
-
-
 class ObstaclePublisher(Node):
     def __init__(self):
         super().__init__('obstacle_publisher')
@@ -76,7 +72,7 @@ class ObstaclePublisher(Node):
         """Recompute the current set (base + timeline at t); publish when it changed."""
         t = 0.0 if self.t0 is None else time.monotonic() - self.t0
         world = world_at(self.base, self.timeline, t) if self.t0 is not None else self.base
-        if _signature(world) != _signature(self.obstacles):
+        if world.pose_signature() != self.obstacles.pose_signature():
             self.obstacles = world
             self.publish()
             self.get_logger().info(f'{origin}: {len(world)} obstacles wall_ns={time.time_ns()}',

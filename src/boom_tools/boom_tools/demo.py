@@ -121,8 +121,7 @@ class Monitor:
 def run_graph(scenario_name: str, duration: float, bag: pathlib.Path) -> int:
     """Launch the graph for ``duration`` seconds with live progress; returns the launch exit code."""
     from boom_core.scenario import load_scenario
-
-    from boom_tools.report import goal_pose
+    from boom_core.sim import goal_pose
     model = load_model()
     scenario = load_scenario(scenario_name, model)
     goal_p, _ = goal_pose(model, scenario)
@@ -148,9 +147,9 @@ def run_sim(scenario_name: str, out_dir: pathlib.Path) -> dict:
     """Lockstep simulation of the scenario with the nodes' parameters; report it."""
     from boom_core.metrics import summarize
     from boom_core.scenario import load_scenario
-    from boom_core.sim import default_sim_setup, run_scenario
+    from boom_core.sim import default_sim_setup, goal_pose, run_scenario
 
-    from boom_tools.report import draw_report, format_summary, goal_pose
+    from boom_tools.report import draw_report, format_summary
     model = load_model()
     scenario = load_scenario(scenario_name, model)
     setup = default_sim_setup(model)

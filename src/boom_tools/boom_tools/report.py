@@ -29,18 +29,10 @@ from boom_core.orientation import log_so3, quat_to_matrix
 from boom_core.planner import initial_band_from_joint_line
 from boom_core.runlog import RunLog
 from boom_core.scenario import Scenario, list_scenarios, load_scenario
+from boom_core.sim import goal_pose
 
 TOPICS = ('/joint_states', '/tcp/trajectory', '/planner/band', '/obstacles', '/boom_controller/status',
           '/boom_controller/setpoint', '/planner/status', '/hydraulic_drive_sim/status')
-
-
-def goal_pose(model: BoomModel, scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
-    """Goal TCP position (3,) and rotation (3, 3) of a scenario."""
-    if scenario.q_goal is not None:
-        kin = Kinematics(model)
-        kin.update(scenario.q_goal)
-        return kin.tcp_position(), kin.tcp_rotation()
-    return np.asarray(scenario.goal_position), quat_to_matrix(np.asarray(scenario.goal_orientation))
 
 
 # ------------------------------------------------------------------ MCAP -> RunLog
@@ -167,8 +159,8 @@ def draw_report(model: BoomModel, log: RunLog, scenario: Scenario, summary: RunS
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
 
-    t, q, _ = log.arrays()
-    pos, rot = tcp_poses(model, q)
+    t, q, qd = log.arrays()
+    pos, rot, _ = tcp_poses(model, q, qd)
     t_ref = summary.motion_start_s
     fig = plt.figure(figsize=(16, 11))
     fig.suptitle(title or f'scenario {scenario.name}: goal reached {summary.goal_reached}, '

@@ -47,3 +47,9 @@ def _no_process_outlives_its_module():
     yield
     from harness import stop_leftovers
     stop_leftovers()
+
+
+def pytest_sessionfinish(session, exitstatus):
+    """Fast DDS segments the test processes left in /dev/shm (unmapped by any live process) go."""
+    from boom_tools.process import remove_stale_shm
+    remove_stale_shm()

@@ -92,3 +92,20 @@ def test_stop_leftovers_ends_a_process_a_test_did_not_stop():
     assert proc.running
     assert 'leftover' in stop_leftovers()
     assert not proc.running
+
+
+def test_remove_stale_shm_removes_unmapped_segments_and_keeps_mapped_ones():
+    import mmap
+    import os
+    import pathlib
+
+    from boom_tools.process import remove_stale_shm
+    stale = pathlib.Path(f'/dev/shm/fastrtps_test_stale_{os.getpid()}')
+    used = pathlib.Path(f'/dev/shm/fastrtps_test_used_{os.getpid()}')
+    for p in (stale, used):
+        p.write_bytes(b'\0' * 4096)
+    with open(used, 'r+b') as fh, mmap.mmap(fh.fileno(), 4096):   # this process maps it
+        removed = remove_stale_shm()
+        assert str(stale) in removed and not stale.exists()
+        assert used.exists()
+    used.unlink()

@@ -80,6 +80,16 @@ def remove_shm_segments(segments: set[str], dead_pid: int) -> tuple[str, ...]:
     return tuple(removed)
 
 
+def remove_stale_shm() -> tuple[str, ...]:
+    """Remove every Fast DDS segment in /dev/shm that no live process maps (left by processes that
+    died or exited without cleaning up: this Fast DDS build keeps port segments after a clean exit).
+
+    A segment nobody maps is used by nobody; the files of running participants stay.
+    """
+    present = {str(p) for p in SHM_DIR.glob(SHM_PREFIX + '*') if not p.name.endswith('_el')}
+    return remove_shm_segments(present - _mapped_by_anyone(-1), -1)
+
+
 def stop_process(proc: subprocess.Popen, sigterm_timeout: float = 5.0,
                  sigkill_timeout: float = 5.0, first_signal: int = signal.SIGINT) -> StopResult:
     """Stop ``proc``: ``first_signal``, SIGTERM after ``sigterm_timeout`` s, SIGKILL after ``sigkill_timeout`` s.

@@ -242,11 +242,6 @@ class Kinematics:
         """TCP rotation matrix world <- tcp, shape (3, 3)."""
         return self._tcp()[:3, :3].copy()
 
-    def link_pose(self, link: str) -> tuple[np.ndarray, np.ndarray]:
-        """(position (3,), rotation (3, 3)) of a link frame in world."""
-        m = self.data.oMi[self._link_joint[link]]
-        return m.translation.copy(), m.rotation.copy()
-
     def jacobian_tcp(self) -> np.ndarray:
         """:math:`J_{tcp}` (6, 12): rows [linear velocity; angular velocity] in world."""
         return self._j_tcp.copy()

@@ -25,7 +25,7 @@ import numpy as np
 from .distances import capsule_clearance
 from .kinematics import Kinematics
 from .model import BoomModel
-from .orientation import Geodesic, log_so3
+from .orientation import log_so3
 from .runlog import RunLog
 from .spline import BezierSpline
 from .timing import TcpLimits, plan_time_law
@@ -182,9 +182,3 @@ def summarize(model: BoomModel, log: RunLog, goal_position: np.ndarray, goal_rot
         motion_start_s=float(motion_start), goal_time_s=goal_time, duration_s=float(duration),
         optimal_duration_s=float(t_opt), duration_ratio=float(duration / t_opt) if t_opt and reached else float('nan'),
         trajectories_received=len(log.trajectories), statuses=counts)
-
-
-def geodesic_reference(rot_start: np.ndarray, rot_goal: np.ndarray, mu: np.ndarray) -> np.ndarray:
-    """Rotations (n, 3, 3) along the geodesic at path parameters ``mu`` (Fig. 8 reference)."""
-    geo = Geodesic.between(rot_start, rot_goal)
-    return np.array([geo.rotation(m) for m in np.atleast_1d(mu)])

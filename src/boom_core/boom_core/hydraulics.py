@@ -263,7 +263,14 @@ def _substeps(q: np.ndarray, x: np.ndarray, target: tuple[np.ndarray, np.ndarray
         bias = ff * inv_vsat + gain * q_cmd   # u = bias - gain q
     dx = np.empty_like(q)
     xbar = np.empty_like(q)
-    comp = target is not None and bool((params.deadband_compensation * db).any())
+    # deadband compensation (compensate_deadband, in place): u_c = (1 - cd) u + cd clip(u / u_s, -1, 1);
+    # |u| <= 1 gives |u_c| <= 1, so no second clip
+    cd = params.deadband_compensation * db
+    comp = target is not None and bool(cd.any())
+    if comp:
+        keep = 1.0 - cd
+        inv_us = 1.0 / np.maximum(DEADBAND_SMOOTHING * db, 1e-12)
+        ramp = np.empty_like(q)
     for _ in range(n):
         if target is not None:
             np.multiply(gain, q, out=u)
@@ -271,7 +278,12 @@ def _substeps(q: np.ndarray, x: np.ndarray, target: tuple[np.ndarray, np.ndarray
             np.minimum(u, 1.0, out=u)
             np.maximum(u, -1.0, out=u)
             if comp:
-                u[:] = compensate_deadband(u, params)
+                np.multiply(u, inv_us, out=ramp)
+                np.minimum(ramp, 1.0, out=ramp)
+                np.maximum(ramp, -1.0, out=ramp)
+                ramp *= cd
+                u *= keep
+                u += ramp
         np.subtract(x, u, out=dx)
         np.multiply(dx, weight, out=xbar)
         xbar += u

@@ -119,3 +119,27 @@ def test_the_box_far_from_the_limits_equals_the_full_braking_computation(model):
         far += not np.any(np.minimum(model.q_max - q, q - model.q_min)
                           < (np.abs(qd) + model.qd_max) * dt + model.qd_max ** 2 / a_b2)
     assert far > 0
+
+
+def test_the_controllers_interior_box_equals_the_general_box_and_implies_q_inside_the_limits(model):
+    """Controller._bounds at random references (positions over and beyond the range, speeds within the
+    limits as the reference always is) against acceleration_bounds; an interior reference has every
+    axis more than max_lead inside its limits, so the measured q (within max_lead) is inside too."""
+    from boom_core.controller import Controller
+    rng = np.random.default_rng(18)
+    ctrl = Controller(model)
+    span, kinds = model.q_max - model.q_min, set()
+    for _ in range(400):
+        q = model.q_min + rng.choice([rng.uniform(0.2, 0.8, 12), rng.uniform(-0.02, 1.02, 12)]) * span
+        qd = rng.uniform(-1.0, 1.0, 12) * model.qd_max
+        ctrl._dt = float(rng.choice([0.001, 0.002, 0.01]))
+        ctrl._ref = np.concatenate((q, qd))
+        lo, hi, interior = ctrl._bounds()
+        ref_lo, ref_hi = acceleration_bounds(q, qd, model.q_min, model.q_max, model.qd_max, model.qdd_max,
+                                             ctrl._dt, ctrl.params.brake_fraction)
+        np.testing.assert_allclose(lo, ref_lo, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(hi, ref_hi, rtol=1e-12, atol=1e-12)
+        if interior:
+            assert np.all(np.minimum(model.q_max - q, q - model.q_min) > ctrl.params.max_lead)
+        kinds.add(interior)
+    assert kinds == {True, False}

@@ -290,7 +290,16 @@ def _flags(x: Any, n: int) -> np.ndarray | None:
     return None if arr is None else arr.astype(int)
 
 
-_SETPOINT_SHAPES = ((3,), (3, 3), (3,), (3,), (3,), (3,))
+def _joint_state(q: Any, qd: Any) -> np.ndarray | None:
+    """The stacked state :math:`[q; \\dot q]` (24,) when q and qd are 12 finite numbers each, else None
+    (finite test as in :func:`_finite`)."""
+    if np.shape(q) != (12,) or np.shape(qd) != (12,):
+        return None
+    try:
+        x = np.concatenate((q, qd), dtype=float)
+    except (TypeError, ValueError):
+        return None
+    return x if math.isfinite(x @ x) else None
 
 
 def _valid_setpoint(sp: Any) -> np.ndarray | None:
@@ -298,11 +307,12 @@ def _valid_setpoint(sp: Any) -> np.ndarray | None:
     well-formed, finite and R is a rotation (columns orthonormal to 1e-6, det > 0); else None."""
     if not isinstance(sp, TcpSetpoint):
         return None
-    parts = (sp.p, sp.R, sp.v, sp.omega, sp.a, sp.omega_dot)
-    if any(np.shape(x) != shape for x, shape in zip(parts, _SETPOINT_SHAPES)):
+    p, rot, v, w, a, wd = sp.p, sp.R, sp.v, sp.omega, sp.a, sp.omega_dot
+    shape = np.shape
+    if not (shape(p) == shape(v) == shape(w) == shape(a) == shape(wd) == (3,) and shape(rot) == (3, 3)):
         return None
     try:
-        flat = np.concatenate((sp.p, np.reshape(sp.R, 9), *parts[2:]), dtype=float)
+        flat = np.concatenate((p, np.reshape(rot, 9), v, w, a, wd), dtype=float)
     except (TypeError, ValueError):
         return None
     if not math.isfinite(flat @ flat):           # NaN/inf (or an absurd > 1e154 entry, see _finite)
@@ -311,7 +321,7 @@ def _valid_setpoint(sp: Any) -> np.ndarray | None:
     gram = (r00 * r00 + r10 * r10 + r20 * r20 - 1.0, r01 * r01 + r11 * r11 + r21 * r21 - 1.0,
             r02 * r02 + r12 * r12 + r22 * r22 - 1.0, r00 * r01 + r10 * r11 + r20 * r21,
             r00 * r02 + r10 * r12 + r20 * r22, r01 * r02 + r11 * r12 + r21 * r22)    # R^T R - I
-    if max(map(abs, gram)) > 1e-6:
+    if max(gram) > 1e-6 or min(gram) < -1e-6:
         return None
     if r00 * (r11 * r22 - r12 * r21) - r01 * (r10 * r22 - r12 * r20) + r02 * (r10 * r21 - r11 * r20) <= 0.0:
         return None
@@ -362,7 +372,8 @@ def tcp_error(p_des: np.ndarray, rot_des: np.ndarray, p: np.ndarray, rot: np.nda
 class Controller:
     """Acceleration-level redundancy-resolved IK (eq. 3-4) with limits and safety states.
 
-    Keeps the reference (last command) state between steps; :meth:`reset` forgets it.
+    Keeps the reference (last command) state :math:`x_{ref} = [q_{ref}; \\dot q_{ref}]` (24,) between
+    steps; :meth:`reset` forgets it.
     """
 
     def __init__(self, model: BoomModel, params: ControllerParams | None = None,
@@ -374,6 +385,9 @@ class Controller:
         self._sensor_radius = np.array([radius[s.link] for s in model.sensors], dtype=float)
         self._lim = (model.q_min, model.q_max, model.qd_max, model.qdd_max)
         self._neg_qd_max, self._neg_qdd_max = -model.qd_max, -model.qdd_max
+        #: limits of the stacked state [q; qd]
+        self._x_lo = np.concatenate((model.q_min, -model.qd_max))
+        self._x_hi = np.concatenate((model.q_max, model.qd_max))
         self.set_params(params or ControllerParams())
         self.reset()
 
@@ -392,11 +406,13 @@ class Controller:
         n = self.n_sensors
         self._obstacle_args = ((params.slow_distance,) * n, (params.stop_distance,) * n,
                                (params.approach_speed_min,) * n)
+        #: drift correction lead of the stacked state: max_lead on q, none on qd
+        self._lead = np.concatenate((np.full(12, params.max_lead), np.full(12, np.inf)))
+        self._interior = None                  # (dt, centre, half width) of interior_test, per dt
 
     def reset(self) -> None:
         """Forget the reference state and any latched hold pose."""
-        self._q_ref: np.ndarray | None = None
-        self._qd_ref: np.ndarray | None = None
+        self._ref: np.ndarray | None = None           # [q_ref; qd_ref] (24,)
         self._hold_pose: np.ndarray | None = None     # packed stationary setpoint (24,)
         self._dt = 0.002
 
@@ -420,44 +436,42 @@ class Controller:
 
     # -------------------------------------------------------------- internals
     def _run(self, q, qd, sensors, dt, setpoint, manual, twist) -> ControlOutput:
-        dt_ok = isinstance(dt, (int, float)) and math.isfinite(dt) and 0.0 < dt <= 1.0
+        dt_ok = isinstance(dt, (int, float)) and 0.0 < dt <= 1.0       # also False for NaN
         if dt_ok:
             self._dt = float(dt)
         if q is None or qd is None:
-            return self._brake(ControlStatus.STALE_INPUT, None, None, {'reason': 'no joint state'})
-        qa, qda = _finite(q, (12,)), _finite(qd, (12,))
-        if qa is None or qda is None or not dt_ok:
-            why = 'dt' if (qa is not None and qda is not None) else 'joint state'
-            return self._brake(ControlStatus.INVALID_INPUT, None, None, {'reason': f'invalid {why}'})
-        self._track_reference(qa, qda)
+            return self._brake(ControlStatus.STALE_INPUT, {'reason': 'no joint state'})
+        x = _joint_state(q, qd)
+        if x is None or not dt_ok:
+            why = 'dt' if x is not None else 'joint state'
+            return self._brake(ControlStatus.INVALID_INPUT, {'reason': f'invalid {why}'})
+        self._track_reference(x)
         if sensors is None and self.params.require_sensors:
-            return self._brake(ControlStatus.STALE_INPUT, qa, qda, {'reason': 'no sensor data'})
-        clear = normals = None
+            return self._brake(ControlStatus.STALE_INPUT, {'reason': 'no sensor data'})
+        parsed = None
         if sensors is not None:
             parsed = self._parse_sensors(sensors)
             if parsed is None:
-                return self._brake(ControlStatus.INVALID_INPUT, qa, qda, {'reason': 'invalid sensor data'})
-            clear, near, normals, penetrating = parsed
-            if penetrating is not None:
-                return self._brake(ControlStatus.HALT_FOR_COLLISION, qa, qda,
-                                   {'reason': 'penetration', 'sensors': penetrating}, min(clear))
+                return self._brake(ControlStatus.INVALID_INPUT, {'reason': 'invalid sensor data'})
+            if parsed[3] is not None:
+                return self._brake(ControlStatus.HALT_FOR_COLLISION,
+                                   {'reason': 'penetration', 'sensors': parsed[3]}, min(parsed[0]))
         if manual:
             tw = _finite(twist, (6,))
             if tw is None:
-                return self._brake(ControlStatus.INVALID_INPUT, qa, qda, {'reason': 'invalid twist'})
+                return self._brake(ControlStatus.INVALID_INPUT, {'reason': 'invalid twist'})
             target = self._limit_twist(tw)
         elif setpoint is None:
             target = None
         else:
             target = _valid_setpoint(setpoint)
             if target is None:
-                return self._brake(ControlStatus.INVALID_INPUT, qa, qda, {'reason': 'invalid setpoint'})
-        return self._solve(qa, qda, target, manual, clear, near, normals) if clear is not None else \
-            self._solve(qa, qda, target, manual, None, None, None)
+                return self._brake(ControlStatus.INVALID_INPUT, {'reason': 'invalid setpoint'})
+        return self._solve(x, target, manual, parsed)
 
     def _parse_sensors(self, s: Any):
-        """(clearance (ns,) list, near (k,) list, normals (k, 3), penetrating) or None when malformed /
-        non-finite.
+        """(clearance (ns,) list, near (k,) list, normals (k,) list of 3-tuples, penetrating) or None when
+        malformed / non-finite.
 
         Clearance = distance - link radius (``use_link_radius``), raised to at least
         ``influence_distance`` for sensors with nothing in range; ``near``: indices of the in-range
@@ -477,13 +491,12 @@ class Controller:
         prm = self.params
         collision, d0, reach = prm.collision_distance, prm.influence_distance, self._reach
         clear, near, normals, pen = [], [], [], []
-        dist = d.tolist()
-        for i, (di, ri, fi) in enumerate(zip(dist, self._radius_list, flags.tolist())):
+        for i, (di, ri, fi) in enumerate(zip(d.tolist(), self._radius_list, flags.tolist())):
             c = di - ri
             if fi & _NO_OBSTACLE:
                 if fi & _PENETRATION:
                     pen.append(i)
-                clear.append(max(d0, c))
+                clear.append(c if c > d0 else d0)
                 continue
             if fi & _PENETRATION or c <= collision:
                 pen.append(i)
@@ -508,31 +521,57 @@ class Controller:
             w = w * (lim['ang_vel'] / nw)
         return np.concatenate((v, w))
 
-    def _track_reference(self, q: np.ndarray, qd: np.ndarray) -> None:
-        """Drift correction: :math:`x_{ref} \\leftarrow x_{ref} + \\min(1, dt/\\tau)(x - x_{ref})` for q and qd,
+    def _track_reference(self, x: np.ndarray) -> None:
+        """Drift correction of the stacked reference :math:`x_{ref} = [q_{ref}; \\dot q_{ref}]` towards the
+        measurement :math:`x = [q; \\dot q]`: :math:`x_{ref} \\leftarrow x_{ref} + \\min(1, dt/\\tau)(x - x_{ref})`,
         then :math:`|q_{ref} - q| \\le` ``max_lead`` and the reference clipped into the limits.
         The first valid measurement initialises the reference."""
-        q_min, q_max, qd_max, _ = self._lim
-        if self._q_ref is None:
-            self._q_ref = np.minimum(np.maximum(q, q_min), q_max)
-            self._qd_ref = np.minimum(np.maximum(qd, -qd_max), qd_max)
+        lo, hi = self._x_lo, self._x_hi
+        if self._ref is None:
+            self._ref = np.minimum(np.maximum(x, lo), hi)
             return
-        g = min(1.0, self._dt / self.params.drift_time)
-        lead = self.params.max_lead
-        q_ref = self._q_ref + g * (q - self._q_ref)
-        q_ref = np.minimum(np.maximum(q_ref, q - lead), q + lead)
-        qd_ref = self._qd_ref + g * (qd - self._qd_ref)
-        self._q_ref = np.minimum(np.maximum(q_ref, q_min), q_max)
-        self._qd_ref = np.minimum(np.maximum(qd_ref, self._neg_qd_max), qd_max)
+        ref = self._ref
+        ref = ref + min(1.0, self._dt / self.params.drift_time) * (x - ref)
+        lead = self._lead
+        ref = np.minimum(np.maximum(ref, x - lead), x + lead)
+        self._ref = np.minimum(np.maximum(ref, lo), hi)
 
-    def _bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        return self._box.bounds(self._q_ref, self._qd_ref, self._dt)
+    def _interior_test(self) -> tuple[np.ndarray, np.ndarray]:
+        """(centre, half width) (24,) each: a reference with :math:`|x_{ref} - centre| \\le` half width
+        everywhere is far from every position limit and has :math:`|\\dot q_{ref}| \\le \\dot q_{max}`.
 
-    def _solve(self, q, qd, target, manual, clear, near, normals) -> ControlOutput:
+        "Far": room to each limit :math:`\\ge 2\\dot q_{max} dt + \\dot q_{max}^2/a_{b2}` (the condition of
+        :meth:`AccelerationBox.bounds` under which its bounds are the velocity bounds alone, for any
+        :math:`|\\dot q| \\le \\dot q_{max}`) and :math:`\\ge` ``max_lead`` (then the measured q, within
+        ``max_lead`` of the clipped reference, is inside its limits too)."""
+        dt = self._dt
+        if self._interior is None or self._interior[0] != dt:
+            m, box = self.model, self._box
+            margin = np.maximum(2.0 * m.qd_max * dt + box.stop_room, self.params.max_lead) * (1.0 + 1e-9)
+            centre = np.concatenate((0.5 * (m.q_max + m.q_min), np.zeros(12)))
+            half = np.concatenate((0.5 * (m.q_max - m.q_min) - margin, m.qd_max))
+            self._interior = (dt, centre, half)
+        return self._interior[1], self._interior[2]
+
+    def _bounds(self) -> tuple[np.ndarray, np.ndarray, bool]:
+        """(lo, hi) of :meth:`AccelerationBox.bounds` at the reference and whether the reference is
+        interior (:meth:`_interior_test`); for an interior reference the box is the velocity bound
+        alone, :math:`\\ddot q_{hi} = \\min((\\dot q_{max} - \\dot q)/dt, \\ddot q_{max})` and
+        :math:`\\ddot q_{lo} = -\\min((\\dot q_{max} + \\dot q)/dt, \\ddot q_{max})` (the other clip is inactive)."""
+        ref = self._ref
+        centre, half = self._interior_test()
+        qd = ref[12:]
+        if np.count_nonzero(np.abs(ref - centre) > half):
+            return *self._box.bounds(ref[:12], qd, self._dt), False
+        qd_max, qdd_max, inv_dt = self._box.qd_max, self._box.qdd_max, 1.0 / self._dt
+        return (-np.minimum((qd_max + qd) * inv_dt, qdd_max), np.minimum((qd_max - qd) * inv_dt, qdd_max),
+                True)
+
+    def _solve(self, x, target, manual, parsed) -> ControlOutput:
         prm, kin = self.params, self.kin
-        q_min, q_max, _, qdd_max = self._lim
+        q, qd = x[:12], x[12:]
         kin.update(q, qd)
-        jac, bias = kin.jacobian_tcp(), kin.bias_tcp()
+        jac, bias = kin.tcp_jacobian_and_bias()
         wd_meas = jac @ qd
         info: dict = {}
         status = ControlStatus.OK
@@ -542,10 +581,11 @@ class Controller:
         s_sing = singularity_scale(sig, prm.singular_threshold, prm.singular_scale_min)
         # obstacles: repulsion (eq. 4, sensor Jacobians) and direction-aware scaling
         s_obs, p_ext, min_dist = 1.0, None, None
-        if clear is not None:
+        if parsed is not None:
+            clear, near, normals, _ = parsed
             min_dist = min(clear)
             if near:
-                rows = kin.sensor_normal_rows(near, np.array(normals))      # n_i^T J_i, (k, 12)
+                rows = kin.sensor_normal_rows(near, normals)                # n_i^T J_i, (k, 12)
                 rate = (rows @ qd).tolist()                                 # distance rates [m/s]
                 d_near = [clear[i] for i in near]
                 s_obs = min(map(obstacle_scale, d_near, rate, *self._obstacle_args))
@@ -553,7 +593,7 @@ class Controller:
                                        prm.repulsion_gain, prm.repulsion_min_distance)
                 info['approach_rate'] = min(rate)
                 info['near_sensors'] = near
-        s = min(s_obs, s_sing)
+        s = s_obs if s_obs < s_sing else s_sing
         # task acceleration
         if manual:
             task = prm.kv * (s * target - wd_meas)
@@ -567,56 +607,64 @@ class Controller:
             else:
                 self._hold_pose = None
             err = tcp_error(target[:3], target[3:12].reshape(3, 3), kin.tcp_position(), kin.tcp_rotation())
-            task = s * (target[_ACC] + prm.kp * err) + prm.kd * (s * target[_VEL] - wd_meas)
+            if s == 1.0:
+                task = target[_ACC] + prm.kp * err + prm.kd * (target[_VEL] - wd_meas)
+            else:
+                task = s * (target[_ACC] + prm.kp * err) + prm.kd * (s * target[_VEL] - wd_meas)
             e0, e1, e2, e3, e4, e5 = err.tolist()
             info['pos_error'] = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
             info['rot_error'] = math.sqrt(e3 * e3 + e4 * e4 + e5 * e5)
         # p = P (a_limits + a_damping) + p_ext
-        a_null = self._limit_push.acceleration(q) + self._neg_damping * qd
-        p = self._p_diag * a_null
+        p = self._p_diag * (self._limit_push.acceleration(q) + self._neg_damping * qd)
         if p_ext is not None:
-            p = p + p_ext
-        lo, hi = self._bounds()
+            p += p_ext
+        lo, hi, interior = self._bounds()
         sol = solve_saturated(self._p_diag, jac, p, task, bias, lo, hi, prm.singular_threshold,
                               prm.damping_max, prm.max_iterations, factor=factor)
         if s_obs < 1.0:
             status = ControlStatus.DECELERATE_NEAR_OBSTACLE
-        elif sol.scale < 1.0 or sol.clamped or np.count_nonzero(q < q_min) or np.count_nonzero(q > q_max):
+        elif sol.scale < 1.0 or sol.clamped or not (interior or self._inside_limits(q)):
             status = ControlStatus.JOINT_LIMIT
         elif s_sing < 1.0:
             status = ControlStatus.DECELERATE_NEAR_SINGULARITY
         info.update(sigma_min=sig, damping=sol.damping, scale_obstacle=s_obs, scale_singularity=s_sing,
-                    scale_limits=sol.scale, saturated=sol.saturated.nonzero()[0].tolist(),
+                    scale_limits=sol.scale, saturated=np.flatnonzero(sol.saturated).tolist(),
                     clamped=sol.clamped, iterations=sol.iterations, task_residual=sol.residual)
-        return self._command(status, sol.qdd, min_dist, s * sol.scale, info)
+        return self._command(status, sol.qdd, lo, hi, min_dist, s * sol.scale, info)
 
-    def _brake(self, status, q, qd, info, min_dist=None) -> ControlOutput:
+    def _inside_limits(self, q: np.ndarray) -> bool:
+        return not (np.count_nonzero(q < self.model.q_min) or np.count_nonzero(q > self.model.q_max))
+
+    def _brake(self, status, info, min_dist=None) -> ControlOutput:
         """Decelerate every axis to rest within its limits from the reference state."""
-        if self._q_ref is None:     # never saw a valid state: nothing to command but "stand still here"
-            self._q_ref = np.clip(self.model.q_home, self.model.q_min, self.model.q_max)
-            self._qd_ref = np.zeros(12)
+        placeholder = self._ref is None
+        if placeholder:     # never saw a valid state: nothing to command but "stand still here"
+            self._ref = np.concatenate((np.clip(self.model.q_home, self.model.q_min, self.model.q_max),
+                                        np.zeros(12)))
             info = {**info, 'no_reference': True}
-        lo, hi = self._bounds()
-        qdd = np.minimum(np.maximum(-self._qd_ref / self._dt, lo), hi)
-        out = self._command(status, qdd, min_dist, 0.0, info)
-        if info.get('no_reference'):
+        lo, hi, _ = self._bounds()
+        out = self._command(status, -self._ref[12:] / self._dt, lo, hi, min_dist, 0.0, info)
+        if placeholder:
             # a placeholder, not a reference: the first valid measurement initialises it
-            self._q_ref = self._qd_ref = None
+            self._ref = None
         return out
 
-    def _command(self, status, qdd, min_dist, scale, info) -> ControlOutput:
-        """Integrate qdd over dt from the reference and clip everything into the limits."""
-        q_min, q_max, qd_max, qdd_max = self._lim
+    def _command(self, status, qdd, lo, hi, min_dist, scale, info) -> ControlOutput:
+        """Integrate qdd, clipped into the box [lo, hi] of :meth:`_bounds`, over dt from the reference.
+
+        The box keeps :math:`|\\ddot q| \\le \\ddot q_{max}` and :math:`|\\dot q_{ref} + \\ddot q\\,dt| \\le
+        \\dot q_{max}` (:func:`boom_core.redundancy.acceleration_bounds`), so the velocity clip below
+        only removes round-off and the returned qdd is the one integrated; the position clip holds an
+        axis at its end stop when even full braking cannot keep it inside."""
+        q_min, q_max, qd_max, _ = self._lim
         dt = self._dt
         if not math.isfinite(qdd @ qdd):        # NaN/inf (or an absurd > 1e154 entry, clipped below anyway)
             qdd = np.nan_to_num(qdd, nan=0.0, posinf=0.0, neginf=0.0)
             info['non_finite_qdd'] = True
-        neg_qd_max = self._neg_qd_max
-        qdd = np.minimum(np.maximum(qdd, self._neg_qdd_max), qdd_max)
-        qd_ref = self._qd_ref
-        qd_cmd = np.minimum(np.maximum(qd_ref + qdd * dt, neg_qd_max), qd_max)
-        q_cmd = np.minimum(np.maximum(self._q_ref + (qd_ref + qd_cmd) * (0.5 * dt), q_min), q_max)
-        qdd = np.minimum(np.maximum((qd_cmd - qd_ref) * (1.0 / dt), self._neg_qdd_max), qdd_max)
-        self._q_ref, self._qd_ref = q_cmd, qd_cmd
-        return ControlOutput(status, q_cmd.copy(), qd_cmd.copy(), qdd, min_dist,
-                             min(1.0, max(0.0, float(scale))), info)
+        ref = self._ref
+        q_ref, qd_ref = ref[:12], ref[12:]
+        qdd = np.minimum(np.maximum(qdd, lo), hi)
+        qd_cmd = np.minimum(np.maximum(qd_ref + qdd * dt, self._neg_qd_max), qd_max)
+        q_cmd = np.minimum(np.maximum(q_ref + (qd_ref + qd_cmd) * (0.5 * dt), q_min), q_max)
+        self._ref = np.concatenate((q_cmd, qd_cmd))     # a copy: the returned arrays are the caller's
+        return ControlOutput(status, q_cmd, qd_cmd, qdd, min_dist, min(1.0, max(0.0, float(scale))), info)

@@ -27,7 +27,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from .linkage import transmission
+from .linkage import transmission, transmission_lists
 from .model import JOINT_NAMES, LINKAGE_NAMES, BoomModel
 
 _WORLD_ALIGNED = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -146,6 +146,7 @@ class Kinematics:
         self._caps_from = np.array([j.capsule_from for j in model.chain])
         self._caps_to = np.array([j.capsule_to for j in model.chain])
         self._zeros = np.zeros(n)
+        self._zero_tail = [0.0] * (n - 5)
         self._scale = np.ones(n)                 # T diagonal (actuator order), s1..s5 set by update
         if n != 12 or [j.coordinate for j in model.chain if j.coordinate in LINKAGE_NAMES] != list(LINKAGE_NAMES):
             raise ValueError('the chain must have 12 joints and visit s1..s5 in order')
@@ -161,35 +162,32 @@ class Kinematics:
     def update(self, q: np.ndarray, qd: np.ndarray | None = None) -> None:
         """Compute placements, joint Jacobians and bias accelerations for (q, qd).
 
-        s1..s5 are ``q[:5]`` (eq. 1 order); their transmission gives the joint
-        angles, :math:`T` (``scale``, the diagonal) and :math:`T^{-1}c` in actuator order
-        (:math:`J_\\theta c = J (T^{-1} c)`); pinocchio then runs once on the chain-ordered
-        :math:`(\\theta, T\\dot q, 0)`.
+        s1..s5 are ``q[:5]`` (eq. 1 order); their transmission (on floats) gives the joint angles,
+        :math:`T` (``scale``, the diagonal) and :math:`c`; pinocchio then runs once on the
+        chain-ordered :math:`(\\theta, \\dot\\theta, \\ddot\\theta) = (g(q), T\\dot q, c)`: with
+        :math:`\\ddot\\theta = c` (the joint acceleration at :math:`\\ddot q = 0`) every classical
+        acceleration pinocchio returns is already :math:`\\dot J\\dot q = J_\\theta c + \\dot J_\\theta\\dot\\theta`.
         """
-        q = np.asarray(q, dtype=float)
-        th5, d1, d2 = transmission(self.model.linkages, q[:5])
-        scale, chain = self._scale, self.actuator_of_chain      # T diagonal, ones beyond s5
-        scale[:5] = d1
-        theta = q.copy()
-        theta[:5] = th5
-        theta = theta.take(chain)
-        if qd is None:
-            vel, ct = self._zeros, self._zeros[:5]
-        else:
-            qd = np.asarray(qd, dtype=float)
-            vel = (scale * qd).take(chain)
-            qd5 = qd[:5]
-            ct = d2 * qd5 * qd5 / d1                # T^-1 c, (5,): zero beyond s5
+        ql = q.tolist() if isinstance(q, np.ndarray) else np.asarray(q, dtype=float).tolist()
+        th, d1, d2 = transmission_lists(self.model.linkages, ql[:5])
+        self._scale[:5] = d1                                    # T diagonal, ones beyond s5
+        act = [th + ql[5:]]
+        if qd is not None:
+            qdl = qd.tolist() if isinstance(qd, np.ndarray) else np.asarray(qd, dtype=float).tolist()
+            act.append([a * b for a, b in zip(d1, qdl)] + qdl[5:])                  # T qd
+            act.append([a * b * b for a, b in zip(d2, qdl)] + self._zero_tail)       # c
+        chain = np.array(act).take(self.actuator_of_chain, axis=1)                  # (1 or 3, 12)
         pm, data = self.pin_model, self.data
-        pin.forwardKinematics(pm, data, theta, vel, self._zeros)
+        if qd is None:
+            pin.forwardKinematics(pm, data, chain[0], self._zeros, self._zeros)
+        else:
+            pin.forwardKinematics(pm, data, chain[0], chain[1], chain[2])
         pin.computeJointJacobians(pm, data)
-        self._ct = ct
         self._jac_world = None                         # extracted on demand
         self._tcp_pose = None
         # TCP: frame Jacobian (world-aligned axes) and classical acceleration at qdd = 0
         self._j_tcp = self._frame_jacobian(self._tcp_frame)
-        acc = pin.getFrameClassicalAcceleration(pm, data, self._tcp_frame, _WORLD_ALIGNED).vector
-        self._b_tcp = acc + self._j_tcp[:, :5] @ self._ct
+        self._b_tcp = pin.getFrameClassicalAcceleration(pm, data, self._tcp_frame, _WORLD_ALIGNED).vector
 
     # ------------------------------------------------------------- primitives
     def _frame_jacobian(self, frame: int) -> np.ndarray:
@@ -217,8 +215,9 @@ class Kinematics:
         skew = np.array(((0.0, -z, y), (z, 0.0, -x), (-y, x, 0.0)))      # [p]x: [p]x w = p x w
         return (jv - skew @ jw) * support
 
-    def _point_bias(self, jid: int, rot: np.ndarray, offset: np.ndarray, jac: np.ndarray) -> np.ndarray:
-        """Acceleration of a body point at :math:`\\ddot q = 0`: classical part plus :math:`J_\\theta c`.
+    def _point_bias(self, jid: int, rot: np.ndarray, offset: np.ndarray) -> np.ndarray:
+        """Acceleration of a body point at :math:`\\ddot q = 0` (its classical acceleration: the joint
+        accelerations of :meth:`update` are :math:`c`, which includes :math:`J_\\theta c`).
 
         With body twist (v, w) and spatial acceleration (a, alpha) at the joint
         origin (local frame) and r the offset: :math:`\\ddot p = R(a + \\alpha\\times r +
@@ -228,7 +227,7 @@ class Kinematics:
         w = v.angular
         vp = v.linear + _cross(w, offset)
         ap = a.linear + _cross(a.angular, offset) + _cross(w, vp)
-        return rot @ ap + jac[:, :5] @ self._ct
+        return rot @ ap
 
     def _sensor_frame_ids(self, index) -> list[int]:
         return self._sensor_frames if index is None else [self._sensor_frames[i] for i in index]
@@ -241,6 +240,12 @@ class Kinematics:
     def tcp_rotation(self) -> np.ndarray:
         """TCP rotation matrix world <- tcp, shape (3, 3)."""
         return self._tcp()[:3, :3].copy()
+
+    def tcp_jacobian_and_bias(self) -> tuple[np.ndarray, np.ndarray]:
+        """(:math:`J_{tcp}` (6, 12), :math:`\\dot J_{tcp}\\dot q` (6,)) without copies: the arrays of this
+        update, valid until the next one; read-only use (the 500 Hz loop; :meth:`jacobian_tcp` and
+        :meth:`bias_tcp` return copies)."""
+        return self._j_tcp, self._b_tcp
 
     def jacobian_tcp(self) -> np.ndarray:
         """:math:`J_{tcp}` (6, 12): rows [linear velocity; angular velocity] in world."""
@@ -265,7 +270,7 @@ class Kinematics:
         jid = self._link_joint[link]
         offset = np.asarray(offset, dtype=float)
         rot = self.data.oMi[jid].rotation
-        return self._point_bias(jid, rot, offset, self.point_jacobian(link, offset))
+        return self._point_bias(jid, rot, offset)
 
     def sensor_points(self, index=None) -> np.ndarray:
         """World positions [m] of the proximity sensors ``index`` (sequence of sensor indices;

@@ -42,11 +42,10 @@ class Linkages:
     def __post_init__(self):
         a, b = np.asarray(self.pivot_a, float), np.asarray(self.pivot_b, float)
         # derived constants of the law of cosines, cached for the 500 Hz loop
-        object.__setattr__(self, '_sum_sq', (a * a + b * b).tolist())
-        object.__setattr__(self, '_inv_2ab', (0.5 / (a * b)).tolist())
-        object.__setattr__(self, '_inv_ab', (1.0 / (a * b)).tolist())
-        object.__setattr__(self, '_offset', np.asarray(self.offset, float).tolist())
-        object.__setattr__(self, '_retracted', np.asarray(self.retracted_length, float).tolist())
+        # per linkage (L_r, a^2 + b^2, 1/(2ab), 1/(ab), c) for transmission_lists
+        object.__setattr__(self, '_constants', list(zip(
+            np.asarray(self.retracted_length, float).tolist(), (a * a + b * b).tolist(),
+            (0.5 / (a * b)).tolist(), (1.0 / (a * b)).tolist(), np.asarray(self.offset, float).tolist())))
 
 
 def cylinder_length(lk: Linkages, s: np.ndarray) -> np.ndarray:
@@ -78,22 +77,33 @@ def transmission(lk: Linkages, s: np.ndarray) -> np.ndarray:
     """Angle and its first two derivatives with respect to s, stacked as rows.
 
     Returns the (3, k) array ``[theta [rad]; dtheta/ds [rad/m]; d2theta/ds2 [rad/m^2]]``
-    (unpack as ``theta, d1, d2 = transmission(lk, s)``). Evaluated on Python floats (k = 5 in
-    the 500 Hz loop, where a dozen numpy calls on 5-vectors cost more than the arithmetic);
-    :math:`\\cos\\gamma` is clipped into [-1, 1].
+    (unpack as ``theta, d1, d2 = transmission(lk, s)``); :func:`transmission_lists` on floats.
     """
-    out = []
-    for s_i, r_i, ss, inv_2ab, inv_ab, off in zip(np.asarray(s, dtype=float).tolist(), lk._retracted,
-                                                  lk._sum_sq, lk._inv_2ab, lk._inv_ab, lk._offset):
+    return np.array(transmission_lists(lk, np.asarray(s, dtype=float).tolist())).reshape(3, -1)
+
+
+def transmission_lists(lk: Linkages, s: list[float]) -> tuple[list, list, list]:
+    """:func:`transmission` on Python floats: three lists (theta, dtheta/ds, d2theta/ds2) of length k.
+
+    Evaluated on floats because k = 5 in the 500 Hz loop, where a dozen numpy calls on 5-vectors
+    cost more than the arithmetic; :math:`\\cos\\gamma` is clipped into [-1, 1].
+    """
+    theta, d1, d2 = [], [], []
+    for s_i, (r_i, ss, inv_2ab, inv_ab, off) in zip(s, lk._constants):
         length = r_i + s_i
         l2 = length * length
         cos_g = (ss - l2) * inv_2ab
-        cos_g = -1.0 if cos_g < -1.0 else (min(cos_g, 1.0))
+        cos_g = -1.0 if cos_g < -1.0 else (cos_g if cos_g < 1.0 else 1.0)
         sin_g = math.sqrt(1.0 - cos_g * cos_g)
-        u = inv_ab / sin_g if sin_g > 0.0 else math.inf         # 1 / (a b sin gamma)
-        out.append((math.acos(cos_g) - off, length * u,
-                    u * (1.0 - l2 * cos_g * u / sin_g) if sin_g > 0.0 else math.inf))
-    return np.array(out).T.reshape(3, -1)
+        theta.append(math.acos(cos_g) - off)
+        if sin_g > 0.0:
+            u = inv_ab / sin_g                                   # 1 / (a b sin gamma)
+            d1.append(length * u)
+            d2.append(u * (1.0 - l2 * cos_g * u / sin_g))
+        else:
+            d1.append(math.inf)
+            d2.append(math.inf)
+    return theta, d1, d2
 
 
 def length_range(lk: Linkages) -> tuple[np.ndarray, np.ndarray]:

@@ -95,7 +95,7 @@ def weighted_sigma_min(p_diag: np.ndarray, jac: np.ndarray) -> float:
     return float(np.sqrt(max(mu[0], 0.0)))
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class KktFactor:
     """Factorisation of eq. 3 for one (P, J): everything that does not depend on (p, b).
 
@@ -370,7 +370,7 @@ class AccelerationBox:
 _MIRROR = np.array([[1.0], [-1.0]])
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class SaturatedSolution:
     """Result of :func:`solve_saturated`.
 
@@ -436,9 +436,9 @@ def solve_saturated(p_diag: np.ndarray, jac: np.ndarray, p: np.ndarray, task_acc
         factor = kkt_factor(p_diag, jac, sigma_threshold, damping_max, sigma_min)
     b1 = task_acc - bias                                       # b(1)
     full, lam = factor.solve(p, b1)
-    if not (np.count_nonzero(full > hi + tol) or np.count_nonzero(full < lo - tol)):
+    if not ((full - hi).max() > tol or (lo - full).max() > tol):      # (NaN passes, see _command)
         # J qdd - b = (J P^-1 p - S lam) - b = mu^2 lam, from (S + mu^2 I) lam = J P^-1 p - b
-        residual = factor.damping * max(map(abs, lam.tolist()))
+        residual = factor.damping * float(np.abs(lam).max()) if factor.damping else 0.0
         return SaturatedSolution(full, 1.0, np.zeros(p_diag.shape[0], dtype=bool), False, 1, factor.sigma_min,
                                  factor.damping, residual)
     rhs = np.empty((jac.shape[0], 2))                          # s = 0 and s = 1

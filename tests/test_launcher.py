@@ -5,6 +5,7 @@ import signal
 import sys
 
 import pytest
+import yaml
 from boom_tools.launcher import (
     LaunchConfigError,
     load_launch_config,
@@ -13,9 +14,13 @@ from boom_tools.launcher import (
     select_nodes,
 )
 from boom_tools.process import mapped_shm_segments, remove_shm_segments
+from boom_tools.qos import profiles_from_yaml
 from harness import NodeProcess, ros_node  # noqa: F401
 from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 from sensor_msgs.msg import Joy
+from std_msgs.msg import String
 
 
 def test_the_repository_launch_file_lists_the_whole_graph_and_selection_checks_names():
@@ -34,6 +39,19 @@ def test_the_repository_launch_file_lists_the_whole_graph_and_selection_checks_n
     cmd = node_command(joy, cfg.config_dir, scenario_path(cfg.config_dir, 'teleop_demo'))
     assert cmd[cmd.index('--params-file') + 1].endswith('boom_teleop.yaml')
     assert any(a.startswith('timeline_file:=') and a.endswith('teleop_demo.yaml') for a in cmd)
+    assert [str(t) for t in joy.publishes] == ['/joy:sensor_msgs/msg/Joy:10']
+    declared = {t.name: t for n in cfg.nodes for t in n.publishes}
+    assert declared['/boom_controller/status'].qos == 'latched' and '/obstacles' not in declared
+
+
+def test_launch_file_publishes_entries_are_checked(tmp_path):
+    for bad, why in (('/joy', 'NAME:TYPE'), ('/joy:sensor_msgs/Joy', 'pkg/msg/Name'),
+                     ('/joy:sensor_msgs/msg/Joy:volatile', 'latched'), ('joy:sensor_msgs/msg/Joy', 'absolute')):
+        f = tmp_path / 'launch.yaml'
+        f.write_text(yaml.safe_dump({'nodes': [{'name': 'joy', 'package': 'boom_teleop',
+                                                'executable': 'joy_teleop', 'publishes': [bad]}]}))
+        with pytest.raises(LaunchConfigError, match=rf'nodes\[0\]\.publishes: .*{why}'):
+            load_launch_config(f)
 
 
 def _launch(*args) -> NodeProcess:
@@ -78,6 +96,43 @@ def test_launched_graph_is_connected_recorded_and_sigint_stops_every_node_with_e
         summary = make_reader(f).get_summary()
     counts = {summary.channels[c].topic: n for c, n in summary.statistics.channel_message_counts.items()}
     assert counts.get('/joy', 0) >= 1 and counts.get('/obstacles', 0) >= 1
+
+
+@pytest.mark.graph
+def test_a_recorded_launch_holds_the_first_messages_of_the_declared_topics(ros_node, tmp_path):  # noqa: F811
+    """The launcher's recorder subscribes to the ``publishes`` topics of the launch file before any node
+    starts: a publisher that appears afterwards and publishes at once, without waiting for a match, is
+    recorded from its first message (the graph poll subscribed only after discovering a publisher, and
+    lost what it sent before: the first ~0.25 s of /joy in a ``--only joy`` launch, more under load).
+    Here the publisher is the test node (it must not exist before the recorder); /joy of the launched
+    node is declared as in config/launch.yaml and recorded with its publisher's QoS (not the declared one)."""
+    cfg = load_launch_config()
+    joy = select_nodes(cfg.nodes, only=['joy'])[0]
+    launch_file = tmp_path / 'launch.yaml'
+    launch_file.write_text(yaml.safe_dump({'nodes': [{
+        'name': 'joy', 'package': joy.package, 'executable': joy.executable, 'required': False,
+        'params': [str(cfg.config_dir / f) for f in joy.params],
+        'publishes': ['/joy:sensor_msgs/msg/Joy', '/t_launch_first:std_msgs/msg/String']}]}))
+    bag = tmp_path / 'first.mcap'
+    proc = NodeProcess(cmd=[sys.executable, '-m', 'boom_tools.cli', 'launch', '--launch-file', str(launch_file),
+                            '--sigterm-timeout', '2', '-o', str(bag)]).start()
+    ros_node.wait_for_subscribers('/t_launch_first', 1)  # the recorder's; no publisher exists yet
+    pub = ros_node.publisher('/t_launch_first', String, 100)  # deep enough for the burst (keep last)
+    for i in range(20):
+        pub.publish(String(data=f'm{i}'))
+    ros_node.wait_for_publishers('/joy')
+    ros_node.collect('/joy', Joy, 3)
+    assert proc.stop() == 0, proc.tail()
+    assert re.search(r'recorded (\d+)/\1 messages', proc.output), proc.tail()
+    with open(bag, 'rb') as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        got = [(ch.topic, m.sequence, d) for _, ch, m, d in reader.iter_decoded_messages()]
+        channels = {c.topic: c for c in reader.get_summary().channels.values()}
+    assert [(s, d.data) for t, s, d in got if t == '/t_launch_first'] == [(i + 1, f'm{i}') for i in range(20)]
+    joy_seq = [s for t, s, _ in got if t == '/joy']
+    assert joy_seq == list(range(joy_seq[0], joy_seq[0] + len(joy_seq)))  # contiguous from the first recorded
+    (qos,) = profiles_from_yaml(channels['/joy'].metadata['offered_qos_profiles'])
+    assert (qos.reliability, qos.durability) == (ReliabilityPolicy.RELIABLE, DurabilityPolicy.VOLATILE)
 
 
 @pytest.mark.graph

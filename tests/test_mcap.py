@@ -188,3 +188,32 @@ def test_sigint_finishes_an_indexed_file_and_sigkill_loses_at_most_the_open_chun
     data = [d.data for _, _, d in _read_rosbags(out)]
     assert n == len(data) and 30 <= n <= 60
     assert data == [f'a{i}' for i in range(30)] + [f'b{i}' for i in range(n - 30)]
+
+
+def test_typed_topics_are_subscribed_before_their_publishers_exist_and_recorded_from_the_first_message(
+        ros_node, tmp_path):  # noqa: F811
+    """``boom record NAME:TYPE[:QOS]`` subscribes at start: a publisher created afterwards that publishes
+    at once (no wait for the match) is recorded from its first message, with its own QoS profile."""
+    path = str(tmp_path / 'early.mcap')
+    rec = NodeProcess(cmd=[sys.executable, '-m', 'boom_tools.cli', 'record', '-o', path, '--flush-period', '0.2',
+                           '/t_early:std_msgs/msg/String', '/t_early_latched:std_msgs/msg/String:latched']).start()
+    for topic in ('/t_early', '/t_early_latched'):  # no publisher exists yet
+        ros_node.wait_for_subscribers(topic, 1)
+    pub = ros_node.publisher('/t_early', String, RELIABLE)
+    for i in range(20):
+        pub.publish(String(data=f'm{i}'))
+    ros_node.publisher('/t_early_latched', String, LATCHED).publish(String(data='state'))
+    _wait_on_disk(path, 21, tmp_path)
+    assert rec.stop() == 0
+    assert 'recorded 21/21 messages' in rec.output, rec.tail()
+
+    assert [d.data for t, _, d in _read_mcap(path) if t == '/t_early'] == [f'm{i}' for i in range(20)]
+    with open(path, 'rb') as f:
+        reader = make_reader(f)
+        sequences = [m.sequence for _, ch, m in reader.iter_messages() if ch.topic == '/t_early']
+        channels = {c.topic: c for c in reader.get_summary().channels.values()}
+    assert sequences == list(range(1, 21))  # the publisher's sequence numbers, from its first message
+    for topic, durability in (('/t_early', DurabilityPolicy.VOLATILE),
+                              ('/t_early_latched', DurabilityPolicy.TRANSIENT_LOCAL)):
+        (qos,) = profiles_from_yaml(channels[topic].metadata['offered_qos_profiles'])
+        assert (qos.reliability, qos.durability) == (ReliabilityPolicy.RELIABLE, durability)

@@ -38,7 +38,9 @@ def _parser() -> argparse.ArgumentParser:
     ru.add_argument('args', nargs=argparse.REMAINDER, help='arguments, e.g. --ros-args -p x:=1')
 
     rec = sub.add_parser('record', help='record topics to MCAP until SIGINT/SIGTERM')
-    rec.add_argument('topics', nargs='*', help='topics to record (default: all)')
+    rec.add_argument('topics', nargs='*', metavar='TOPIC[:TYPE[:QOS]]',
+                     help='topics to record (default: all); with a type (pkg/msg/Name) and QoS '
+                          '(depth, default 10, or latched) subscribed at once instead of on discovery')
     rec.add_argument('-a', '--all', action='store_true', help='record every topic (default)')
     rec.add_argument('-o', '--output', help='MCAP file (default bags/record_<timestamp>.mcap)')
     rec.add_argument('--duration', type=float, help='stop after S seconds')
@@ -100,10 +102,17 @@ def cmd_run(a) -> int:
 def cmd_record(a) -> int:
     from boom_tools.launcher import default_bag_path
     from boom_tools.recorder import Recorder
+    from boom_tools.topics import parse_topic
+    try:
+        parsed = [parse_topic(t) for t in a.topics]
+    except ValueError as exc:
+        print(f'boom record: {exc}', file=sys.stderr)
+        return 2
+    names = [name for name, _ in parsed]
     path = a.output or str(default_bag_path('record'))
-    rec = Recorder(path, topics=None if a.all else a.topics, chunk_size=a.chunk_size,
-                   flush_period=a.flush_period).start()
-    print(f'recording {"all topics" if a.all or not a.topics else a.topics} to {path}', flush=True)
+    rec = Recorder(path, topics=None if a.all else names, chunk_size=a.chunk_size,
+                   flush_period=a.flush_period, expected=[s for _, s in parsed if s]).start()
+    print(f'recording {"all topics" if a.all or not names else names} to {path}', flush=True)
     try:
         _wait_for_signal(a.duration)
     finally:

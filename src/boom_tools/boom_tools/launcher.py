@@ -28,6 +28,7 @@ from boom_tools.process import (
     resolve_executable,
     stop_process,
 )
+from boom_tools.topics import TopicSpec, parse_topic
 
 
 class LaunchConfigError(ValueError):
@@ -45,6 +46,7 @@ class NodeSpec:
     required: bool = True
     scenario_param: str = ''  # parameter receiving the scenario file path
     ros_args: tuple[str, ...] = ()
+    publishes: tuple[TopicSpec, ...] = ()  # topics the recorder subscribes to before the node starts
 
 
 @dataclass(frozen=True)
@@ -96,9 +98,18 @@ def load_launch_config(path: str | os.PathLike | None = None) -> LaunchConfig:
         names.add(e['name'])
         params = e.get('params') or []
         params = [params] if isinstance(params, str) else list(params)
+        publishes = []
+        for text in e.get('publishes') or ():
+            try:
+                name, spec = parse_topic(text)
+            except ValueError as exc:
+                raise LaunchConfigError(f'{path}: nodes[{i}].publishes: {exc}') from exc
+            if spec is None:
+                raise LaunchConfigError(f'{path}: nodes[{i}].publishes: {name!r}: expected NAME:TYPE[:QOS]')
+            publishes.append(spec)
         nodes.append(NodeSpec(e['name'], e['package'], e['executable'], tuple(params),
                               bool(e.get('required', True)), str(e.get('scenario_param') or ''),
-                              tuple(str(a) for a in e.get('ros_args') or ())))
+                              tuple(str(a) for a in e.get('ros_args') or ()), tuple(publishes)))
     rec = doc.get('record') or {}
     topics = rec.get('topics', 'all')
     return LaunchConfig(tuple(nodes), path.parent, str(doc.get('default_scenario') or ''),
@@ -280,7 +291,8 @@ def launch(scenario: str | None = None, only: Sequence[str] = (), exclude: Seque
     if record:
         from boom_tools.recorder import Recorder
         path = bag or str(default_bag_path(pathlib.Path(scenario).stem if scenario else ''))
-        recorder = Recorder(path, topics=cfg.record_topics or None).start()
+        recorder = Recorder(path, topics=cfg.record_topics or None,  # subscribed before any node starts
+                            expected=[t for n in nodes for t in n.publishes]).start()
         launcher.log(f'recording to {path}')
     codes = {}
     try:

@@ -1,4 +1,4 @@
-"""MCAP recorder: subscribes to topics as they appear and writes rosbag2-compatible MCAP.
+"""MCAP recorder: subscribes to declared topics at once and to others as they appear; rosbag2-compatible MCAP.
 
 File layout (what rosbag2's MCAP storage plugin writes, readable by ``mcap``,
 ``mcap_ros2`` and ``rosbags``): profile ``ros2``; one schema per type,
@@ -29,6 +29,7 @@ from mcap.writer import CompressionType, Writer
 
 from boom_tools.msgdefs import MessageDefinitionError, message_class, message_definition
 from boom_tools.qos import adapted_subscription_qos, profiles_to_yaml
+from boom_tools.topics import TopicSpec
 
 DEFAULT_EXCLUDED = ('/rosout', '/parameter_events')
 DEFAULT_CHUNK_SIZE = 256 * 1024  # bytes, uncompressed
@@ -138,21 +139,34 @@ class Recorder:
     default /rosout and /parameter_events); the graph is polled every
     ``poll_period`` s and a raw (serialized) subscription is created for each
     new topic with a publisher, with a QoS compatible with its publishers.
+
+    ``expected`` declares publishers before they exist (:class:`TopicSpec`,
+    one per publisher: topic, type, QoS; e.g. the ``publishes`` lists of
+    config/launch.yaml): :meth:`start` subscribes to their (selected) topics at
+    once, with a QoS compatible with the declared profiles, so a recorder
+    started before the nodes records their first messages. A topic's channel
+    is registered when the poll first sees its publishers or its first message
+    arrives, whichever comes first, with the publishers' profiles the graph
+    reports then (the declared ones if the graph does not know them yet).
     """
 
     def __init__(self, path: str | os.PathLike, topics: Sequence[str] | None = None,
                  exclude: Iterable[str] = DEFAULT_EXCLUDED, poll_period: float = 0.5,
                  chunk_size: int = DEFAULT_CHUNK_SIZE, flush_period: float = DEFAULT_FLUSH_PERIOD,
-                 node_name: str = 'boom_recorder'):
+                 node_name: str = 'boom_recorder', expected: Iterable[TopicSpec] = ()):
         self.sink = McapSink(path, chunk_size, flush_period)
         self.topics = list(topics) if topics else None
         self.exclude = tuple(exclude)
         self.poll_period = poll_period
         self.node_name = node_name
+        self.expected = tuple(expected)
         self.received: Counter = Counter()
         self.written: Counter = Counter()
         self.errors: list[str] = []
         self._subs: dict = {}
+        self._types: dict[str, str] = {}  # topic -> type subscribed
+        self._declared: dict[str, list] = {}  # topic -> declared publisher QoS profiles
+        self._channels: dict[str, int] = {}  # topic -> MCAP channel id
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._stats: RecordStats | None = None
@@ -166,7 +180,7 @@ class Recorder:
         return sorted(self._subs)
 
     def start(self) -> Recorder:
-        """Create the node and its spin thread; returns self."""
+        """Create the node, subscribe to the ``expected`` topics, start the spin thread; returns self."""
         import rclpy
         from rclpy.context import Context
         from rclpy.executors import SingleThreadedExecutor
@@ -176,6 +190,7 @@ class Recorder:
                                        start_parameter_services=False)
         self._executor = SingleThreadedExecutor(context=self._context)
         self._executor.add_node(self._node)
+        self._subscribe_expected()
         self._node.create_timer(self.poll_period, self._poll_graph)
         self._node.create_timer(min(0.1, self.sink.flush_period), self.sink.maybe_flush)
         self._poll_graph()
@@ -187,33 +202,70 @@ class Recorder:
         while not self._stop.is_set() and self._context.ok():
             self._executor.spin_once(timeout_sec=0.05)
 
+    def _subscribe_expected(self) -> None:
+        specs: dict[str, list[TopicSpec]] = {}
+        for spec in self.expected:
+            if _topic_selected(spec.name, self.topics, self.exclude):
+                specs.setdefault(spec.name, []).append(spec)
+        for topic, same in specs.items():
+            types = sorted({s.type_name for s in same})
+            if len(types) > 1:
+                self._subs[topic] = None
+                self.errors.append(f'{topic} not recorded: declared with several types {types}')
+                continue
+            self._declared[topic] = [s.profile() for s in same]
+            self._subscribe(topic, types[0], self._declared[topic])
+
     def _poll_graph(self) -> None:
-        for topic, types in self._node.get_topic_names_and_types():
-            if topic in self._subs or not _topic_selected(topic, self.topics, self.exclude):
+        for topic, _types in self._node.get_topic_names_and_types():
+            if not _topic_selected(topic, self.topics, self.exclude) or (
+                    topic in self._subs and (topic in self._channels or self._subs[topic] is None)):
                 continue
             infos = self._node.get_publishers_info_by_topic(topic)
             if not infos:
                 continue
-            type_name = types[0]
-            try:
-                msg_type = message_class(type_name)
-                offered = [i.qos_profile for i in infos]
-                cid = self.sink.add_channel(topic, type_name, profiles_to_yaml(offered))
-            except (MessageDefinitionError, ValueError) as exc:
-                self._subs[topic] = None
-                self.errors.append(f'{topic} [{type_name}] not recorded: {exc}')
-                continue
-            self._subs[topic] = self._node.create_subscription(
-                msg_type, topic, self._callback(topic, cid), adapted_subscription_qos(offered),
-                raw=True)
+            offered = [i.qos_profile for i in infos]
+            published = infos[0].topic_type
+            if topic in self._subs and self._types[topic] != published:  # declared wrongly: never matches
+                self.errors.append(f'{topic}: declared {self._types[topic]}, published as {published}; '
+                                   'subscribed when discovered')
+                self._node.destroy_subscription(self._subs.pop(topic))
+            if topic not in self._subs:
+                self._subscribe(topic, published, offered)
+            if self._subs[topic] is not None:
+                self._channel(topic, offered)
 
-    def _callback(self, topic: str, cid: int):
+    def _subscribe(self, topic: str, type_name: str, offered: list) -> None:
+        """A raw subscription compatible with ``offered`` (None in ``_subs`` if the type is unusable)."""
+        try:
+            msg_type = message_class(type_name)
+            message_definition(type_name)  # the schema its channel will need
+        except (MessageDefinitionError, ValueError) as exc:
+            self._subs[topic] = None
+            self.errors.append(f'{topic} [{type_name}] not recorded: {exc}')
+            return
+        self._types[topic] = type_name
+        self._subs[topic] = self._node.create_subscription(
+            msg_type, topic, self._callback(topic), adapted_subscription_qos(offered), raw=True)
+
+    def _channel(self, topic: str, offered: list | None = None) -> int:
+        """The topic's channel id, registered now with ``offered`` (else the graph's, else the declared profiles)."""
+        cid = self._channels.get(topic)
+        if cid is None:
+            if not offered:
+                offered = ([i.qos_profile for i in self._node.get_publishers_info_by_topic(topic)]
+                           or self._declared.get(topic, []))
+            cid = self._channels[topic] = self.sink.add_channel(
+                topic, self._types[topic], profiles_to_yaml(offered))
+        return cid
+
+    def _callback(self, topic: str):
         def on_message(data: bytes, info: dict) -> None:
             self.received[topic] += 1
             log_time = info.get('received_timestamp') or time.time_ns()
             publish_time = info.get('source_timestamp') or log_time
             try:
-                self.sink.write(cid, data, log_time, publish_time,
+                self.sink.write(self._channel(topic), data, log_time, publish_time,
                                 int(info.get('publication_sequence_number', 0)) & 0xFFFFFFFF)
                 self.written[topic] += 1
             except ValueError:  # closed while stopping

@@ -9,6 +9,7 @@ Run: .venv/bin/python benchmarks/bench_controller.py [--no-node]
   ``configuration.update(q)`` + ``pink.solve_ik(configuration, [FrameTask(tcp), PostureTask], dt,
   solver='daqp')``. qpsolvers 4.13 passes ``primal_start`` which daqp 0.7.2 does not accept: a shim
   drops that keyword (no other change to the call);
+* bare eq. 3 (this design's floor): kinematics update, PD task, one KKT solve, integration only;
 * node loop: the period between consecutive ``_tick`` calls of ``ControllerNode`` at 500 Hz
   (inputs kept fresh, so every tick runs the full step and publishes) next to a bare rclpy timer
   at 500 Hz, both in this process with run_node's executor (EventsExecutor, spin_once 0.1 s), in
@@ -22,11 +23,12 @@ import time
 
 import numpy as np
 from benchutil import machine_line, report, time_calls
-from boom_core.controller import Controller, TcpSetpoint
+from boom_core.controller import Controller, TcpSetpoint, tcp_error
 from boom_core.kinematics import TCP_FRAME, Kinematics, build_pinocchio_model
 from boom_core.model import load_model
 from boom_core.orientation import exp_so3
 from boom_core.proximity import SensorDistances
+from boom_core.redundancy import kkt_factor, weighting_diagonal
 
 DT = 0.002
 
@@ -79,6 +81,29 @@ def bench_step(model) -> dict:
     samples = time_calls(step, 5000)
     print(f'  sensors inside d0 per step: median {np.median(near):.0f} of {len(model.sensors)}')
     return report('controller step (boom_core.controller)', samples)
+
+
+def bench_bare_eq3(model) -> dict:
+    """Lower bound of this design: only the bare eq. 3 on the same inputs - kinematics update, PD task
+    from the pose error, one KKT factorisation + solve (p = 0), Euler integration; no validation,
+    sensors, p terms, limits, status or diagnostics (library functions, no controller)."""
+    inputs = controller_inputs(model)
+    kin = Kinematics(model)
+    p_diag = weighting_diagonal(model.qdd_max)
+    p_inv, p0, kp, kd = 1.0 / p_diag, np.zeros(12), np.full(6, 4.0), np.full(6, 4.0)
+    i = [0]
+
+    def step():
+        k = i[0] = (i[0] + 1) % len(inputs)
+        q, qd, sp, _ = inputs[k]
+        kin.update(q, qd)
+        jac, bias = kin.tcp_jacobian_and_bias()
+        err = tcp_error(sp.p, sp.R, kin.tcp_position(), kin.tcp_rotation())
+        task = np.concatenate((sp.a, sp.omega_dot)) + kp * err + kd * (np.concatenate((sp.v, sp.omega)) - jac @ qd)
+        qdd = kkt_factor(p_diag, jac, 0.2, 0.1, p_inv=p_inv).solve(p0, task - bias)[0]
+        return q + qd * DT, qd + qdd * DT
+
+    return report('bare eq. 3 (kinematics + PD + KKT + integrate)', time_calls(step, 5000))
 
 
 def _daqp_shim():
@@ -189,10 +214,12 @@ def main(argv=()) -> dict:
     model = load_model()
     print(machine_line())
     step = bench_step(model)
+    floor = bench_bare_eq3(model)
     pink = bench_pink(model)
     print(f'ratio controller step / Pink solve_ik: p50 {step["p50"] / pink["p50"]:.2f}  '
           f'p99 {step["p99"] / pink["p99"]:.2f}   (goal <= 0.8)')
-    out = {'step': step, 'pink': pink}
+    print(f'ratio bare eq. 3 / Pink solve_ik: p50 {floor["p50"] / pink["p50"]:.2f}')
+    out = {'step': step, 'bare_eq3': floor, 'pink': pink}
     if '--no-node' not in argv:
         bare, ctl = bench_node(model)
         print(f'ratio node loop period / bare timer: p50 {ctl["p50"] / bare["p50"]:.3f}  '

@@ -31,6 +31,7 @@ boom_controller:
     collision_distance: 0.0       # [m] clearance <= this -> HALT_FOR_COLLISION
     use_link_radius: true         # clearance = sensor distance - link radius
     require_sensors: true         # no /proximity -> STALE_INPUT
+    scale_rate: 1.0               # [1/s] largest rate of the task (time) scale (fed forward)
     singular_threshold: 0.2       # sigma_min(J P^-1/2) below which the task is damped and scaled
     damping_max: 0.1              # largest task damping mu at rank loss
     singular_scale_min: 0.2       # task scale at rank loss (> 0: never a hard lock)

@@ -265,11 +265,50 @@ def test_moving_towards_an_obstacle_scales_the_task_down_but_moving_away_does_no
         sp = TcpSetpoint.at_rest(kin.tcp_position(), kin.tcp_rotation())
         out = ctrl.step(0.0, q, qd, sp, sphere_sensors(pts, centre, 0.5), DT)
         if approaching:
+            # the target scale is the ramp; the time scale moves towards it at scale_rate
             assert out.status is ControlStatus.DECELERATE_NEAR_OBSTACLE
-            assert out.task_scale == pytest.approx((0.8 - 0.4) / (1.5 - 0.4), abs=0.02)
+            assert out.info['scale_obstacle'] == pytest.approx((0.8 - 0.4) / (1.5 - 0.4), abs=0.02)
+            assert out.task_scale == pytest.approx(1.0 - ctrl.params.scale_rate * DT)
         else:
             assert out.task_scale == 1.0 and out.status is not ControlStatus.DECELERATE_NEAR_OBSTACLE
+            assert out.info['scale_obstacle'] == 1.0
         assert out.min_distance == pytest.approx(0.8, abs=0.05)
+
+
+def test_the_tcp_tracks_the_time_scaled_reference_while_the_scale_changes(model, kin):
+    """A straight line at 0.1 m/s (the boom already moving with it), the trajectory clock advanced by task_scale * dt as the node does;
+    arm3_b drives towards a sphere so that the obstacle scale falls and (moving away at the end) jumps back.
+    Oracle: the reference p(tau) with tau = sum of task_scale * dt. The time-scaled reference's
+    acceleration s^2 a + s' v is fed forward and s is rate-limited, so the TCP stays within 1 mm of it
+    while s varies (without the s' v term the lag grows to ~s' v / kp, ~10 mm here)."""
+    q = np.array(model.q_home)
+    kin.update(q)
+    p0, r0 = kin.tcp_position(), kin.tcp_rotation()
+    u = np.array([0.0, 0.0, -1.0])                 # the TCP moves down, the arm with it
+    speed = 0.1
+
+    def reference(tau):
+        return TcpSetpoint(p0 + u * speed * tau, r0, u * speed, np.zeros(3), np.zeros(3), np.zeros(3))
+
+    centre = kin.sensor_points()[7] + u * (1.1 + 0.5 + 0.25)     # clearance 1.1 m below arm3_b
+    ctrl = Controller(model)
+    tau = 0.0
+    qd = np.linalg.lstsq(kin.jacobian_tcp(), np.concatenate((u * speed, np.zeros(3))), rcond=None)[0]
+    scales, errors = [], []
+    for i in range(4000):
+        kin.update(q)
+        sensors = sphere_sensors(kin.sensor_points(), centre - u * max(0.0, (i - 3000) * DT * 0.3), 0.5)
+        out = ctrl.step(i * DT, q, qd, reference(tau), sensors, DT)
+        assert out.status is not ControlStatus.HALT_FOR_COLLISION
+        tau += out.task_scale * DT
+        q, qd = out.q_cmd, out.qd_cmd
+        kin.update(q)
+        scales.append(out.task_scale)
+        errors.append(float(np.linalg.norm(kin.tcp_position() - reference(tau).p)))
+    scales = np.array(scales)
+    assert scales.min() < 0.7 and scales[-1] > 0.99            # slowed down, then back to full speed
+    assert np.max(np.abs(np.diff(scales))) <= ctrl.params.scale_rate * DT + 1e-12
+    assert max(errors) < 1e-3
 
 
 def test_penetration_halts_and_brakes(model, free):

@@ -6,17 +6,20 @@ Per step (``Controller.step``):
    missing input -> ``STALE_INPUT``, both answered with a joint-space brake (below);
 2. penetration (proximity flag or clearance <= ``collision_distance``) -> ``HALT_FOR_COLLISION``, brake;
 3. kinematics at the measured (q, qd): :math:`J_{tcp}`, :math:`\\dot J\\dot q`, sensor Jacobians :math:`J_i`;
-4. task acceleration (PD on the TCP, world frame)
+4. task acceleration (PD on the TCP, world frame) on the time-scaled reference
 
    .. math::
 
-       \\ddot w_{cmd} = s\\,(\\ddot w + K_p e) + K_d (s\\,\\dot w - \\dot w_{meas}),\\quad
+       \\ddot w_{cmd} = s^2\\ddot w + \\dot s\\,\\dot w + s K_p e + K_d (s\\,\\dot w - \\dot w_{meas}),\\quad
        e = [p_{des} - p;\\ \\log(R_{des}R^T)],\\quad \\dot w_{meas} = J\\dot q,
 
-   with the task scale s = min(obstacle scale, singularity scale) in [0, 1]: s = 1 is the
-   plain PD with feed-forward, s = 0 brakes the TCP (:math:`\\ddot w_{cmd} = -K_d\\dot w_{meas}`).
-   ``ControlOutput.task_scale`` tells the caller to advance its trajectory clock by
-   ``task_scale * dt`` (time scaling, so the reference waits instead of running away);
+   with :math:`(w, \\dot w, \\ddot w)` the setpoint at the trajectory time :math:`\\tau` and the task
+   (time) scale :math:`s = d\\tau/dt` in [0, 1]: the callers advance their trajectory clock by
+   ``ControlOutput.task_scale * dt`` (so the reference waits instead of running away), and
+   :math:`s^2\\ddot w + \\dot s\\dot w` is then the exact acceleration of that reference. s follows the
+   target min(obstacle scale, singularity scale) with :math:`|\\dot s| \\le` ``scale_rate`` (a brake
+   sets it to 0, from where it ramps up again). s = 1 is the plain PD with feed-forward, s = 0
+   brakes the TCP (:math:`\\ddot w_{cmd} = -K_d\\dot w_{meas}`);
 5. p = P (a_limits + a_damping) + p_ext (:mod:`boom_core.redundancy`), eq. 3 solved under the
    joint-limit box by saturation in the nullspace with task scaling;
 6. the command is integrated over the period from the *reference* (previous command) state,
@@ -109,6 +112,8 @@ PARAM_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec('use_link_radius', True, '-', 'clearance = sensor distance - radius of its link', None, None),
     ParamSpec('require_sensors', True, '-', 'sensors=None is STALE_INPUT (False: no obstacles known)',
               None, None),
+    ParamSpec('scale_rate', 1.0, '1/s', 'largest rate of change of the task (time) scale s; its rate is fed '
+              'forward (s^2 a + s_dot v)', 1e-3, 1e3),
     ParamSpec('singular_threshold', 0.2, 'm/s^2 (weighted)',
               'sigma_min(J P^-1/2) below which the task is damped and scaled', 0.0, 100.0),
     ParamSpec('damping_max', 0.1, 'm/s^2 (weighted)', 'largest damping mu of the task at rank loss',
@@ -187,6 +192,7 @@ class ControllerParams:
     collision_distance: float = _SPECS['collision_distance'].default
     use_link_radius: bool = _SPECS['use_link_radius'].default
     require_sensors: bool = _SPECS['require_sensors'].default
+    scale_rate: float = _SPECS['scale_rate'].default
     singular_threshold: float = _SPECS['singular_threshold'].default
     damping_max: float = _SPECS['damping_max'].default
     singular_scale_min: float = _SPECS['singular_scale_min'].default
@@ -415,6 +421,7 @@ class Controller:
         self._ref: np.ndarray | None = None           # [q_ref; qd_ref] (24,)
         self._hold_pose: np.ndarray | None = None     # packed stationary setpoint (24,)
         self._dt = 0.002
+        self._s = 1.0                                 # task (time) scale of the last step
 
     # -------------------------------------------------------------- public
     def step(self, t: float, q: np.ndarray | None, qd: np.ndarray | None, setpoint: TcpSetpoint | None,
@@ -593,7 +600,8 @@ class Controller:
                                        prm.repulsion_gain, prm.repulsion_min_distance)
                 info['approach_rate'] = min(rate)
                 info['near_sensors'] = near
-        s = s_obs if s_obs < s_sing else s_sing
+        s_prev, s = self._s, self._time_scale(s_obs if s_obs < s_sing else s_sing)
+        s_dot = (s - s_prev) / self._dt
         # task acceleration
         if manual:
             task = prm.kv * (s * target - wd_meas)
@@ -607,10 +615,11 @@ class Controller:
             else:
                 self._hold_pose = None
             err = tcp_error(target[:3], target[3:12].reshape(3, 3), kin.tcp_position(), kin.tcp_rotation())
-            if s == 1.0:
-                task = target[_ACC] + prm.kp * err + prm.kd * (target[_VEL] - wd_meas)
+            vel = target[_VEL]
+            if s == 1.0 and s_dot == 0.0:
+                task = target[_ACC] + prm.kp * err + prm.kd * (vel - wd_meas)
             else:
-                task = s * (target[_ACC] + prm.kp * err) + prm.kd * (s * target[_VEL] - wd_meas)
+                task = (s * s) * target[_ACC] + s_dot * vel + s * (prm.kp * err) + prm.kd * (s * vel - wd_meas)
             e0, e1, e2, e3, e4, e5 = err.tolist()
             info['pos_error'] = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
             info['rot_error'] = math.sqrt(e3 * e3 + e4 * e4 + e5 * e5)
@@ -628,9 +637,18 @@ class Controller:
         elif s_sing < 1.0:
             status = ControlStatus.DECELERATE_NEAR_SINGULARITY
         info.update(sigma_min=sig, damping=sol.damping, scale_obstacle=s_obs, scale_singularity=s_sing,
-                    scale_limits=sol.scale, saturated=np.flatnonzero(sol.saturated).tolist(),
+                    scale_time=s, scale_rate=s_dot, scale_limits=sol.scale, saturated=np.flatnonzero(sol.saturated).tolist(),
                     clamped=sol.clamped, iterations=sol.iterations, task_residual=sol.residual)
         return self._command(status, sol.qdd, lo, hi, min_dist, s * sol.scale, info)
+
+    def _time_scale(self, target: float) -> float:
+        """The task scale of this step: the last one moved towards ``target`` by at most
+        ``scale_rate * dt`` (rate-limited, so that its rate can be fed forward)."""
+        step = self.params.scale_rate * self._dt
+        s = self._s
+        s = target if abs(target - s) <= step else (s + step if target > s else s - step)
+        self._s = s
+        return s
 
     def _inside_limits(self, q: np.ndarray) -> bool:
         return not (np.count_nonzero(q < self.model.q_min) or np.count_nonzero(q > self.model.q_max))
@@ -643,6 +661,7 @@ class Controller:
                                         np.zeros(12)))
             info = {**info, 'no_reference': True}
         lo, hi, _ = self._bounds()
+        self._s = 0.0                   # the trajectory clock stops; the task ramps up again afterwards
         out = self._command(status, -self._ref[12:] / self._dt, lo, hi, min_dist, 0.0, info)
         if placeholder:
             # a placeholder, not a reference: the first valid measurement initialises it

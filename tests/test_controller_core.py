@@ -276,11 +276,12 @@ def test_moving_towards_an_obstacle_scales_the_task_down_but_moving_away_does_no
 
 
 def test_the_tcp_tracks_the_time_scaled_reference_while_the_scale_changes(model, kin):
-    """A straight line at 0.1 m/s (the boom already moving with it), the trajectory clock advanced by task_scale * dt as the node does;
-    arm3_b drives towards a sphere so that the obstacle scale falls and (moving away at the end) jumps back.
-    Oracle: the reference p(tau) with tau = sum of task_scale * dt. The time-scaled reference's
-    acceleration s^2 a + s' v is fed forward and s is rate-limited, so the TCP stays within 1 mm of it
-    while s varies (without the s' v term the lag grows to ~s' v / kp, ~10 mm here)."""
+    """A straight line at 0.1 m/s (the boom already moving with it), the trajectory clock advanced by
+    task_scale * dt as the node does. arm3_b moves down towards a sphere 1.1 m below it: the obstacle
+    scale target drops to ~0.6 at once and the time scale follows at scale_rate; after 6 s the sphere
+    rises, the repulsion makes the arm retreat, and the scale goes back to 1.
+    Oracle: the reference p(tau) with tau = sum of task_scale * dt. With s^2 a + s' v fed forward and s
+    rate-limited the TCP stays within 1 mm of it (measured 0.03 mm; with the s' v term removed 7.3 mm)."""
     q = np.array(model.q_home)
     kin.update(q)
     p0, r0 = kin.tcp_position(), kin.tcp_rotation()

@@ -17,8 +17,9 @@ Per step (``Controller.step``):
    (time) scale :math:`s = d\\tau/dt` in [0, 1]: the callers advance their trajectory clock by
    ``ControlOutput.task_scale * dt`` (so the reference waits instead of running away), and
    :math:`s^2\\ddot w + \\dot s\\dot w` is then the exact acceleration of that reference. s follows the
-   target min(obstacle scale, singularity scale) with :math:`|\\dot s| \\le` ``scale_rate`` (a brake
-   sets it to 0, from where it ramps up again). s = 1 is the plain PD with feed-forward, s = 0
+   target min(obstacle scale, singularity scale) with :math:`|\\dot s| \\le` ``scale_rate`` (during a
+   brake, which stops the clock, it decays at that rate: a brief brake resumes at almost full
+   speed, a long one ramps up from 0). s = 1 is the plain PD with feed-forward, s = 0
    brakes the TCP (:math:`\\ddot w_{cmd} = -K_d\\dot w_{meas}`);
 5. p = P (a_limits + a_damping) + p_ext (:mod:`boom_core.redundancy`), eq. 3 solved under the
    joint-limit box by saturation in the nullspace with task scaling;
@@ -661,7 +662,9 @@ class Controller:
                                         np.zeros(12)))
             info = {**info, 'no_reference': True}
         lo, hi, _ = self._bounds()
-        self._s = 0.0                   # the trajectory clock stops; the task ramps up again afterwards
+        # the trajectory clock stops (task_scale 0); the time scale decays at its rate limit, so that a
+        # brief brake resumes at almost full speed and a long one (the boom at rest) ramps up from 0
+        self._s = max(0.0, self._s - self.params.scale_rate * self._dt)
         out = self._command(status, -self._ref[12:] / self._dt, lo, hi, min_dist, 0.0, info)
         if placeholder:
             # a placeholder, not a reference: the first valid measurement initialises it

@@ -34,7 +34,7 @@ nodes:
   - {name: planner, package: boom_planner_node, executable: planner_node,
      params: boom_planner.yaml, required: true, scenario_param: scenario,
      publishes: [/tcp/trajectory:trajectory_msgs/msg/MultiDOFJointTrajectory:latched,
-                 /planner/band:nav_msgs/msg/Path,
+                 /planner/band:nav_msgs/msg/Path:latched,
                  /planner/status:std_msgs/msg/String:latched,
                  /visualization:visualization_msgs/msg/MarkerArray,
                  /diagnostics:diagnostic_msgs/msg/DiagnosticArray]}

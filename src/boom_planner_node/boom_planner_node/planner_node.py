@@ -16,7 +16,7 @@ Outputs
 * ``/tcp/trajectory`` (``trajectory_msgs/MultiDOFJointTrajectory``, transient local, depth 1,
   stamp = trajectory start time, :mod:`boom_ros.trajectory_msgs`), published when the planner
   makes a new one; the first starts at now + ``lead_time``;
-* ``/planner/band`` (``nav_msgs/Path``) and ``/visualization`` (band LINE_STRIP, ns
+* ``/planner/band`` (``nav_msgs/Path``, latched) and ``/visualization`` (band LINE_STRIP, ns
   ``planner_band``) when the band changed; ``/planner/status`` (``std_msgs/String``
   ``"<STATUS>: <reason>"``, transient local) on change; ``/diagnostics`` periodically.
 
@@ -154,7 +154,7 @@ class PlannerNode(Node):
             self._load_scenario(self.p['scenario'])
 
         self.pub_traj = self.create_publisher(MultiDOFJointTrajectory, '/tcp/trajectory', LATCHED)
-        self.pub_band = self.create_publisher(Path, '/planner/band', 10)
+        self.pub_band = self.create_publisher(Path, '/planner/band', LATCHED)     # the last band is state
         self.pub_status = self.create_publisher(String, '/planner/status', LATCHED)
         self.pub_viz = self.create_publisher(MarkerArray, '/visualization', 10)
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)

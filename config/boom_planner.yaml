@@ -32,3 +32,4 @@ boom_planner:
     safety_margin: 0.5           # [m] smallest TCP clearance (< d0): brush radius 0.2 + boom margin 0.15 + tracking
     lead_time: 0.2               # [s] a new trajectory starts this long after the tick
     conflict_horizon: 5.0        # [s] stop at once when the active trajectory conflicts this soon
+    orientation_blend_time: 1.0  # [s] a replanned orientation joins the current angular velocity within this

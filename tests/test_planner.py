@@ -115,6 +115,8 @@ def test_moving_an_obstacle_onto_the_path_replans_continuously(model, task):
         a, b = prev.state_at(new.t0), new.state_at(new.t0)
         np.testing.assert_allclose(b.p, a.p, rtol=0, atol=1e-6)
         np.testing.assert_allclose(b.v, a.v, rtol=0, atol=1e-6)
+        np.testing.assert_allclose(b.R, a.R, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(b.omega, a.omega, rtol=0, atol=1e-9)      # the orientation blend
         prev = new
     assert np.linalg.norm(prev.velocities[0]) > 0.05            # replanned while moving
     params = PlannerParams.from_dict({}, model)

@@ -1,9 +1,9 @@
 """TcpTrajectory: exact at samples, C1 velocity/acceleration between samples (finite differences), holds."""
 import numpy as np
 import pytest
-from boom_core.orientation import Geodesic, log_so3
+from boom_core.orientation import Geodesic, exp_so3, log_so3
 from boom_core.spline import BezierSpline
-from boom_core.tcp_trajectory import PlanFollower, TcpTrajectory, quintic_hermite
+from boom_core.tcp_trajectory import PlanFollower, TcpTrajectory, blend_start_angular_velocity, quintic_hermite
 from boom_core.timing import TcpLimits, plan_time_law
 from scipy.spatial.transform import Rotation
 
@@ -60,6 +60,39 @@ def test_interpolated_rates_are_the_derivatives_of_the_interpolated_motion():
         np.testing.assert_allclose(s.omega, w_fd, atol=1e-7)
         np.testing.assert_allclose(s.omega_dot, wd_fd, atol=1e-6)
 
+
+
+def test_start_blend_starts_at_the_given_angular_velocity_and_follows_the_bent_motion():
+    """Oracle: the bent motion exp(dw f(t - t0)) R(t) computed from the unblended trajectory at dense
+    times, f = tau (1 - tau/T)^3, its rates by central differences. The blended trajectory starts at
+    the same pose with omega_start, follows the bent motion between its samples, and equals the
+    original from t0 + T on."""
+    _, _, _, traj = _plan(dt=0.1)
+    omega_start = traj.angular_velocities[0] + np.array([0.05, -0.03, 0.04])
+    dw, T = omega_start - traj.angular_velocities[0], 1.2
+    blended = blend_start_angular_velocity(traj, omega_start, T)
+    s0 = blended.state_at(traj.t0)
+    np.testing.assert_allclose(s0.R, traj.state_at(traj.t0).R, atol=1e-12)
+    np.testing.assert_allclose(s0.omega, omega_start, atol=1e-12)
+
+    def bent(t):
+        tau = min(max(t - traj.t0, 0.0), T)
+        return exp_so3(dw * tau * (1.0 - tau / T) ** 3) @ traj.state_at(t).R
+
+    h = 1e-5
+    for t in traj.t0 + np.linspace(0.01, T + 0.3, 60):
+        s = blended.state_at(t)
+        assert np.linalg.norm(log_so3(s.R @ bent(t).T)) < 1e-5
+        omega = log_so3(bent(t + h) @ bent(t - h).T) / (2 * h)
+        np.testing.assert_allclose(s.omega, omega, atol=2e-4)
+    for t in traj.t0 + np.linspace(T + 0.1, traj.duration, 30):
+        a, b = blended.state_at(t), traj.state_at(t)
+        np.testing.assert_allclose(a.R, b.R, atol=1e-12)
+        np.testing.assert_allclose(a.omega, b.omega, atol=1e-12)
+        np.testing.assert_allclose(a.p, b.p, atol=1e-12)
+    worst = max(np.linalg.norm(log_so3(blended.state_at(t).R @ traj.state_at(t).R.T))
+                for t in traj.t0 + np.linspace(0.0, T, 200))
+    assert worst <= np.linalg.norm(dw) * 27 * T / 256 * (1 + 1e-3)
 
 def test_velocity_and_acceleration_are_continuous_across_samples():
     _, _, _, traj = _plan(dt=0.1)

@@ -17,7 +17,9 @@ Pure core (no ROS). One :class:`Planner` per task:
    spline, or a first approximating-spline node along :math:`v_s`), and the time law starts at
    :math:`\dot\mu_0 = |v_s| / |r'(0)|` (eq. 17: :math:`\dot w(t_s) = r'(0)\dot\mu_0 = v_s`), so
    position and linear velocity are continuous. Orientation: the geodesic (eq. 19-27) from the
-   setpoint orientation to the goal orientation.
+   setpoint orientation to the goal orientation, bent during its first ``orientation_blend_time``
+   so that the angular velocity starts at the setpoint's (continuous too; the geodesic of the new
+   plan generally turns about another axis at another rate).
 4. No collision-free band (the goal lies within ``safety_margin`` of an obstacle, or the relaxed
    band still passes within it after converging or after ``patience_updates`` updates): BLOCKED,
    and a stop trajectory is published: along the band up to the last point before the first
@@ -51,7 +53,7 @@ from .model import BoomModel
 from .obstacles import ObstacleSet, Pose
 from .orientation import Geodesic
 from .spline import BezierSpline, SplineKind
-from .tcp_trajectory import TcpState, TcpTrajectory
+from .tcp_trajectory import TcpState, TcpTrajectory, blend_start_angular_velocity
 from .timing import TcpLimits, TimeLawError, plan_time_law
 
 
@@ -98,11 +100,12 @@ class PlannerParams:
     safety_margin: float = 0.1          # [m] smallest admissible TCP clearance (< d0)
     lead_time: float = 0.2              # [s] a new trajectory starts at t_now + lead_time
     conflict_horizon: float = 5.0       # [s] stop at once if the active trajectory conflicts this soon
+    orientation_blend_time: float = 1.0  # [s] a new trajectory's angular velocity joins the old one's
 
     def __post_init__(self):
         for name in ('c_int', 'c_ext', 'd0', 'alpha', 'max_step', 'min_spacing', 'max_spacing',
                      'tolerance', 'vel', 'acc', 'ang_vel', 'ang_acc', 'sample_dt', 'replan_tolerance',
-                     'safety_margin', 'conflict_horizon'):
+                     'safety_margin', 'conflict_horizon', 'orientation_blend_time'):
             _check_number(name, getattr(self, name), positive=True)
         for name in ('k_v', 'lead_time'):
             _check_number(name, getattr(self, name), positive=False)
@@ -263,12 +266,15 @@ def trajectory_clearance(trajectory: TcpTrajectory, obstacles, t_from: float = -
 
 
 def build_trajectory(t0: float, nodes: np.ndarray, velocity: np.ndarray, rot_start: np.ndarray,
-                     rot_goal: np.ndarray, params: PlannerParams) -> TcpTrajectory:
+                     rot_goal: np.ndarray, params: PlannerParams, omega: np.ndarray | None = None) -> TcpTrajectory:
     r"""Spline over nodes (m,3) starting with velocity (3,) [m/s] at t0, geodesic rot_start -> rot_goal.
 
     The spline's start tangent is parallel to the velocity (see module docstring) and the time law
-    starts at :math:`\dot\mu_0 = |v|/|r'(0)|`; ends at rest at nodes[-1]. Raises TimeLawError /
-    ValueError when impossible.
+    starts at :math:`\dot\mu_0 = |v|/|r'(0)|`; ends at rest at nodes[-1]. ``omega`` (3,) [rad/s]: the
+    angular velocity to start with (the replaced trajectory's); the orientation then joins the
+    geodesic within T = max(``orientation_blend_time``, :math:`6|\Delta\omega|/` ``ang_acc``)
+    (:func:`boom_core.tcp_trajectory.blend_start_angular_velocity`; the blend's own angular
+    acceleration stays within ``ang_acc``). Raises TimeLawError / ValueError when impossible.
     """
     nodes = np.array(nodes, dtype=float)
     v = np.asarray(velocity, dtype=float)
@@ -287,7 +293,12 @@ def build_trajectory(t0: float, nodes: np.ndarray, velocity: np.ndarray, rot_sta
     mu_dot0 = speed / max(float(spline.speed(0.0)), 1e-300) if speed > 1e-12 else 0.0
     geo = Geodesic.between(rot_start, rot_goal)
     law = plan_time_law(spline, params.tcp_limits(), angle=geo.angle, t0=t0, mu_dot0=mu_dot0)
-    return TcpTrajectory.from_plan(spline, law, geo, params.sample_dt)
+    traj = TcpTrajectory.from_plan(spline, law, geo, params.sample_dt)
+    if omega is None:
+        return traj
+    jump = float(np.linalg.norm(np.asarray(omega, dtype=float) - traj.angular_velocities[0]))
+    blend = max(params.orientation_blend_time, 6.0 * jump / params.ang_acc)
+    return blend_start_angular_velocity(traj, omega, blend)
 
 
 # ---------------------------------------------------------------- the planner
@@ -425,7 +436,8 @@ class Planner:
     def _publish_goal(self, setpoint: TcpState, packed, clearance: float) -> PlanUpdate:
         nodes = self._cut(setpoint)
         try:
-            traj = build_trajectory(setpoint.t, nodes, setpoint.v, setpoint.R, self._task[1].rotation, self.params)
+            traj = build_trajectory(setpoint.t, nodes, setpoint.v, setpoint.R, self._task[1].rotation, self.params,
+                                    setpoint.omega)
         except (TimeLawError, ValueError):
             # a stable text: the status topic publishes on change
             return self._result(self._hold_status(), clearance, 'active trajectory kept: the new band cannot '
@@ -464,7 +476,8 @@ class Planner:
                 continue
             try:
                 traj = build_trajectory(setpoint.t, path, setpoint.v, setpoint.R,
-                                        geo.rotation(min(_length(path) / full_len, 1.0)), self.params)
+                                        geo.rotation(min(_length(path) / full_len, 1.0)), self.params,
+                                        setpoint.omega)
             except (TimeLawError, ValueError):
                 continue
             if not note and trajectory_clearance(traj, packed)[0] < margin and path.shape[0] > 2:

@@ -206,6 +206,48 @@ class TcpTrajectory:
                    velocities=z, accelerations=z, angular_velocities=z, angular_accelerations=z)
 
 
+def blend_start_angular_velocity(traj: TcpTrajectory, omega_start: np.ndarray, blend_time: float) -> TcpTrajectory:
+    r"""``traj`` with its orientation bent near the start so that its angular velocity starts at
+    ``omega_start`` (the trajectory it replaces), and unchanged from :math:`t_0 + T` on.
+
+    With :math:`\Delta\omega = \omega_{start} - \omega(t_0)` and :math:`f(\tau) = \tau(1 - \tau/T)^3` on
+    [0, T] (0 after; :math:`f(0) = 0`, :math:`f'(0) = 1`, :math:`f(T) = f'(T) = f''(T) = 0`) every sample
+    becomes
+
+    .. math::
+
+        R' = E R,\quad E = \exp(\Delta\omega f),\quad
+        \omega' = \Delta\omega f' + E\omega,\quad
+        \dot\omega' = \Delta\omega f'' + (\Delta\omega f') \times (E\omega) + E\dot\omega
+
+    (world frame; E turns about the fixed axis of :math:`\Delta\omega`, so its angular velocity is
+    exactly :math:`\Delta\omega f'`). The pose at :math:`t_0` and the positions are unchanged; the
+    largest deviation from ``traj`` is :math:`|\Delta\omega|\,27T/256` [rad], the blend's own angular
+    acceleration at most :math:`6|\Delta\omega|/T`. T = min(``blend_time``,
+    duration) [s].
+    """
+    dw = np.asarray(omega_start, dtype=float) - traj.angular_velocities[0]
+    T = min(float(blend_time), traj.duration)
+    if not (T > 0.0) or not np.any(dw):
+        return traj
+    k = np.flatnonzero(traj.times < T)
+    tau = traj.times[k]
+    x = 1.0 - tau / T
+    f, f1, f2 = tau * x ** 3, x * x * (x - 3.0 * tau / T), 6.0 * x * (tau / T - x) / T
+    e = exp_so3(f[:, None] * dw)
+    w = np.einsum('nij,nj->ni', e, traj.angular_velocities[k])
+    w_blend = f1[:, None] * dw
+    quats, omega, omega_dot = (np.array(traj.quaternions), np.array(traj.angular_velocities),
+                               np.array(traj.angular_accelerations))
+    quats[k] = matrix_to_quat(e @ traj._rots[k])
+    omega[k] = w_blend + w
+    omega_dot[k] = (f2[:, None] * dw + np.cross(w_blend, w)
+                    + np.einsum('nij,nj->ni', e, traj.angular_accelerations[k]))
+    return TcpTrajectory(t0=traj.t0, times=traj.times, positions=traj.positions, quaternions=quats,
+                         velocities=traj.velocities, accelerations=traj.accelerations,
+                         angular_velocities=omega, angular_accelerations=omega_dot)
+
+
 class PlanFollower:
     """The controller's side of the plan: a trajectory clock and the trajectories it switches between.
 

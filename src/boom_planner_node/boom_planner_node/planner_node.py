@@ -103,6 +103,8 @@ def planner_params_table(defaults: PlannerParams) -> tuple[Param, ...]:
         Param('lead_time', d.lead_time, 'a new trajectory starts this long after the tick', 's', lo=0.0, hi=10.0),
         Param('conflict_horizon', d.conflict_horizon, 'stop at once when the active trajectory meets a '
               'conflict within this time', 's', lo=1e-3, hi=1000.0),
+        Param('orientation_blend_time', d.orientation_blend_time, 'a replanned trajectory bends its orientation '
+              'during this time so that its angular velocity starts at the current one', 's', lo=1e-3, hi=100.0),
     )
 
 

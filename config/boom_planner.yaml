@@ -7,7 +7,7 @@ boom_planner:
     rate: 20.0                   # [Hz] band relaxation / replanning rate
     joint_line_nodes: 50         # samples of the joint-space straight line (global path)
     wait_for_obstacles: true     # plan only after the first /obstacles message
-    wait_for_controller: boom_controller  # plan once this node subscribes /tcp/trajectory ('' = no wait)
+    wait_for_controller: boom_controller  # plan once this node subscribes /tcp/trajectory and its status is not STALE/INVALID ('' = no wait)
     diagnostics_period: 1.0      # [s]
     # elastic band (paper eq. 5-10, sec. 4)
     c_int: 1.0                   # [N] tension

@@ -89,6 +89,29 @@ def test_planner_publishes_and_replans_continuously_then_exits_cleanly(launch_no
     assert proc.stop() == 0
 
 
+
+def test_planning_waits_until_the_controller_reports_that_it_can_follow(launch_nodes, ros_node, scenario):  # noqa: F811
+    """The test node plays a controller that subscribes /tcp/trajectory but reports STALE_INPUT (no
+    joint state yet): the planner says it is waiting and publishes nothing; once the status is
+    HOLD it plans. (A trajectory planned for a controller that cannot follow it yet would start
+    late on the controller's clock.)"""
+    path, _, _ = scenario
+    name = ros_node.node.get_name()
+    status_topic = f'/{name}/status'
+    ros_node.publish(status_topic, String(data='STALE_INPUT'), qos=LATCHED)
+    traj_col = ros_node.subscribe('/tcp/trajectory', MultiDOFJointTrajectory, qos=LATCHED)
+    status = ros_node.subscribe('/planner/status', String, qos=LATCHED)
+    proc = launch_nodes(MODULE, params_file=PARAMS_FILE, params={'scenario': str(path), 'wait_for_controller': name})
+    ros_node.publisher('/obstacles', MarkerArray, LATCHED)
+    ros_node.wait_for_subscribers('/obstacles', 1, timeout=20.0)
+    _publish_obstacles(ros_node, ObstacleSet([Sphere(id=3, pose=Pose([0.0, 0.0, -80.0]), radius=0.5)]))
+    status.wait(lambda items: any(r.msg.data == f'PLANNING: waiting for {name} (STALE_INPUT)' for r in items),
+                timeout=20.0)
+    assert not traj_col.items
+    ros_node.publish(status_topic, String(data='HOLD'), qos=LATCHED)
+    traj_col.wait(1, timeout=20.0)
+    assert proc.stop() == 0
+
 def test_inconsistent_parameters_exit_1_with_the_reason(launch_nodes, scenario):  # noqa: F811
     path, _, _ = scenario
     proc = launch_nodes(MODULE, params_file=PARAMS_FILE, expected_returncodes=(1,),

@@ -60,6 +60,8 @@ from visualization_msgs.msg import Marker, MarkerArray
 NODE_NAME = 'boom_planner'
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 LOG_THROTTLE = 2.0  # [s]
+#: controller states in which it cannot follow a trajectory (no valid joint state or sensor data)
+_NOT_READY = ('STALE_INPUT', 'INVALID_INPUT')
 
 NODE_PARAMS = (
     Param('robot_file', '', 'robot description YAML (empty: config/boom.yaml)', read_only=True),
@@ -68,8 +70,9 @@ NODE_PARAMS = (
     Param('rate', 20.0, 'band relaxation / replanning rate', 'Hz', lo=1.0, hi=200.0, read_only=True),
     Param('joint_line_nodes', 50, 'samples of the joint-space straight line (global path)', lo=2, hi=2000),
     Param('wait_for_obstacles', True, 'plan only after the first /obstacles message'),
-    Param('wait_for_controller', 'boom_controller', 'plan only once this node subscribes /tcp/trajectory, '
-          'so that it receives the first trajectory from its start (empty: do not wait)'),
+    Param('wait_for_controller', 'boom_controller', 'plan only once this node subscribes /tcp/trajectory and, '
+          'if it publishes /<name>/status, reports a state other than STALE_INPUT / INVALID_INPUT, so that it '
+          'follows the first trajectory from its start (empty: do not wait)'),
     Param('diagnostics_period', 1.0, 'period of /diagnostics', 's', lo=0.05, hi=60.0, read_only=True),
 )
 
@@ -164,6 +167,10 @@ class PlannerNode(Node):
         self.create_subscription(PoseStamped, '/planner/goal', self._on_goal, 10)
         self.create_subscription(Path, '/planner/global_path', self._on_path, 10)
         self.create_subscription(JointState, '/joint_states', self._on_joint_states, 10)
+        self.controller_status: str | None = None
+        if self.p['wait_for_controller']:
+            self._controller_status_topic = f'/{self.p["wait_for_controller"]}/status'
+            self.create_subscription(String, self._controller_status_topic, self._on_controller_status, LATCHED)
         self.create_timer(1.0 / self.p['rate'], self._tick)
         self.create_timer(self.p['diagnostics_period'], self._publish_diagnostics)
         self._status_text('PLANNING: waiting for ' + ('obstacles' if self.start_pose else 'a start and a goal'))
@@ -250,9 +257,19 @@ class PlannerNode(Node):
         self.q_start = sample.q
         self.start_pose = Pose(*forward_tcp(self.model, sample.q))
 
-    def _controller_listens(self) -> bool:
-        return any(info.node_name == self.p['wait_for_controller']
-                   for info in self.get_subscriptions_info_by_topic('/tcp/trajectory'))
+    def _on_controller_status(self, msg: String) -> None:
+        self.controller_status = msg.data
+
+    def _controller_waiting(self) -> str | None:
+        """Why the controller cannot follow a trajectory yet (None: it can): it does not subscribe
+        /tcp/trajectory, or its status says it has no valid joint state / sensor data. A controller
+        without a status publisher counts as ready once it subscribes."""
+        name = self.p['wait_for_controller']
+        if not any(info.node_name == name for info in self.get_subscriptions_info_by_topic('/tcp/trajectory')):
+            return f'{name} to subscribe /tcp/trajectory'
+        if self.controller_status is None:
+            return f'the status of {name}' if self.count_publishers(self._controller_status_topic) else None
+        return f'{name} ({self.controller_status})' if self.controller_status in _NOT_READY else None
 
     def _refuse(self, text: str) -> None:
         self.counts['refused'] += 1
@@ -282,8 +299,11 @@ class PlannerNode(Node):
     def _tick(self) -> None:
         if self.p['wait_for_obstacles'] and not self.have_obstacles:
             return
-        if self.p['wait_for_controller'] and not self.task_set and not self._controller_listens():
-            return
+        if self.p['wait_for_controller'] and not self.task_set:
+            waiting = self._controller_waiting()
+            if waiting is not None:
+                self._status_text(f'PLANNING: waiting for {waiting}')
+                return
         if not self.task_set and not self._set_task():
             return
         t_now = self._now()

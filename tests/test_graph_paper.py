@@ -6,8 +6,8 @@ launcher records every topic. The recording is then read back and judged by the 
 boom_core.metrics code as the lockstep simulation. Bounds for the real graph (transport delays,
 timer jitter, a shared 2-core machine) are looser than the lockstep ones and stated here:
 tracking RMS <= 40 mm and max <= 300 mm. Measured on this machine (docs/benchmarks.md): RMS
-1.6-5.2 mm and max 4.8-54 mm in five runs of the time-scaled controller (the two largest peaks after
-a 0.1-0.15 s stall each); an earlier run had a 0.1-0.16 s stall of every process at once
+1.9-2.4 mm and max 7.5-11 mm in three runs of the final code, up to RMS 7.2 mm / max 75 mm in runs
+with a 50-150 ms stall of every process; an earlier run had a 0.1-0.16 s stall of every process at once
 (all topics show the gap), the drive timed out and held, and the recovery gave RMS 29.7 mm and
 max 189 mm - still collision free and at the goal, which are the hard requirements here.
 """

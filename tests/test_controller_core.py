@@ -276,20 +276,23 @@ def test_moving_towards_an_obstacle_scales_the_task_down_but_moving_away_does_no
 
 
 def test_the_tcp_tracks_the_time_scaled_reference_while_the_scale_changes(model, kin):
-    """A straight line at 0.1 m/s (the boom already moving with it), the trajectory clock advanced by
-    task_scale * dt as the node does. arm3_b moves down towards a sphere 1.1 m below it: the obstacle
-    scale target drops to ~0.6 at once and the time scale follows at scale_rate; after 6 s the sphere
-    rises, the repulsion makes the arm retreat, and the scale goes back to 1.
+    """A straight line starting at 0.1 m/s and accelerating at 0.02 m/s^2 (the boom already moving with
+    it), the trajectory clock advanced by task_scale * dt as the node does. arm3_b moves down towards a
+    sphere 1.1 m below it: the obstacle scale target drops to ~0.6 at once and the time scale follows
+    at scale_rate; after 6 s the sphere rises, the repulsion makes the arm retreat, and the scale goes
+    back to 1.
     Oracle: the reference p(tau) with tau = sum of task_scale * dt. With s^2 a + s' v fed forward and s
-    rate-limited the TCP stays within 1 mm of it (measured 0.03 mm; with the s' v term removed 7.3 mm)."""
+    rate-limited the TCP stays within 1 mm of it (measured 0.07 mm; with s a instead of s^2 a 2.3 mm,
+    with the s' v term removed 15 mm)."""
     q = np.array(model.q_home)
     kin.update(q)
     p0, r0 = kin.tcp_position(), kin.tcp_rotation()
     u = np.array([0.0, 0.0, -1.0])                 # the TCP moves down, the arm with it
-    speed = 0.1
+    speed, acc = 0.1, 0.02
 
     def reference(tau):
-        return TcpSetpoint(p0 + u * speed * tau, r0, u * speed, np.zeros(3), np.zeros(3), np.zeros(3))
+        return TcpSetpoint(p0 + u * (speed * tau + 0.5 * acc * tau * tau), r0, u * (speed + acc * tau), u * acc,
+                           np.zeros(3), np.zeros(3))
 
     centre = kin.sensor_points()[7] + u * (1.1 + 0.5 + 0.25)     # clearance 1.1 m below arm3_b
     ctrl = Controller(model)
@@ -421,6 +424,7 @@ def _bad_inputs(model, free):
         'wrong sensor count': (q, qd, sp, short, DT),
         'nan dt': (q, qd, sp, free, float('nan')),
         'negative dt': (q, qd, sp, free, -0.002),
+        'denormal dt': (q, qd, sp, free, 1e-310),        # 1/dt overflows: refused, not NaN
     }
 
 

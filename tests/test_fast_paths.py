@@ -137,8 +137,8 @@ def test_the_controllers_interior_box_equals_the_general_box_and_implies_q_insid
         lo, hi, interior = ctrl._bounds()
         ref_lo, ref_hi = acceleration_bounds(q, qd, model.q_min, model.q_max, model.qd_max, model.qdd_max,
                                              ctrl._dt, ctrl.params.brake_fraction)
-        np.testing.assert_allclose(lo, ref_lo, rtol=1e-12, atol=1e-12)
-        np.testing.assert_allclose(hi, ref_hi, rtol=1e-12, atol=1e-12)
+        np.testing.assert_array_equal(lo, ref_lo)            # the same arithmetic: bit-exact
+        np.testing.assert_array_equal(hi, ref_hi)
         if interior:
             assert np.all(np.minimum(model.q_max - q, q - model.q_min) > ctrl.params.max_lead)
         kinds.add(interior)

@@ -47,7 +47,9 @@ def _trajectories(collector):
 
 def test_planner_publishes_and_replans_continuously_then_exits_cleanly(launch_nodes, ros_node, scenario, model):  # noqa: F811
     path, q0, q1 = scenario
-    # the test node plays the controller: the planner waits until that node subscribes
+    # the test node plays the controller: the planner waits until that node subscribes and reports
+    # a status in which it can follow
+    ros_node.publish(f'/{ros_node.node.get_name()}/status', String(data='HOLD'), qos=LATCHED)
     proc = launch_nodes(MODULE, params_file=PARAMS_FILE,
                         params={'scenario': str(path), 'wait_for_controller': ros_node.node.get_name()})
     traj_col = ros_node.subscribe('/tcp/trajectory', MultiDOFJointTrajectory, qos=LATCHED)

@@ -94,6 +94,44 @@ def test_start_blend_starts_at_the_given_angular_velocity_and_follows_the_bent_m
                 for t in traj.t0 + np.linspace(0.0, T, 200))
     assert worst <= np.linalg.norm(dw) * 27 * T / 256 * (1 + 1e-3)
 
+    # omega_dot at the samples inside the blend against a central difference of the analytic bent
+    # omega' = dw f' + E omega: no worse than the unblended trajectory's own against its omega
+    def bent_omega(t):
+        tau = min(max(t - traj.t0, 0.0), T)
+        x = 1.0 - tau / T
+        return dw * x * x * (x - 3.0 * tau / T) + exp_so3(dw * tau * x ** 3) @ traj.state_at(t).omega
+
+    h = 1e-5
+    for k in np.flatnonzero((traj.times > 0.0) & (traj.times < T)):
+        t = traj.t0 + traj.times[k]
+        own = np.abs(traj.angular_accelerations[k] - (traj.state_at(t + h).omega - traj.state_at(t - h).omega) / (2 * h))
+        fd = (bent_omega(t + h) - bent_omega(t - h)) / (2 * h)
+        assert np.all(np.abs(blended.angular_accelerations[k] - fd) <= own + 1e-6)
+
+
+def test_a_blend_longer_than_the_trajectory_extends_it_at_rest_and_keeps_the_blend_acceleration():
+    """A 2 s trajectory joined over T = 5 s: held at its final position from 2 s to 5 s, angular
+    velocity continuous at the start, the blend's own angular acceleration 6 |dw| / T at most, at rest
+    at the (new) end with the original final orientation."""
+    _, _, _, traj = _plan(dt=0.1)
+    dw = np.array([0.04, 0.0, -0.03])
+    blended = blend_start_angular_velocity(traj, traj.angular_velocities[0] + dw, traj.duration + 3.0, 0.1)
+    assert blended.duration == pytest.approx(traj.duration + 3.0)
+    assert np.max(np.diff(blended.times)) <= 0.1 + 1e-12
+    np.testing.assert_allclose(blended.positions[blended.times >= traj.duration], traj.positions[-1][None].repeat(
+        np.count_nonzero(blended.times >= traj.duration), 0), atol=0)
+    end = blended.state_at(blended.t0 + blended.duration)
+    np.testing.assert_allclose(end.R, traj.state_at(traj.t0 + traj.duration).R, atol=1e-12)
+    assert np.abs(end.omega).max() < 1e-15 and np.abs(end.v).max() == 0.0
+    extra = blended.angular_accelerations - np.vstack([traj.angular_accelerations,
+                                                        np.zeros((blended.n - traj.n, 3))])
+    assert np.max(np.linalg.norm(extra[traj.n:], axis=1)) <= 6 * np.linalg.norm(dw) / blended.duration + 1e-12
+    with pytest.raises(ValueError, match='rest'):
+        TcpTrajectory(t0=0.0, times=[0.0, 1.0], positions=np.zeros((2, 3)), quaternions=[[0, 0, 0, 1.0]] * 2,
+                      velocities=[[0, 0, 0], [1.0, 0, 0]], accelerations=np.zeros((2, 3)),
+                      angular_velocities=np.zeros((2, 3)), angular_accelerations=np.zeros((2, 3))
+                      ).extended_at_rest(2.0, 0.1)
+
 def test_velocity_and_acceleration_are_continuous_across_samples():
     _, _, _, traj = _plan(dt=0.1)
     eps = 1e-9

@@ -7,7 +7,8 @@ Thin wrapper of :class:`boom_core.controller.Controller` (all the math lives the
   boom_ros.trajectory_msgs) and ``/joy`` (sensor_msgs/Joy);
 * a timer at ``rate`` runs one control step and publishes ``/drive/command``
   (trajectory_msgs/JointTrajectory, one point q, qd, qdd) once a valid joint state was received;
-* ``/boom_controller/status`` (std_msgs/String, transient local: the ControlStatus name, on change
+* ``/boom_controller/status`` (``~/status``: follows the node name; std_msgs/String, transient local:
+  the ControlStatus name, on change
   and at ``viz_rate``), ``/boom_controller/setpoint`` (geometry_msgs/PoseStamped at
   ``setpoint_rate``: the TCP setpoint the step used, stamped with the step time, so that a
   recording shows what was tracked), ``/visualization`` (MarkerArray at ``viz_rate``),
@@ -148,7 +149,7 @@ class ControllerNode(Node):
 
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.pub_cmd = self.create_publisher(JointTrajectory, '/drive/command', 10)
-        self.pub_status = self.create_publisher(String, '/boom_controller/status', latched)
+        self.pub_status = self.create_publisher(String, '~/status', latched)   # /<node name>/status
         self.pub_viz = self.create_publisher(MarkerArray, '/visualization', 10)
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.create_subscription(JointState, '/joint_states', self._on_joint_state, 10)

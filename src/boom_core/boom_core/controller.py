@@ -16,7 +16,9 @@ Per step (``Controller.step``):
    with :math:`(w, \\dot w, \\ddot w)` the setpoint at the trajectory time :math:`\\tau` and the task
    (time) scale :math:`s = d\\tau/dt` in [0, 1]: the callers advance their trajectory clock by
    ``ControlOutput.task_scale * dt`` (so the reference waits instead of running away), and
-   :math:`s^2\\ddot w + \\dot s\\dot w` is then the exact acceleration of that reference. s follows the
+   :math:`s^2\\ddot w + \\dot s\\dot w` is then the acceleration of that reference (exact while no joint-limit
+   scaling acts: the clock advances by s times the SNS scale, which is not rate-limited; after a brake,
+   which stops the clock, the reference speed restarts at s times the setpoint's). s follows the
    target min(obstacle scale, singularity scale) with :math:`|\\dot s| \\le` ``scale_rate`` (during a
    brake, which stops the clock, it decays at that rate: a brief brake resumes at almost full
    speed, a long one ramps up from 0). s = 1 is the plain PD with feed-forward, s = 0
@@ -339,6 +341,8 @@ def _valid_setpoint(sp: Any) -> np.ndarray | None:
 _VEL = slice(12, 18)
 _ACC = slice(18, 24)
 _NO_OBSTACLE = int(ProximityFlag.NO_OBSTACLE_IN_RANGE)
+#: smallest accepted control period [s] (below it 1/dt overflows the braking terms)
+_DT_MIN = 1e-6
 _PENETRATION = int(ProximityFlag.PENETRATION)
 
 
@@ -444,7 +448,7 @@ class Controller:
 
     # -------------------------------------------------------------- internals
     def _run(self, q, qd, sensors, dt, setpoint, manual, twist) -> ControlOutput:
-        dt_ok = isinstance(dt, (int, float)) and 0.0 < dt <= 1.0       # also False for NaN
+        dt_ok = isinstance(dt, (int, float)) and _DT_MIN <= dt <= 1.0   # also False for NaN
         if dt_ok:
             self._dt = float(dt)
         if q is None or qd is None:
@@ -548,17 +552,20 @@ class Controller:
         """(centre, half width) (24,) each: a reference with :math:`|x_{ref} - centre| \\le` half width
         everywhere is far from every position limit and has :math:`|\\dot q_{ref}| \\le \\dot q_{max}`.
 
-        "Far": room to each limit :math:`\\ge 2\\dot q_{max} dt + \\dot q_{max}^2/a_{b2}` (the condition of
+        "Far": room to each limit :math:`\\ge 2\\dot q_{max} dt_c + \\dot q_{max}^2/a_{b2}` with a cached
+        :math:`dt_c \\ge dt` (the condition of
         :meth:`AccelerationBox.bounds` under which its bounds are the velocity bounds alone, for any
         :math:`|\\dot q| \\le \\dot q_{max}`) and :math:`\\ge` ``max_lead`` (then the measured q, within
         ``max_lead`` of the clipped reference, is inside its limits too)."""
         dt = self._dt
-        if self._interior is None or self._interior[0] != dt:
-            m, box = self.model, self._box
-            margin = np.maximum(2.0 * m.qd_max * dt + box.stop_room, self.params.max_lead) * (1.0 + 1e-9)
+        if self._interior is None or dt > self._interior[0]:
+            # computed for a period 25 % above this one: a larger period's margin holds for every
+            # shorter one, so the node's measured, jittering periods reuse it
+            m, box, dt_c = self.model, self._box, 1.25 * dt
+            margin = np.maximum(2.0 * m.qd_max * dt_c + box.stop_room, self.params.max_lead) * (1.0 + 1e-9)
             centre = np.concatenate((0.5 * (m.q_max + m.q_min), np.zeros(12)))
             half = np.concatenate((0.5 * (m.q_max - m.q_min) - margin, m.qd_max))
-            self._interior = (dt, centre, half)
+            self._interior = (dt_c, centre, half)
         return self._interior[1], self._interior[2]
 
     def _bounds(self) -> tuple[np.ndarray, np.ndarray, bool]:
@@ -638,7 +645,7 @@ class Controller:
         elif s_sing < 1.0:
             status = ControlStatus.DECELERATE_NEAR_SINGULARITY
         info.update(sigma_min=sig, damping=sol.damping, scale_obstacle=s_obs, scale_singularity=s_sing,
-                    scale_time=s, scale_rate=s_dot, scale_limits=sol.scale, saturated=np.flatnonzero(sol.saturated).tolist(),
+                    scale_time=s, scale_time_rate=s_dot, scale_limits=sol.scale, saturated=np.flatnonzero(sol.saturated).tolist(),
                     clamped=sol.clamped, iterations=sol.iterations, task_residual=sol.residual)
         return self._command(status, sol.qdd, lo, hi, min_dist, s * sol.scale, info)
 
@@ -676,8 +683,9 @@ class Controller:
 
         The box keeps :math:`|\\ddot q| \\le \\ddot q_{max}` and :math:`|\\dot q_{ref} + \\ddot q\\,dt| \\le
         \\dot q_{max}` (:func:`boom_core.redundancy.acceleration_bounds`), so the velocity clip below
-        only removes round-off and the returned qdd is the one integrated; the position clip holds an
-        axis at its end stop when even full braking cannot keep it inside."""
+        only removes round-off and the returned qdd is the one integrated into qd; the position clip
+        holds an axis at its end stop when even full braking cannot keep it inside (then q_cmd is not the
+        integral)."""
         q_min, q_max, qd_max, _ = self._lim
         dt = self._dt
         if not math.isfinite(qdd @ qdd):        # NaN/inf (or an absurd > 1e154 entry, clipped below anyway)

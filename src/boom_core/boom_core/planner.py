@@ -272,9 +272,7 @@ def build_trajectory(t0: float, nodes: np.ndarray, velocity: np.ndarray, rot_sta
     The spline's start tangent is parallel to the velocity (see module docstring) and the time law
     starts at :math:`\dot\mu_0 = |v|/|r'(0)|`; ends at rest at nodes[-1]. ``omega`` (3,) [rad/s]: the
     angular velocity to start with (the replaced trajectory's); the orientation then joins the
-    geodesic within T = max(``orientation_blend_time``, :math:`6|\Delta\omega|/` ``ang_acc``)
-    (:func:`boom_core.tcp_trajectory.blend_start_angular_velocity`; the blend's own angular
-    acceleration stays within ``ang_acc``). Raises TimeLawError / ValueError when impossible.
+    geodesic (:func:`join_angular_velocity`). Raises TimeLawError / ValueError when impossible.
     """
     nodes = np.array(nodes, dtype=float)
     v = np.asarray(velocity, dtype=float)
@@ -294,11 +292,17 @@ def build_trajectory(t0: float, nodes: np.ndarray, velocity: np.ndarray, rot_sta
     geo = Geodesic.between(rot_start, rot_goal)
     law = plan_time_law(spline, params.tcp_limits(), angle=geo.angle, t0=t0, mu_dot0=mu_dot0)
     traj = TcpTrajectory.from_plan(spline, law, geo, params.sample_dt)
-    if omega is None:
-        return traj
+    return traj if omega is None else join_angular_velocity(traj, omega, params)
+
+
+def join_angular_velocity(traj: TcpTrajectory, omega: np.ndarray, params: PlannerParams) -> TcpTrajectory:
+    r"""``traj`` starting with the angular velocity ``omega`` (3,) [rad/s] of the trajectory it replaces:
+    :func:`boom_core.tcp_trajectory.blend_start_angular_velocity` over
+    T = max(``orientation_blend_time``, :math:`6|\Delta\omega|/` ``ang_acc``), so that the blend's own
+    angular acceleration stays within ``ang_acc`` (a shorter trajectory is extended at rest to T)."""
     jump = float(np.linalg.norm(np.asarray(omega, dtype=float) - traj.angular_velocities[0]))
     blend = max(params.orientation_blend_time, 6.0 * jump / params.ang_acc)
-    return blend_start_angular_velocity(traj, omega, blend)
+    return blend_start_angular_velocity(traj, omega, blend, params.sample_dt)
 
 
 # ---------------------------------------------------------------- the planner
@@ -470,7 +474,8 @@ class Planner:
         for path, note in candidates:
             if _length(path) < 1e-6:
                 if np.linalg.norm(setpoint.v) < 1e-9:
-                    traj = TcpTrajectory.hold(setpoint.t, setpoint.p, setpoint.R)
+                    traj = join_angular_velocity(TcpTrajectory.hold(setpoint.t, setpoint.p, setpoint.R),
+                                                 setpoint.omega, self.params)
                     return self._adopt(traj, 'stop', nodes, PlanStatus.BLOCKED, clearance,
                                        f'{conflict}; holding at rest', packed)
                 continue

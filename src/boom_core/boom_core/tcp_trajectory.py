@@ -165,6 +165,29 @@ class TcpTrajectory:
         s = self.state_at(t)
         return s.p, s.R, s.v, s.a, s.omega, s.omega_dot
 
+    def extended_at_rest(self, duration: float, dt: float) -> TcpTrajectory:
+        """This trajectory held at its final pose until ``duration`` [s] after t0 (samples at most ``dt``
+        apart); it must end at rest (ValueError otherwise)."""
+        extra = float(duration) - self.duration
+        if extra <= 0.0:
+            return self
+        last = np.concatenate((self.velocities[-1], self.accelerations[-1], self.angular_velocities[-1],
+                               self.angular_accelerations[-1]))
+        if np.any(np.abs(last) > 1e-9):
+            raise ValueError('extended_at_rest: the trajectory does not end at rest')
+        if not (np.isfinite(dt) and dt > 0.0):
+            raise ValueError(f'dt: expected a sample period > 0 s, got {dt!r}')
+        k = max(int(np.ceil(extra / dt - 1e-9)), 1)
+        times = np.concatenate((self.times, self.duration + extra * np.arange(1, k + 1) / k))
+        z = np.zeros((k, 3))
+        return TcpTrajectory(t0=self.t0, times=times,
+                             positions=np.vstack([self.positions, np.repeat(self.positions[-1:], k, 0)]),
+                             quaternions=np.vstack([self.quaternions, np.repeat(self.quaternions[-1:], k, 0)]),
+                             velocities=np.vstack([self.velocities, z]),
+                             accelerations=np.vstack([self.accelerations, z]),
+                             angular_velocities=np.vstack([self.angular_velocities, z]),
+                             angular_accelerations=np.vstack([self.angular_accelerations, z]))
+
     def from_state_at(self, t: float) -> TcpTrajectory:
         """The rest of this trajectory from absolute time t: first sample = the setpoint at t (t0 = t)."""
         tt = float(t) - self.t0
@@ -206,7 +229,8 @@ class TcpTrajectory:
                    velocities=z, accelerations=z, angular_velocities=z, angular_accelerations=z)
 
 
-def blend_start_angular_velocity(traj: TcpTrajectory, omega_start: np.ndarray, blend_time: float) -> TcpTrajectory:
+def blend_start_angular_velocity(traj: TcpTrajectory, omega_start: np.ndarray, blend_time: float,
+                                  dt: float = 0.1) -> TcpTrajectory:
     r"""``traj`` with its orientation bent near the start so that its angular velocity starts at
     ``omega_start`` (the trajectory it replaces), and unchanged from :math:`t_0 + T` on.
 
@@ -223,13 +247,18 @@ def blend_start_angular_velocity(traj: TcpTrajectory, omega_start: np.ndarray, b
     (world frame; E turns about the fixed axis of :math:`\Delta\omega`, so its angular velocity is
     exactly :math:`\Delta\omega f'`). The pose at :math:`t_0` and the positions are unchanged; the
     largest deviation from ``traj`` is :math:`|\Delta\omega|\,27T/256` [rad], the blend's own angular
-    acceleration at most :math:`6|\Delta\omega|/T`. T = min(``blend_time``,
-    duration) [s].
+    acceleration at most :math:`6|\Delta\omega|/T` and :math:`f'` lies in [-1/4, 1], so the angular speed
+    exceeds the larger of the two trajectories' by at most :math:`|\Delta\omega|/4`. T = ``blend_time``
+    [s]; a ``traj`` shorter than T (it must end at rest) is first extended at rest to T
+    (:meth:`TcpTrajectory.extended_at_rest`, samples at most ``dt`` apart): the TCP arrives as planned
+    and its orientation settles by t0 + T.
     """
     dw = np.asarray(omega_start, dtype=float) - traj.angular_velocities[0]
-    T = min(float(blend_time), traj.duration)
+    T = float(blend_time)
     if not (T > 0.0) or not np.any(dw):
         return traj
+    if T > traj.duration:
+        traj = traj.extended_at_rest(T, dt)
     k = np.flatnonzero(traj.times < T)
     tau = traj.times[k]
     x = 1.0 - tau / T

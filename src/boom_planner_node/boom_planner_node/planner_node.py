@@ -70,9 +70,9 @@ NODE_PARAMS = (
     Param('rate', 20.0, 'band relaxation / replanning rate', 'Hz', lo=1.0, hi=200.0, read_only=True),
     Param('joint_line_nodes', 50, 'samples of the joint-space straight line (global path)', lo=2, hi=2000),
     Param('wait_for_obstacles', True, 'plan only after the first /obstacles message'),
-    Param('wait_for_controller', 'boom_controller', 'plan only once this node subscribes /tcp/trajectory and, '
-          'if it publishes /<name>/status, reports a state other than STALE_INPUT / INVALID_INPUT, so that it '
-          'follows the first trajectory from its start (empty: do not wait)'),
+    Param('wait_for_controller', 'boom_controller', 'plan only once this node subscribes /tcp/trajectory and '
+          'reports on /<name>/status a state other than STALE_INPUT / INVALID_INPUT, so that it follows the '
+          'first trajectory from its start (empty: do not wait)'),
     Param('diagnostics_period', 1.0, 'period of /diagnostics', 's', lo=0.05, hi=60.0, read_only=True),
 )
 
@@ -262,13 +262,14 @@ class PlannerNode(Node):
 
     def _controller_waiting(self) -> str | None:
         """Why the controller cannot follow a trajectory yet (None: it can): it does not subscribe
-        /tcp/trajectory, or its status says it has no valid joint state / sensor data. A controller
-        without a status publisher counts as ready once it subscribes."""
+        /tcp/trajectory, it has not reported a status on /<name>/status yet, or its status says it has
+        no valid joint state / sensor data. (DDS discovers a node's subscriptions and publishers
+        separately, so "no status publisher seen" cannot mean "none exists".)"""
         name = self.p['wait_for_controller']
         if not any(info.node_name == name for info in self.get_subscriptions_info_by_topic('/tcp/trajectory')):
             return f'{name} to subscribe /tcp/trajectory'
         if self.controller_status is None:
-            return f'the status of {name}' if self.count_publishers(self._controller_status_topic) else None
+            return f'the status of {name} on {self._controller_status_topic}'
         return f'{name} ({self.controller_status})' if self.controller_status in _NOT_READY else None
 
     def _refuse(self, text: str) -> None:

@@ -6,7 +6,7 @@ launcher records every topic. The recording is then read back and judged by the 
 boom_core.metrics code as the lockstep simulation. Bounds for the real graph (transport delays,
 timer jitter, a shared 2-core machine) are looser than the lockstep ones and stated here:
 tracking RMS <= 40 mm and max <= 300 mm. Measured on this machine (docs/benchmarks.md): RMS
-1.9-2.4 mm and max 7.5-11 mm in three runs of the final code, up to RMS 7.2 mm / max 75 mm in runs
+1.9-3.3 mm and max 8.6-16 mm in three runs of the final code, up to RMS 7.2 mm / max 75 mm in runs
 with a 50-150 ms stall of every process; an earlier run had a 0.1-0.16 s stall of every process at once
 (all topics show the gap), the drive timed out and held, and the recovery gave RMS 29.7 mm and
 max 189 mm - still collision free and at the goal, which are the hard requirements here.

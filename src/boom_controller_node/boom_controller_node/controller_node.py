@@ -54,6 +54,7 @@ from boom_core.tcp_trajectory import PlanFollower
 from boom_core.proximity import ProximityFlag
 from boom_ros.joint_msgs import JointMsgError, command_to_msg, joint_state_from_msg, sec_to_stamp
 from boom_ros.node_utils import (
+    LATCHED_QOS,
     ConfigError,
     Param,
     declare_parameters,
@@ -147,9 +148,8 @@ class ControllerNode(Node):
         self.last_problem = ''
         self._warned: dict[str, float] = {}
 
-        latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.pub_cmd = self.create_publisher(JointTrajectory, '/drive/command', 10)
-        self.pub_status = self.create_publisher(String, '~/status', latched)   # /<node name>/status
+        self.pub_status = self.create_publisher(String, '~/status', LATCHED_QOS)   # /<node name>/status
         self.pub_viz = self.create_publisher(MarkerArray, '/visualization', 10)
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.create_subscription(JointState, '/joint_states', self._on_joint_state, 10)

@@ -39,6 +39,7 @@ from boom_core.planner import (
 from boom_core.scenario import ScenarioError, load_scenario
 from boom_ros.joint_msgs import JointMsgError, joint_state_from_msg
 from boom_ros.node_utils import (
+    LATCHED_QOS,
     ConfigError,
     Param,
     declare_parameters,
@@ -51,14 +52,12 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Point, PoseStamped
 from nav_msgs.msg import Path
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 from visualization_msgs.msg import Marker, MarkerArray
 
 NODE_NAME = 'boom_planner'
-LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 LOG_THROTTLE = 2.0  # [s]
 #: controller states in which it cannot follow a trajectory (no valid joint state or sensor data)
 _NOT_READY = ('STALE_INPUT', 'INVALID_INPUT')
@@ -158,19 +157,19 @@ class PlannerNode(Node):
         if self.p['scenario']:
             self._load_scenario(self.p['scenario'])
 
-        self.pub_traj = self.create_publisher(MultiDOFJointTrajectory, '/tcp/trajectory', LATCHED)
-        self.pub_band = self.create_publisher(Path, '/planner/band', LATCHED)     # the last band is state
-        self.pub_status = self.create_publisher(String, '/planner/status', LATCHED)
+        self.pub_traj = self.create_publisher(MultiDOFJointTrajectory, '/tcp/trajectory', LATCHED_QOS)
+        self.pub_band = self.create_publisher(Path, '/planner/band', LATCHED_QOS)     # the last band is state
+        self.pub_status = self.create_publisher(String, '/planner/status', LATCHED_QOS)
         self.pub_viz = self.create_publisher(MarkerArray, '/visualization', 10)
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-        self.create_subscription(MarkerArray, '/obstacles', self._on_obstacles, LATCHED)
+        self.create_subscription(MarkerArray, '/obstacles', self._on_obstacles, LATCHED_QOS)
         self.create_subscription(PoseStamped, '/planner/goal', self._on_goal, 10)
         self.create_subscription(Path, '/planner/global_path', self._on_path, 10)
         self.create_subscription(JointState, '/joint_states', self._on_joint_states, 10)
         self.controller_status: str | None = None
         if self.p['wait_for_controller']:
             self._controller_status_topic = f'/{self.p["wait_for_controller"]}/status'
-            self.create_subscription(String, self._controller_status_topic, self._on_controller_status, LATCHED)
+            self.create_subscription(String, self._controller_status_topic, self._on_controller_status, LATCHED_QOS)
         self.create_timer(1.0 / self.p['rate'], self._tick)
         self.create_timer(self.p['diagnostics_period'], self._publish_diagnostics)
         self._status_text('PLANNING: waiting for ' + ('obstacles' if self.start_pose else 'a start and a goal'))

@@ -18,17 +18,14 @@ import time
 
 from boom_core.obstacles import ObstacleError, ObstacleSet
 from boom_core.scenario import ScenarioError, load_obstacle_file, world_at
-from boom_ros.node_utils import ConfigError, Param, declare_parameters, run_node
+from boom_ros.node_utils import LATCHED_QOS, ConfigError, Param, declare_parameters, run_node
 from boom_ros.obstacle_msgs import obstacles_to_marker_array
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
 from boom_teleop.obstacle_edit import apply_command, parse_command_text
 
-OBSTACLES_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 PARAMS = (
     Param('scenario_file', '', 'scenario YAML with obstacles and obstacle_timeline (empty: none)'),
@@ -57,7 +54,7 @@ class ObstaclePublisher(Node):
         self.p = declare_parameters(self, PARAMS)
         self.base, self.timeline = load_scenario(self.p['scenario_file'])
         self.obstacles = self.base
-        self.pub = self.create_publisher(MarkerArray, '/obstacles', OBSTACLES_QOS)
+        self.pub = self.create_publisher(MarkerArray, '/obstacles', LATCHED_QOS)
         self.create_subscription(String, '~/command', self._on_command, 10)
         self.t0: float | None = None
         self.create_timer(1.0 / self.p['rate'], self.publish)

@@ -57,7 +57,7 @@ class Monitor:
         from boom_core.obstacles import ObstacleSet
         from rclpy.context import Context
         from rclpy.executors import SingleThreadedExecutor
-        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+        from boom_ros.node_utils import LATCHED_QOS
         from sensor_msgs.msg import JointState
         from std_msgs.msg import String
         from visualization_msgs.msg import MarkerArray
@@ -69,14 +69,12 @@ class Monitor:
         self.q = None
         self.world = ObstacleSet()
         self.status = {'controller': '-', 'planner': '-'}
-        latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
-                             reliability=ReliabilityPolicy.RELIABLE)
         self.node.create_subscription(JointState, '/joint_states', self._on_js, 10)
         self.node.create_subscription(String, '/boom_controller/status',
                                       lambda m: self.status.__setitem__('controller', m.data), 10)
         self.node.create_subscription(String, '/planner/status',
-                                      lambda m: self.status.__setitem__('planner', m.data), latched)
-        self.node.create_subscription(MarkerArray, '/obstacles', self._on_obstacles, latched)
+                                      lambda m: self.status.__setitem__('planner', m.data), LATCHED_QOS)
+        self.node.create_subscription(MarkerArray, '/obstacles', self._on_obstacles, LATCHED_QOS)
         self.executor = SingleThreadedExecutor(context=self.ctx)
         self.executor.add_node(self.node)
         self.stop = threading.Event()

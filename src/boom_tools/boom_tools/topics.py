@@ -36,10 +36,10 @@ class TopicSpec:
 
     def profile(self):
         """The publisher's ``rclpy.qos.QoSProfile`` this declaration stands for."""
+        from boom_ros.node_utils import LATCHED_QOS
         from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
         if self.qos == 'latched':
-            return QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
+            return LATCHED_QOS
         return QoSProfile(depth=int(self.qos), reliability=ReliabilityPolicy.RELIABLE,
                           durability=DurabilityPolicy.VOLATILE)
 

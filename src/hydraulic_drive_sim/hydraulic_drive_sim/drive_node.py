@@ -39,6 +39,7 @@ from boom_core.model import JOINT_NAMES, ModelError, load_model
 from boom_core.scenario import ScenarioError, load_scenario
 from boom_ros.joint_msgs import JointMsgError, command_from_msg, joint_state_to_msg
 from boom_ros.node_utils import (
+    LATCHED_QOS,
     ConfigError,
     Param,
     declare_parameters,
@@ -47,7 +48,6 @@ from boom_ros.node_utils import (
 )
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
@@ -138,7 +138,7 @@ class DriveNode(Node):
 
         self.pub_js = self.create_publisher(JointState, '/joint_states', 10)
         self.pub_status = self.create_publisher(
-            String, '~/status', QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+            String, '~/status', LATCHED_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.create_subscription(JointTrajectory, '/drive/command', self._on_command, 10)
         self.create_service(Trigger, '~/stop', self._on_stop)

@@ -33,6 +33,7 @@ from boom_core.obstacles import ObstacleSet
 from boom_core.proximity import ProximityFlag, ProximityWorld
 from boom_ros.joint_msgs import JointMsgError, joint_state_from_msg
 from boom_ros.node_utils import (
+    LATCHED_QOS,
     ConfigError,
     Param,
     declare_parameters,
@@ -44,7 +45,6 @@ from boom_ros.proximity_msgs import ProximityMsgError, proximity_to_msg
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState, PointCloud2
 from visualization_msgs.msg import MarkerArray
 
@@ -59,8 +59,6 @@ from proximity_sensor_sim.sensor_faults import (
 
 NODE_NAME = 'proximity_sensor_sim'
 LOG_THROTTLE = 1.0  # [s] between repeated warnings of one kind
-OBSTACLES_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 PARAMS = (
     Param('robot_file', '', 'robot description YAML (empty: config/boom.yaml)', read_only=True),
@@ -120,7 +118,7 @@ class ProximitySensorSim(Node):
         self.viz_pub = self.create_publisher(MarkerArray, '/visualization', 10)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.create_subscription(JointState, '/joint_states', self._on_joint_state, 10)
-        self.create_subscription(MarkerArray, '/obstacles', self._on_obstacles, OBSTACLES_QOS)
+        self.create_subscription(MarkerArray, '/obstacles', self._on_obstacles, LATCHED_QOS)
         self.create_timer(1.0 / self.p['rate'], self._tick)
         if self.p['visualization_rate'] > 0.0:
             self.create_timer(1.0 / self.p['visualization_rate'], self._publish_markers)

@@ -275,6 +275,23 @@ def test_moving_towards_an_obstacle_scales_the_task_down_but_moving_away_does_no
         assert out.min_distance == pytest.approx(0.8, abs=0.05)
 
 
+def _line_from_home(model, kin, speed, acc=0.0):
+    """A straight TCP line straight down from the home pose, starting at ``speed`` [m/s] and accelerating
+    at ``acc`` [m/s^2]: (q at home, joint velocity that already moves the TCP at ``speed``, direction u,
+    reference(tau) as a TcpSetpoint)."""
+    q = np.array(model.q_home)
+    kin.update(q)
+    p0, r0 = kin.tcp_position(), kin.tcp_rotation()
+    u = np.array([0.0, 0.0, -1.0])                 # the TCP moves down, the arm with it
+    qd = np.linalg.lstsq(kin.jacobian_tcp(), np.concatenate((u * speed, np.zeros(3))), rcond=None)[0]
+
+    def reference(tau):
+        return TcpSetpoint(p0 + u * (speed * tau + 0.5 * acc * tau * tau), r0, u * (speed + acc * tau), u * acc,
+                           np.zeros(3), np.zeros(3))
+
+    return q, qd, u, reference
+
+
 def test_the_tcp_tracks_the_time_scaled_reference_while_the_scale_changes(model, kin):
     """A straight line starting at 0.1 m/s and accelerating at 0.02 m/s^2 (the boom already moving with
     it), the trajectory clock advanced by task_scale * dt as the node does. arm3_b moves down towards a
@@ -284,20 +301,10 @@ def test_the_tcp_tracks_the_time_scaled_reference_while_the_scale_changes(model,
     Oracle: the reference p(tau) with tau = sum of task_scale * dt. With s^2 a + s' v fed forward and s
     rate-limited the TCP stays within 1 mm of it (measured 0.07 mm; with s a instead of s^2 a 2.3 mm,
     with the s' v term removed 15 mm)."""
-    q = np.array(model.q_home)
-    kin.update(q)
-    p0, r0 = kin.tcp_position(), kin.tcp_rotation()
-    u = np.array([0.0, 0.0, -1.0])                 # the TCP moves down, the arm with it
-    speed, acc = 0.1, 0.02
-
-    def reference(tau):
-        return TcpSetpoint(p0 + u * (speed * tau + 0.5 * acc * tau * tau), r0, u * (speed + acc * tau), u * acc,
-                           np.zeros(3), np.zeros(3))
-
+    q, qd, u, reference = _line_from_home(model, kin, 0.1, 0.02)
     centre = kin.sensor_points()[7] + u * (1.1 + 0.5 + 0.25)     # clearance 1.1 m below arm3_b
     ctrl = Controller(model)
     tau = 0.0
-    qd = np.linalg.lstsq(kin.jacobian_tcp(), np.concatenate((u * speed, np.zeros(3))), rcond=None)[0]
     scales, errors = [], []
     for i in range(4000):
         kin.update(q)
@@ -315,23 +322,15 @@ def test_the_tcp_tracks_the_time_scaled_reference_while_the_scale_changes(model,
     assert max(errors) < 1e-3
 
 
-
 def test_a_brief_stale_input_barely_moves_the_time_scale_and_a_long_brake_ramps_up_from_rest(model, kin, free):
-    """The line of the test above without obstacles. One stale period (no sensor data) stops the
-    trajectory clock for 2 ms: the next step is back at scale 1 and the TCP stays within 1 mm of the
-    reference. A 1.5 s stale phase brakes the boom to rest: the scale has decayed to 0 and ramps up at
-    scale_rate afterwards, and the TCP converges to the reference again."""
-    q = np.array(model.q_home)
-    kin.update(q)
-    p0, r0 = kin.tcp_position(), kin.tcp_rotation()
-    u, speed = np.array([0.0, 0.0, -1.0]), 0.1
-
-    def reference(tau):
-        return TcpSetpoint(p0 + u * speed * tau, r0, u * speed, np.zeros(3), np.zeros(3), np.zeros(3))
-
+    """A straight line at a constant 0.1 m/s, no obstacles. One stale period (no sensor data) stops the
+    trajectory clock for 2 ms and brakes for one period: the next step is back at scale 1 and the TCP
+    stays within 10 mm of the reference (the one-period brake itself disturbs it). A 1.5 s stale phase
+    brakes the boom to rest: the scale has decayed to 0 and ramps up at scale_rate afterwards, and the
+    TCP converges to the reference again."""
+    q, qd, _, reference = _line_from_home(model, kin, 0.1)
     ctrl = Controller(model)
     rate = ctrl.params.scale_rate
-    qd = np.linalg.lstsq(kin.jacobian_tcp(), np.concatenate((u * speed, np.zeros(3))), rcond=None)[0]
     tau, outs, errors = 0.0, [], []
     stale = {200} | set(range(1000, 1750))
     for i in range(4000):
@@ -347,6 +346,7 @@ def test_a_brief_stale_input_barely_moves_the_time_scale_and_a_long_brake_ramps_
     assert outs[201] == 1.0 and max(errors[200:1000]) < 10e-3
     np.testing.assert_allclose(outs[1750:1760], rate * DT * np.arange(1, 11), rtol=1e-9)
     assert errors[-1] < 1e-3
+
 
 def test_penetration_halts_and_brakes(model, free):
     ctrl = Controller(model)

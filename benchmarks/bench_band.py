@@ -13,7 +13,7 @@ Run: .venv/bin/python benchmarks/bench_band.py
 import numpy as np
 from bench_proximity import mixed_scene
 from benchutil import machine_line, report, time_calls
-from boom_core.band import (
+from boom_core.planning.band import (
     CANDIDATE_MARGIN,
     BandParams,
     band_step,
@@ -22,8 +22,8 @@ from boom_core.band import (
     relax,
     select_candidates,
 )
-from boom_core.distances import pack_obstacles, point_distances
-from boom_core.obstacles import Pose, Sphere
+from boom_core.world.distances import pack_obstacles, point_distances
+from boom_core.world.obstacles import Pose, Sphere
 
 REPEATS = 2000
 

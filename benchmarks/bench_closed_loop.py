@@ -9,11 +9,11 @@ import sys
 
 from benchutil import machine_line
 
-from boom_core.kinematics import Kinematics
-from boom_core.metrics import summarize
-from boom_core.model import load_model
-from boom_core.scenario import list_scenarios, load_scenario
-from boom_core.sim import default_sim_setup, goal_pose, run_scenario
+from boom_core.robot.kinematics import Kinematics
+from boom_core.simulation.metrics import summarize
+from boom_core.robot.model import load_model
+from boom_core.world.scenario import list_scenarios, load_scenario
+from boom_core.simulation.lockstep import default_sim_setup, goal_pose, run_scenario
 
 
 def main(names):

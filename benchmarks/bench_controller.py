@@ -23,12 +23,12 @@ import time
 
 import numpy as np
 from benchutil import machine_line, report, time_calls
-from boom_core.controller import Controller, TcpSetpoint, tcp_error
-from boom_core.kinematics import TCP_FRAME, Kinematics, build_pinocchio_model
-from boom_core.model import load_model
-from boom_core.orientation import exp_so3
-from boom_core.proximity import SensorDistances
-from boom_core.redundancy import kkt_factor, weighting_diagonal
+from boom_core.control.controller import Controller, TcpSetpoint, tcp_error
+from boom_core.robot.kinematics import TCP_FRAME, Kinematics, build_pinocchio_model
+from boom_core.robot.model import load_model
+from boom_core.geometry.orientation import exp_so3
+from boom_core.world.proximity import SensorDistances
+from boom_core.control.redundancy import kkt_factor, weighting_diagonal
 
 DT = 0.002
 
@@ -80,7 +80,7 @@ def bench_step(model) -> dict:
 
     samples = time_calls(step, 5000)
     print(f'  sensors inside d0 per step: median {np.median(near):.0f} of {len(model.sensors)}')
-    return report('controller step (boom_core.controller)', samples)
+    return report('controller step (boom_core.control.controller)', samples)
 
 
 def bench_bare_eq3(model) -> dict:

@@ -8,14 +8,14 @@ pattern. Run: .venv/bin/python benchmarks/bench_hydraulics.py
 """
 import numpy as np
 from benchutil import machine_line, report, time_calls
-from boom_core.hydraulics import (
+from boom_core.plant.kinematic import (
     DriveCommand,
     advance,
     initial_state,
     load_drive_params,
     step,
 )
-from boom_core.model import load_model
+from boom_core.robot.model import load_model
 
 REPEATS = 40
 

@@ -5,8 +5,8 @@ Run: .venv/bin/python benchmarks/bench_kinematics.py
 import numpy as np
 from benchutil import machine_line, report, time_calls
 
-from boom_core.kinematics import Kinematics
-from boom_core.model import load_model
+from boom_core.robot.kinematics import Kinematics
+from boom_core.robot.model import load_model
 
 
 def main() -> dict:

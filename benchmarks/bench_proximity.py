@@ -13,10 +13,10 @@ Run: .venv/bin/python benchmarks/bench_proximity.py
 """
 import numpy as np
 from benchutil import machine_line, report, stats_us, time_calls
-from boom_core.distances import point_distances
-from boom_core.obstacle_groups import power_line, tree
-from boom_core.obstacles import Box, ObstacleSet, Plane, Pose, Sphere
-from boom_core.proximity import ProximityWorld
+from boom_core.world.distances import point_distances
+from boom_core.world.obstacle_groups import power_line, tree
+from boom_core.world.obstacles import Box, ObstacleSet, Plane, Pose, Sphere
+from boom_core.world.proximity import ProximityWorld
 
 REPEATS = 2000
 

@@ -1,4 +1,4 @@
-"""Time law (boom_core.timing) next to TOPP-RA on the same problem, measured in the same run.
+"""Time law (boom_core.planning.timing) next to TOPP-RA on the same problem, measured in the same run.
 
 Path: interpolating spline through 50 nodes of a helix-like curve scaled to 10 m, with a geodesic
 rotation of 2 rad. Both solve the SAME problem: per-axis box limits on linear velocity and
@@ -16,8 +16,8 @@ import logging
 
 import numpy as np
 from benchutil import machine_line, report, time_calls
-from boom_core.spline import BezierSpline
-from boom_core.timing import LimitMode, TcpLimits, plan_time_law
+from boom_core.planning.spline import BezierSpline
+from boom_core.planning.timing import LimitMode, TcpLimits, plan_time_law
 
 
 def toppra_duration_and_solver(spline: BezierSpline, angle: float, limits: TcpLimits, n_grid: int):

@@ -19,10 +19,10 @@ import sys
 import textwrap
 import time
 
-import boom_core.controller as controller_mod
-import boom_core.kinematics as kinematics_mod
+import boom_core.control.controller as controller_mod
+import boom_core.robot.kinematics as kinematics_mod
 from bench_controller import DT, controller_inputs
-from boom_core.model import load_model
+from boom_core.robot.model import load_model
 
 _STAMPS: list = []
 

@@ -1,6 +1,6 @@
 # Robot description of the 12-d.o.f. macro/micro manipulator (paper eq. 1).
 # SI units, radians. Frame "world": z up, origin at the slewing bearing on the ground.
-# Documented in docs/robot.md. Loaded and validated by boom_core.model.load_model.
+# Documented in docs/robot.md. Loaded and validated by boom_core.robot.model.load_model.
 name: facade_boom_24m
 
 # Generalized coordinates in paper eq. 1 order. Limits: position [m or rad],

@@ -1,5 +1,5 @@
 # Parameters of the boom_controller node (ROS params-file format). See docs/controller.md.
-# Controller gains and limits are validated as a whole by boom_core.controller.ControllerParams;
+# Controller gains and limits are validated as a whole by boom_core.control.controller.ControllerParams;
 # a bad value makes the node exit 1 with the reason (at start) or is refused (set_parameters).
 boom_controller:
   ros__parameters:
@@ -14,7 +14,7 @@ boom_controller:
     joy_angular_scale: 0.2        # [rad/s] at full deflection
     viz_rate: 10.0                # [Hz] /visualization and status republish
     diagnostics_period: 1.0       # [s]
-    # --- boom_core.controller.ControllerParams (PARAM_SPECS) ---
+    # --- boom_core.control.controller.ControllerParams (PARAM_SPECS) ---
     kp: [4.0, 4.0, 4.0, 4.0, 4.0, 4.0]     # [1/s^2] TCP PD stiffness [x y z rx ry rz]
     kd: [4.0, 4.0, 4.0, 4.0, 4.0, 4.0]     # [1/s]   TCP PD damping (critically damped with kp)
     kv: [3.0, 3.0, 3.0, 3.0, 3.0, 3.0]     # [1/s]   manual-mode velocity gain

@@ -1,5 +1,5 @@
-# Electro-hydraulic drive parameters of the 12 actuators (boom_core.hydraulics).
-# Documented in docs/drives.md. Validated by boom_core.hydraulics.load_drive_params.
+# Electro-hydraulic drive parameters of the 12 actuators (boom_core.plant.kinematic).
+# Documented in docs/drives.md. Validated by boom_core.plant.kinematic.load_drive_params.
 # Units: tau [s] spool time constant; deadband [-] normalised spool units (0..1);
 # v_sat [m/s for s1..s6, rad/s for beta1..beta6] saturated speed at full spool,
 # >= the velocity limit `vel` in config/boom.yaml (about 1.2x here);

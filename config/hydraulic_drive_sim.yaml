@@ -4,6 +4,7 @@ hydraulic_drive_sim:
   ros__parameters:
     robot_file: ''              # '' -> config/boom.yaml
     drives_file: ''             # '' -> config/drives.yaml
+    plant: kinematic            # plant model (boom_core.plant.registry.PLANT_KINDS)
     rate: 250.0                 # [Hz] /joint_states publish rate (integration: 1 kHz)
     command_timeout: 0.1        # [s] hold after this command age (0 disables)
     # initial_positions: [12 values, eq. 1 order]  # default: home of config/boom.yaml

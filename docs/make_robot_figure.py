@@ -13,8 +13,8 @@ matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from boom_core.kinematics import Kinematics  # noqa: E402
-from boom_core.model import load_model  # noqa: E402
+from boom_core.robot.kinematics import Kinematics  # noqa: E402
+from boom_core.robot.model import load_model  # noqa: E402
 
 
 def main():

@@ -29,14 +29,14 @@ import pytest  # noqa: E402  (after the path set-up above)
 @pytest.fixture(scope='session')
 def model():
     """The robot description of config/boom.yaml (read-only, shared by every test)."""
-    from boom_core.model import load_model
+    from boom_core.robot.model import load_model
     return load_model()
 
 
 @pytest.fixture(scope='module')
 def kin(model):
     """A Kinematics of the shared model (stateful: one per test module)."""
-    from boom_core.kinematics import Kinematics
+    from boom_core.robot.kinematics import Kinematics
     return Kinematics(model)
 
 

@@ -1,7 +1,7 @@
 """Elastic band (eq. 5-10): forces vs finite-difference gradients, clearance, fixed ends, spacing."""
 import numpy as np
 import pytest
-from boom_core.band import (
+from boom_core.planning.band import (
     BandError,
     BandParams,
     BandState,
@@ -17,8 +17,8 @@ from boom_core.band import (
     respace,
     select_candidates,
 )
-from boom_core.distances import pack_obstacles, point_distances
-from boom_core.obstacles import Box, Cylinder, ObstacleSet, Plane, Pose, Sphere
+from boom_core.world.distances import pack_obstacles, point_distances
+from boom_core.world.obstacles import Box, Cylinder, ObstacleSet, Plane, Pose, Sphere
 from scipy.spatial.transform import Rotation
 
 PARAMS = BandParams()

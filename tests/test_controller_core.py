@@ -1,11 +1,11 @@
-"""boom_core.controller: one control step, closed loops in pure core (q integrated exactly, 500 Hz).
+"""boom_core.control.controller: one control step, closed loops in pure core (q integrated exactly, 500 Hz).
 
 Oracles: the closed-form solution of the task error ODE e'' + Kd e' + Kp e = 0, a closed-form
-sphere distance, the model limits, scipy's rotation log (via boom_core.orientation.log_so3).
+sphere distance, the model limits, scipy's rotation log (via boom_core.geometry.orientation.log_so3).
 """
 import numpy as np
 import pytest
-from boom_core.controller import (
+from boom_core.control.controller import (
     Controller,
     ControllerConfigError,
     ControllerParams,
@@ -15,11 +15,11 @@ from boom_core.controller import (
     obstacle_scale,
     tcp_error,
 )
-from boom_core.kinematics import Kinematics
-from boom_core.linkage import displacement
-from boom_core.model import load_model
-from boom_core.orientation import exp_so3, log_so3
-from boom_core.proximity import ProximityFlag, SensorDistances
+from boom_core.robot.kinematics import Kinematics
+from boom_core.robot.linkage import displacement
+from boom_core.robot.model import load_model
+from boom_core.geometry.orientation import exp_so3, log_so3
+from boom_core.world.proximity import ProximityFlag, SensorDistances
 
 DT = 0.002
 
@@ -38,7 +38,7 @@ def assert_command_in_limits(model, out):
 
 
 def sphere_sensors(points, centre, radius, sensing_range=10.0):
-    """Closed-form SensorDistances of sensor points to one sphere (boom_core.proximity convention)."""
+    """Closed-form SensorDistances of sensor points to one sphere (boom_core.world.proximity convention)."""
     diff = points - centre
     dist = np.linalg.norm(diff, axis=1)
     d = dist - radius

@@ -5,9 +5,9 @@ import threading
 
 import numpy as np
 import pytest
-from boom_core.controller import no_obstacles
-from boom_core.kinematics import Kinematics
-from boom_core.model import JOINT_NAMES, load_model
+from boom_core.control.controller import no_obstacles
+from boom_core.robot.kinematics import Kinematics
+from boom_core.robot.model import JOINT_NAMES, load_model
 from boom_ros.joint_msgs import command_from_msg, joint_state_to_msg
 from boom_ros.proximity_msgs import proximity_to_msg
 from harness import NodeProcess, launch_nodes, launch_nodes_module, ros_node_module  # noqa: F401

@@ -9,12 +9,12 @@ import threading
 
 import numpy as np
 import pytest
-from boom_core.controller import no_obstacles
-from boom_core.kinematics import Kinematics
-from boom_core.orientation import Geodesic
-from boom_core.spline import BezierSpline
-from boom_core.tcp_trajectory import TcpTrajectory
-from boom_core.timing import TcpLimits, plan_time_law
+from boom_core.control.controller import no_obstacles
+from boom_core.robot.kinematics import Kinematics
+from boom_core.geometry.orientation import Geodesic
+from boom_core.planning.spline import BezierSpline
+from boom_core.planning.tcp_trajectory import TcpTrajectory
+from boom_core.planning.timing import TcpLimits, plan_time_law
 from boom_ros.joint_msgs import command_from_msg, joint_state_to_msg
 from boom_ros.proximity_msgs import proximity_to_msg
 from boom_ros.trajectory_msgs import trajectory_to_msg

@@ -1,8 +1,8 @@
 """Start-up of the controller: commands before the first measurement never become its reference."""
 import numpy as np
 
-from boom_core.controller import Controller, ControlStatus, no_obstacles
-from boom_core.model import load_model
+from boom_core.control.controller import Controller, ControlStatus, no_obstacles
+from boom_core.robot.model import load_model
 
 
 def test_first_valid_measurement_initialises_the_reference_after_stale_start():

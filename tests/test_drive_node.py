@@ -5,7 +5,7 @@ import time
 
 import numpy as np
 import pytest
-from boom_core.model import JOINT_NAMES
+from boom_core.robot.model import JOINT_NAMES
 from boom_ros.joint_msgs import command_to_msg
 from diagnostic_msgs.msg import DiagnosticArray
 from harness import launch_nodes, launch_nodes_module, ros_node_module  # noqa: F401

@@ -5,7 +5,7 @@ solve_kkt's own factorisation, and the SNS iteration forced past its first solve
 """
 import numpy as np
 import pytest
-from boom_core.redundancy import (
+from boom_core.control.redundancy import (
     AccelerationBox,
     acceleration_bounds,
     kkt_factor,
@@ -125,7 +125,7 @@ def test_the_controllers_interior_box_equals_the_general_box_and_implies_q_insid
     """Controller._bounds at random references (positions over and beyond the range, speeds within the
     limits as the reference always is) against acceleration_bounds; an interior reference has every
     axis more than max_lead inside its limits, so the measured q (within max_lead) is inside too."""
-    from boom_core.controller import Controller
+    from boom_core.control.controller import Controller
     rng = np.random.default_rng(18)
     ctrl = Controller(model)
     span, kinds = model.q_max - model.q_min, set()

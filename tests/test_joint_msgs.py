@@ -3,7 +3,7 @@ import math
 
 import numpy as np
 import pytest
-from boom_core.model import JOINT_NAMES
+from boom_core.robot.model import JOINT_NAMES
 from boom_ros.joint_msgs import (
     JointMsgError,
     command_from_msg,

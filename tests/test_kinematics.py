@@ -3,8 +3,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from boom_core.kinematics import forward_tcp
-from boom_core.linkage import displacement, joint_angle, transmission
+from boom_core.robot.kinematics import forward_tcp
+from boom_core.robot.linkage import displacement, joint_angle, transmission
 
 N_CONFIGS = 100
 H = 1e-6

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import yaml
 
-from boom_core.model import JOINT_NAMES, ModelError, default_config_dir, load_model, model_from_dict
+from boom_core.robot.model import JOINT_NAMES, ModelError, default_config_dir, load_model, model_from_dict
 
 
 @pytest.fixture(scope='module')

@@ -4,9 +4,9 @@ import math
 
 import numpy as np
 import pytest
-from boom_core.distances import point_distances
-from boom_core.obstacle_groups import building, power_line, tree
-from boom_core.obstacles import Box, Cylinder, ObstacleSet, Plane, Pose, Sphere
+from boom_core.world.distances import point_distances
+from boom_core.world.obstacle_groups import building, power_line, tree
+from boom_core.world.obstacles import Box, Cylinder, ObstacleSet, Plane, Pose, Sphere
 from boom_ros.obstacle_msgs import (
     PLANE_THICKNESS,
     ObstacleMsgError,

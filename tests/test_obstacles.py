@@ -1,15 +1,15 @@
 """Obstacle primitives, closed-form distances, fcl proximity and capsule clearance vs independent oracles."""
 import numpy as np
 import pytest
-from boom_core.distances import (
+from boom_core.world.distances import (
     capsule_clearance,
     distance_lower_bounds,
     nearest_within,
     pack_obstacles,
     point_distances,
 )
-from boom_core.obstacle_groups import building, obstacles_from_config, power_line, tree
-from boom_core.obstacles import (
+from boom_core.world.obstacle_groups import building, obstacles_from_config, power_line, tree
+from boom_core.world.obstacles import (
     Box,
     Cylinder,
     ObstacleError,
@@ -20,7 +20,7 @@ from boom_core.obstacles import (
     quaternion_to_rotation,
     with_estimated_velocities,
 )
-from boom_core.proximity import METHODS, ProximityFlag, ProximityWorld
+from boom_core.world.proximity import METHODS, ProximityFlag, ProximityWorld
 from scipy.spatial.transform import Rotation
 
 

@@ -1,7 +1,7 @@
 """Geodesic orientation (eq. 19-27) and SO(3) helpers against scipy's Rotation/Slerp and finite differences."""
 import numpy as np
 import pytest
-from boom_core.orientation import (
+from boom_core.geometry.orientation import (
     Geodesic,
     exp_so3,
     log_so3,

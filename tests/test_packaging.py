@@ -64,3 +64,38 @@ def test_boom_core_imports_no_ros():
                 offenders.append(f'{path.name}: {mod}')
     assert not offenders, offenders
 
+
+
+#: boom_core's subpackages, lowest first: a module may import only from its own or a lower layer
+CORE_LAYERS = ('geometry', 'robot', 'world', 'planning', 'control', 'plant', 'simulation')
+
+
+def _core_imports(path: pathlib.Path):
+    """Dotted boom_core modules imported by ``path`` (absolute and relative imports)."""
+    tree = ast.parse(path.read_text(encoding='utf-8'))
+    package = path.relative_to(ROOT / 'src' / 'boom_core').with_suffix('').parts[:-1]
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            yield from (a.name for a in node.names if a.name.startswith('boom_core'))
+        elif isinstance(node, ast.ImportFrom) and node.level:
+            base = package[:len(package) - node.level + 1]
+            yield '.'.join((*base, *([node.module] if node.module else [])))
+        elif isinstance(node, ast.ImportFrom) and node.module and node.module.startswith('boom_core'):
+            yield node.module
+
+
+def test_no_boom_core_import_runs_upward():
+    """robot never imports planning, planning never imports control, ... (CORE_LAYERS order)."""
+    core = ROOT / 'src' / 'boom_core' / 'boom_core'
+    found = sorted(p.name for p in core.iterdir() if p.is_dir() and (p / '__init__.py').exists())
+    assert found == sorted(CORE_LAYERS), f'boom_core subpackages {found} != CORE_LAYERS {sorted(CORE_LAYERS)}'
+    rank = {name: i for i, name in enumerate(CORE_LAYERS)}
+    offenders = []
+    for path in core.rglob('*.py'):
+        parts = path.relative_to(core).parts
+        own = rank.get(parts[0], -1) if len(parts) > 1 else -1
+        for mod in _core_imports(path):
+            target = mod.split('.')[1] if mod.count('.') else None
+            if target in rank and rank[target] > own:
+                offenders.append(f'{path.relative_to(core)} imports {mod}')
+    assert not offenders, offenders

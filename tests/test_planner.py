@@ -1,12 +1,12 @@
-"""Planner orchestration (boom_core.planner): band -> spline -> time law -> trajectory, replanning, BLOCKED."""
+"""Planner orchestration (boom_core.planning.planner): band -> spline -> time law -> trajectory, replanning, BLOCKED."""
 import math
 
 import numpy as np
 import pytest
-from boom_core.distances import point_distances
-from boom_core.kinematics import forward_tcp
-from boom_core.obstacles import ObstacleSet, Pose, Sphere
-from boom_core.planner import (
+from boom_core.world.distances import point_distances
+from boom_core.robot.kinematics import forward_tcp
+from boom_core.world.obstacles import ObstacleSet, Pose, Sphere
+from boom_core.planning.planner import (
     Planner,
     PlannerError,
     PlannerParams,

@@ -5,9 +5,9 @@ import pathlib
 import numpy as np
 import pytest
 import yaml
-from boom_core.distances import point_distances
-from boom_core.kinematics import forward_tcp
-from boom_core.obstacles import ObstacleSet, Pose, Sphere
+from boom_core.world.distances import point_distances
+from boom_core.robot.kinematics import forward_tcp
+from boom_core.world.obstacles import ObstacleSet, Pose, Sphere
 from boom_ros.obstacle_msgs import obstacles_to_marker_array
 from boom_ros.trajectory_msgs import trajectory_from_msg
 from builtin_interfaces.msg import Time

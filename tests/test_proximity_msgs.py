@@ -4,7 +4,7 @@ import struct
 
 import numpy as np
 import pytest
-from boom_core.proximity import SensorDistances
+from boom_core.world.proximity import SensorDistances
 from boom_ros.proximity_msgs import (
     FIELDS,
     ProximityMsgError,

@@ -1,6 +1,6 @@
 """proximity_sensor_sim: sensor imperfections (pure) and the node as a process.
 
-Oracles: sensor points from :class:`boom_core.kinematics.Kinematics` at the published
+Oracles: sensor points from :class:`boom_core.robot.kinematics.Kinematics` at the published
 configuration and the closed-form point-sphere distance |p - c| - r (not the node's
 fcl code path); statistics of seeded noise / dropout against their nominal values.
 """
@@ -10,9 +10,9 @@ import time
 
 import numpy as np
 import pytest
-from boom_core.kinematics import Kinematics
-from boom_core.obstacles import ObstacleSet, Pose, Sphere
-from boom_core.proximity import SensorDistances
+from boom_core.robot.kinematics import Kinematics
+from boom_core.world.obstacles import ObstacleSet, Pose, Sphere
+from boom_core.world.proximity import SensorDistances
 from boom_ros.joint_msgs import joint_state_to_msg
 from boom_ros.obstacle_msgs import obstacles_to_marker_array
 from boom_ros.proximity_msgs import proximity_from_msg

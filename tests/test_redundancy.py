@@ -1,4 +1,4 @@
-"""boom_core.redundancy: eq. 3 KKT solve, p terms (limits, damping, eq. 4 repulsion), joint-limit box, SNS.
+"""boom_core.control.redundancy: eq. 3 KKT solve, p terms (limits, damping, eq. 4 repulsion), joint-limit box, SNS.
 
 Oracles: numpy lstsq / scipy dense KKT solves, finite differences of the potentials,
 scipy.optimize.linprog for the feasibility of the saturated task, a discrete braking simulation.
@@ -6,7 +6,7 @@ scipy.optimize.linprog for the feasibility of the saturated task, a discrete bra
 import numpy as np
 import pytest
 import scipy.linalg
-from boom_core.redundancy import (
+from boom_core.control.redundancy import (
     acceleration_bounds,
     damping_acceleration,
     khatib_potential,

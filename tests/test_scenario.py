@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 import yaml
 
-from boom_core.scenario import (ScenarioError, change_times, list_scenarios, load_scenario, obstacles_at,
+from boom_core.world.scenario import (ScenarioError, change_times, list_scenarios, load_scenario, obstacles_at,
                                 scenario_from_dict, scenario_path)
 
 

@@ -1,18 +1,18 @@
-"""The lockstep closed loop (boom_core.sim) on every scenario: the acceptance figures of the issue.
+"""The lockstep closed loop (boom_core.simulation.lockstep) on every scenario: the acceptance figures of the issue.
 
 The whole stack runs as the nodes run it (same functions, params files and rates) but on one
 simulated clock: planner, proximity sensors, controller, hydraulic drive. The figures are computed
-by boom_core.metrics from the run log - the same code that judges a recording of the real graph.
+by boom_core.simulation.metrics from the run log - the same code that judges a recording of the real graph.
 """
 import numpy as np
 import pytest
 
-from boom_core.metrics import summarize
-from boom_core.scenario import list_scenarios, load_scenario
-from boom_core.sim import default_sim_setup, goal_pose, run_scenario
-from boom_core.kinematics import Kinematics
-from boom_core.orientation import log_so3
-from boom_core.planner import initial_band_from_joint_line
+from boom_core.simulation.metrics import summarize
+from boom_core.world.scenario import list_scenarios, load_scenario
+from boom_core.simulation.lockstep import default_sim_setup, goal_pose, run_scenario
+from boom_core.robot.kinematics import Kinematics
+from boom_core.geometry.orientation import log_so3
+from boom_core.planning.planner import initial_band_from_joint_line
 
 
 _RUNS = {}

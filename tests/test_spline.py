@@ -1,7 +1,7 @@
 """Cubic Bezier splines (eq. 13-14) against scipy's CubicSpline and BSpline and finite differences."""
 import numpy as np
 import pytest
-from boom_core.spline import BezierSpline, SplineKind
+from boom_core.planning.spline import BezierSpline, SplineKind
 from scipy.integrate import quad
 from scipy.interpolate import BSpline, CubicSpline
 

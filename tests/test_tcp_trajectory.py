@@ -1,10 +1,10 @@
 """TcpTrajectory: exact at samples, C1 velocity/acceleration between samples (finite differences), holds."""
 import numpy as np
 import pytest
-from boom_core.orientation import Geodesic, exp_so3, log_so3
-from boom_core.spline import BezierSpline
-from boom_core.tcp_trajectory import PlanFollower, TcpTrajectory, blend_start_angular_velocity, quintic_hermite
-from boom_core.timing import TcpLimits, plan_time_law
+from boom_core.geometry.orientation import Geodesic, exp_so3, log_so3
+from boom_core.planning.spline import BezierSpline
+from boom_core.planning.tcp_trajectory import PlanFollower, TcpTrajectory, blend_start_angular_velocity, quintic_hermite
+from boom_core.planning.timing import TcpLimits, plan_time_law
 from scipy.spatial.transform import Rotation
 
 RNG = np.random.default_rng(8)

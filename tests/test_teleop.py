@@ -10,7 +10,7 @@ import re
 import struct
 
 import pytest
-from boom_core.obstacles import ObstacleError
+from boom_core.world.obstacles import ObstacleError
 from boom_teleop.joystick import (
     JS_EVENT_AXIS,
     JS_EVENT_BUTTON,
@@ -23,7 +23,7 @@ from boom_teleop.joystick import (
     gate_deadman,
     parse_joy_timeline,
 )
-from boom_core.scenario import ScenarioError, parse_timeline
+from boom_core.world.scenario import ScenarioError, parse_timeline
 from boom_teleop.obstacle_edit import apply_command, parse_command_text
 from boom_teleop.obstacle_node import load_scenario
 from harness import launch_nodes, ros_node  # noqa: F401

@@ -5,8 +5,8 @@ import sys
 
 import numpy as np
 import pytest
-from boom_core.spline import BezierSpline, SplineKind
-from boom_core.timing import (
+from boom_core.planning.spline import BezierSpline, SplineKind
+from boom_core.planning.timing import (
     LimitMode,
     TcpLimits,
     TimeLawError,

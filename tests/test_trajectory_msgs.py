@@ -3,7 +3,7 @@ import math
 
 import numpy as np
 import pytest
-from boom_core.tcp_trajectory import TcpTrajectory
+from boom_core.planning.tcp_trajectory import TcpTrajectory
 from boom_ros.trajectory_msgs import (
     TcpPoints,
     TrajectoryMsgError,

@@ -1,5 +1,5 @@
 # Teleop / obstacle timeline used by tests/test_teleop.py and as a demo of the obstacle editor.
-# obstacles: scenario schema of boom_core.obstacle_groups; obstacle_timeline: commands of
+# obstacles: scenario schema of boom_core.world.obstacle_groups; obstacle_timeline: commands of
 # boom_teleop.obstacle_edit with a time t [s]; joy_timeline: piecewise-constant Joy input.
 obstacles:
   - {id: 1, type: sphere, position: [6.0, 2.0, 3.0], radius: 0.5}

@@ -5,6 +5,7 @@ import os
 from setuptools import setup
 
 PACKAGE = 'boom_core'
+SUBPACKAGES = ('geometry', 'robot', 'world', 'planning', 'control', 'plant', 'simulation')
 HERE = os.path.dirname(os.path.abspath(__file__))
 CONFIG = os.path.relpath(os.path.join(HERE, '..', '..', 'config'), HERE)
 
@@ -16,7 +17,7 @@ def _config_files(sub):
 setup(
     name=PACKAGE,
     version='0.1.0',
-    packages=[PACKAGE],
+    packages=[PACKAGE] + [f'{PACKAGE}.{sub}' for sub in SUBPACKAGES],
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
         ('share/' + PACKAGE, ['package.xml']),

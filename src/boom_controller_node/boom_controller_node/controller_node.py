@@ -1,6 +1,6 @@
 """``boom_controller``: the redundancy-resolved IK controller (paper eq. 3-4) as a node.
 
-Thin wrapper of :class:`boom_core.controller.Controller` (all the math lives there):
+Thin wrapper of :class:`boom_core.control.controller.Controller` (all the math lives there):
 
 * subscribes ``/joint_states`` (sensor_msgs/JointState), ``/proximity`` (sensor_msgs/PointCloud2,
   boom_ros.proximity_msgs), ``/tcp/trajectory`` (trajectory_msgs/MultiDOFJointTrajectory,
@@ -23,7 +23,7 @@ Inputs and safety:
   INVALID_INPUT (brake) until a valid one arrives; nothing non-finite is ever published
   (the core guarantees finite in-limit commands, joint_msgs refuses non-finite values);
 * the trajectory is a plan, not a stream: it has no timeout. Before any trajectory the core holds
-  the TCP pose (HOLD). :class:`boom_core.tcp_trajectory.PlanFollower` keeps the trajectory clock
+  the TCP pose (HOLD). :class:`boom_core.planning.tcp_trajectory.PlanFollower` keeps the trajectory clock
   (started at the first reception, advanced by ``task_scale * dt`` per step: the core's time
   scaling near obstacles / singularities) and switches to a new trajectory when that clock
   reaches its t0, where the planner made it continue the active one; past the end the final
@@ -40,7 +40,7 @@ import sys
 import time
 
 import numpy as np
-from boom_core.controller import (
+from boom_core.control.controller import (
     PARAM_SPECS,
     Controller,
     ControllerConfigError,
@@ -48,10 +48,10 @@ from boom_core.controller import (
     ControlStatus,
     TcpSetpoint,
 )
-from boom_core.model import ModelError, load_model
-from boom_core.orientation import matrix_to_quat
-from boom_core.tcp_trajectory import PlanFollower
-from boom_core.proximity import ProximityFlag
+from boom_core.robot.model import ModelError, load_model
+from boom_core.geometry.orientation import matrix_to_quat
+from boom_core.planning.tcp_trajectory import PlanFollower
+from boom_core.world.proximity import ProximityFlag
 from boom_ros.joint_msgs import JointMsgError, command_to_msg, joint_state_from_msg, sec_to_stamp
 from boom_ros.node_utils import (
     LATCHED_QOS,
@@ -99,7 +99,7 @@ NODE_PARAMS = (
 
 
 def controller_param_table() -> tuple[Param, ...]:
-    """One ROS parameter per :data:`boom_core.controller.PARAM_SPECS` row (same name, units, bounds)."""
+    """One ROS parameter per :data:`boom_core.control.controller.PARAM_SPECS` row (same name, units, bounds)."""
     rows = []
     for s in PARAM_SPECS:
         default = [float(v) for v in s.default] if s.length else s.default
@@ -116,7 +116,7 @@ def _controller_values(values: dict) -> dict:
 
 
 class ControllerNode(Node):
-    """Runs :class:`boom_core.controller.Controller` on a timer (see module doc)."""
+    """Runs :class:`boom_core.control.controller.Controller` on a timer (see module doc)."""
 
     def __init__(self):
         super().__init__(NODE_NAME)

@@ -8,7 +8,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-from boom_core.orientation import matrix_to_quat
+from boom_core.geometry.orientation import matrix_to_quat
 from geometry_msgs.msg import Point
 from visualization_msgs.msg import Marker, MarkerArray
 

@@ -1,16 +1,14 @@
 """Pure-Python core of the boom motion-control stack (no ROS imports).
 
-One concept per module: :mod:`~boom_core.model` (robot description),
-:mod:`~boom_core.linkage` (cylinder <-> angle), :mod:`~boom_core.kinematics`
-(FK, Jacobians in actuator coordinates), :mod:`~boom_core.redundancy` (eq. 3 KKT,
-P and p), :mod:`~boom_core.controller` (one control step),
-:mod:`~boom_core.obstacles` / :mod:`~boom_core.obstacle_groups` /
-:mod:`~boom_core.distances` / :mod:`~boom_core.proximity` (primitives and distances),
-:mod:`~boom_core.band` (elastic band), :mod:`~boom_core.spline`,
-:mod:`~boom_core.timing`, :mod:`~boom_core.orientation`,
-:mod:`~boom_core.tcp_trajectory`, :mod:`~boom_core.planner`,
-:mod:`~boom_core.hydraulics` (drive model), :mod:`~boom_core.scenario`,
-:mod:`~boom_core.runlog`, :mod:`~boom_core.metrics`, :mod:`~boom_core.sim`
-(lockstep closed loop). Import the modules directly; this package file stays
-light so that a node imports only what it uses.
+Subpackages by concern, each importing only the ones listed before it:
+
+* :mod:`boom_core.geometry` - rotations, quaternions, the geodesic (eq. 19-27);
+* :mod:`boom_core.robot` - robot description, cylinder linkages, kinematics in actuator coordinates;
+* :mod:`boom_core.world` - obstacle primitives and groups, distances, proximity sensors, scenarios;
+* :mod:`boom_core.planning` - elastic band, Bezier splines, time law, TCP trajectory, planner;
+* :mod:`boom_core.control` - eq. 3 KKT solve, P and p terms, one control step;
+* :mod:`boom_core.plant` - the simulated drives and boom behind one plant interface;
+* :mod:`boom_core.simulation` - the lockstep closed loop, run logs and their figures.
+
+Import the modules directly; the package files stay light so that a node imports only what it uses.
 """

@@ -1,8 +1,8 @@
-"""``boom_planner``: the TCP planner as a node (thin wrapper of :mod:`boom_core.planner`).
+"""``boom_planner``: the TCP planner as a node (thin wrapper of :mod:`boom_core.planning.planner`).
 
 Inputs
 
-* task: ``scenario`` parameter (``config/scenarios/<name>.yaml`` or a path, :mod:`boom_core.scenario`:
+* task: ``scenario`` parameter (``config/scenarios/<name>.yaml`` or a path, :mod:`boom_core.world.scenario`:
   ``start: {q}``, ``goal: {q}`` or ``{position, orientation}``); or ``/planner/goal``
   (``geometry_msgs/PoseStamped``, frame "world") with the start from the first ``/joint_states``
   (FK). A new goal is accepted only while the TCP is at rest (no trajectory, DONE or stopped).
@@ -26,17 +26,17 @@ A timer at ``rate`` calls :meth:`Planner.update` (continuous relaxation). Parame
 from __future__ import annotations
 
 import numpy as np
-from boom_core.kinematics import forward_tcp
-from boom_core.model import JOINT_NAMES, ModelError, load_model
-from boom_core.obstacles import ObstacleError, ObstacleSet, Pose, with_estimated_velocities
-from boom_core.planner import (
+from boom_core.robot.kinematics import forward_tcp
+from boom_core.robot.model import JOINT_NAMES, ModelError, load_model
+from boom_core.world.obstacles import ObstacleError, ObstacleSet, Pose, with_estimated_velocities
+from boom_core.planning.planner import (
     Planner,
     PlannerError,
     PlannerParams,
     PlanStatus,
     initial_band_from_joint_line,
 )
-from boom_core.scenario import ScenarioError, load_scenario
+from boom_core.world.scenario import ScenarioError, load_scenario
 from boom_ros.joint_msgs import JointMsgError, joint_state_from_msg
 from boom_ros.node_utils import (
     LATCHED_QOS,
@@ -127,7 +127,7 @@ def path_positions(msg: Path) -> np.ndarray:
 
 
 class PlannerNode(Node):
-    """Timer-driven wrapper; all decisions are made in :class:`boom_core.planner.Planner`."""
+    """Timer-driven wrapper; all decisions are made in :class:`boom_core.planning.planner.Planner`."""
 
     def __init__(self):
         super().__init__(NODE_NAME)

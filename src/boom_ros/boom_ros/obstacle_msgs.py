@@ -28,7 +28,7 @@ Plane       CUBE in  a visualisation slab whose TOP face (marker local +z) is th
 Velocity: markers have no velocity field. When an obstacle has a velocity [m/s] it
 is written to ``marker.text`` as JSON ``{"velocity": [vx, vy, vz]}`` (repr floats:
 exact round trip); an empty text means no velocity (``None``: consumers estimate it
-from successive poses with :func:`boom_core.obstacles.with_estimated_velocities`).
+from successive poses with :func:`boom_core.world.obstacles.with_estimated_velocities`).
 A non-empty text must be a JSON object; its ``velocity`` key is optional.
 
 Actions are applied in array order, incrementally, as RViz does
@@ -36,7 +36,7 @@ Actions are applied in array order, incrementally, as RViz does
 that id; DELETE removes the obstacle with that id when the marker ns is its ns or
 empty (delete by id alone); DELETEALL removes every obstacle (all namespaces). An
 invalid marker (non-finite pose or scale, zero/negative size, quaternion norm off
-by more than :data:`boom_core.obstacles.QUATERNION_NORM_TOL`, unknown type or
+by more than :data:`boom_core.world.obstacles.QUATERNION_NORM_TOL`, unknown type or
 action, frame other than "world", bad text) is rejected with a message naming its
 ns and id; the rest of the array is applied.
 """
@@ -46,7 +46,7 @@ import json
 import math
 
 import numpy as np
-from boom_core.obstacles import (
+from boom_core.world.obstacles import (
     Box,
     Cylinder,
     ObstacleError,

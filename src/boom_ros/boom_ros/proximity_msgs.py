@@ -12,7 +12,7 @@ dx dy dz  m      vector sensor -> nearest obstacle point, world (0 if flag 1)
 distance  m      signed shortest distance, < 0 = penetration depth
                  (= sensing range when flag 1 is set)
 id        -      sensor index in ``BoomModel.sensor_names`` (integral value)
-flags     -      :class:`boom_core.proximity.ProximityFlag` bits (integral):
+flags     -      :class:`boom_core.world.proximity.ProximityFlag` bits (integral):
                  1 no obstacle within range, 2 penetration, 4 stale joint_states
 ========  =====  ============================================================
 
@@ -28,7 +28,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from boom_core.proximity import ProximityFlag, SensorDistances
+from boom_core.world.proximity import ProximityFlag, SensorDistances
 from sensor_msgs.msg import PointCloud2, PointField
 
 from boom_ros.joint_msgs import JointMsgError, sec_to_stamp, stamp_to_sec

@@ -16,7 +16,7 @@ This is the vector :math:`\\hat w_{tcp} = [w, \\dot w, \\ddot w]` of paper Fig. 
 sample times. :class:`TcpPoints` is the array view of one message (the data on the wire,
 nothing interpolated); :func:`points_to_msg` / :func:`points_from_msg` round-trip it exactly
 (times to the nanosecond). :func:`trajectory_to_msg` / :func:`trajectory_from_msg` do the same
-for :class:`boom_core.tcp_trajectory.TcpTrajectory` (the same samples; the controller samples it
+for :class:`boom_core.planning.tcp_trajectory.TcpTrajectory` (the same samples; the controller samples it
 between the points). Decoding validates joint names, frame, counts, finiteness,
 unit quaternions and increasing times and raises :class:`TrajectoryMsgError` naming the
 field, point index and value; nothing non-finite is ever encoded.
@@ -28,7 +28,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from boom_core.tcp_trajectory import TcpTrajectory
+from boom_core.planning.tcp_trajectory import TcpTrajectory
 from builtin_interfaces.msg import Duration
 from geometry_msgs.msg import Transform, Twist
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint

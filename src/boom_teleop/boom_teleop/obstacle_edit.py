@@ -1,22 +1,22 @@
 """Live obstacle edits on ``~/command``: JSON or YAML text -> obstacle commands.
 
-The command language is the scenario timeline's (:func:`boom_core.scenario.parse_event`):
+The command language is the scenario timeline's (:func:`boom_core.world.scenario.parse_event`):
 
 * ``{op: add, id, type, ...}``: an obstacle entry of the scenario schema
-  (boom_core.obstacle_groups.ENTRY_KEYS); replaces an obstacle with the same id;
+  (boom_core.world.obstacle_groups.ENTRY_KEYS); replaces an obstacle with the same id;
 * ``{op: move, id, position: [x, y, z], orientation: [x, y, z, w], duration: T}``
   (orientation optional, kept when absent; a live move with T > 0 is applied at once);
 * ``{op: remove, id}``; ``{op: clear}``.
 
-Errors are :class:`boom_core.obstacles.ObstacleError` naming the command and field.
+Errors are :class:`boom_core.world.obstacles.ObstacleError` naming the command and field.
 """
 from __future__ import annotations
 
 import json
 
 import yaml
-from boom_core.obstacles import ObstacleError, ObstacleSet
-from boom_core.scenario import ScenarioError, TimelineEvent, apply_event, parse_event
+from boom_core.world.obstacles import ObstacleError, ObstacleSet
+from boom_core.world.scenario import ScenarioError, TimelineEvent, apply_event, parse_event
 
 
 def parse_command_text(text: str) -> list[TimelineEvent]:

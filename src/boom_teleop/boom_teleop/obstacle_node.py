@@ -4,7 +4,7 @@ Reads ``obstacles`` and ``obstacle_timeline`` from ``scenario_file``; publishes
 the complete set (MarkerArray, transient-local, reliable, depth 1) on every
 change and at ``rate`` Hz (boom_ros.obstacle_msgs convention, DELETEALL first: each
 array is the complete set). The timeline is played with
-:func:`boom_core.scenario.world_at` - exactly what the lockstep simulation
+:func:`boom_core.world.scenario.world_at` - exactly what the lockstep simulation
 uses, moves with a duration glide at constant speed and carry their velocity -
 sampled at ``timeline_rate`` (clock starts when /obstacles has
 ``wait_for_subscribers`` subscribers). Commands received on ``~/command``
@@ -16,8 +16,8 @@ from __future__ import annotations
 import sys
 import time
 
-from boom_core.obstacles import ObstacleError, ObstacleSet
-from boom_core.scenario import ScenarioError, load_obstacle_file, world_at
+from boom_core.world.obstacles import ObstacleError, ObstacleSet
+from boom_core.world.scenario import ScenarioError, load_obstacle_file, world_at
 from boom_ros.node_utils import LATCHED_QOS, ConfigError, Param, declare_parameters, run_node
 from boom_ros.obstacle_msgs import obstacles_to_marker_array
 from rclpy.node import Node

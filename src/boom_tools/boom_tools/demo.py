@@ -23,8 +23,8 @@ import threading
 import time
 
 import numpy as np
-from boom_core.kinematics import Kinematics
-from boom_core.model import JOINT_NAMES, default_config_dir, load_model
+from boom_core.robot.kinematics import Kinematics
+from boom_core.robot.model import JOINT_NAMES, default_config_dir, load_model
 from scipy.spatial.transform import Rotation
 
 
@@ -54,7 +54,7 @@ class Monitor:
 
     def __init__(self, model, scenario, goal_p):
         import rclpy
-        from boom_core.obstacles import ObstacleSet
+        from boom_core.world.obstacles import ObstacleSet
         from rclpy.context import Context
         from rclpy.executors import SingleThreadedExecutor
         from boom_ros.node_utils import LATCHED_QOS
@@ -97,7 +97,7 @@ class Monitor:
         self.world, _ = apply_marker_array(self.world, msg)
 
     def line(self, t: float) -> str:
-        from boom_core.distances import capsule_clearance
+        from boom_core.world.distances import capsule_clearance
         if self.q is None:
             return f't={t:6.1f} s  waiting for /joint_states ...'
         self.kin.update(self.q)
@@ -118,8 +118,8 @@ class Monitor:
 
 def run_graph(scenario_name: str, duration: float, bag: pathlib.Path) -> int:
     """Launch the graph for ``duration`` seconds with live progress; returns the launch exit code."""
-    from boom_core.scenario import load_scenario
-    from boom_core.sim import goal_pose
+    from boom_core.world.scenario import load_scenario
+    from boom_core.simulation.lockstep import goal_pose
     model = load_model()
     scenario = load_scenario(scenario_name, model)
     goal_p, _ = goal_pose(model, scenario)
@@ -143,9 +143,9 @@ def run_graph(scenario_name: str, duration: float, bag: pathlib.Path) -> int:
 
 def run_sim(scenario_name: str, out_dir: pathlib.Path) -> dict:
     """Lockstep simulation of the scenario with the nodes' parameters; report it."""
-    from boom_core.metrics import summarize
-    from boom_core.scenario import load_scenario
-    from boom_core.sim import default_sim_setup, goal_pose, run_scenario
+    from boom_core.simulation.metrics import summarize
+    from boom_core.world.scenario import load_scenario
+    from boom_core.simulation.lockstep import default_sim_setup, goal_pose, run_scenario
 
     from boom_tools.report import draw_report, format_summary
     model = load_model()
@@ -176,7 +176,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.describe:
         print(describe_model())
         return 0
-    from boom_core.scenario import load_scenario
+    from boom_core.world.scenario import load_scenario
 
     from boom_tools import report
     model = load_model()

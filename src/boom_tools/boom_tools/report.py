@@ -1,7 +1,7 @@
 """``boom report FILE.mcap``: the paper's figures and the acceptance summary of a run.
 
-Reads a recording of the node graph (or takes a :class:`~boom_core.runlog.RunLog`
-from the lockstep simulation), computes :func:`boom_core.metrics.summarize`
+Reads a recording of the node graph (or takes a :class:`~boom_core.simulation.runlog.RunLog`
+from the lockstep simulation), computes :func:`boom_core.simulation.metrics.summarize`
 and draws one PNG in the manner of the paper:
 
 * Fig. 6: the x-y plane: obstacles at the start and at their moved positions,
@@ -21,15 +21,15 @@ import sys
 
 import numpy as np
 
-from boom_core.kinematics import Kinematics
-from boom_core.metrics import RunSummary, boom_clearance_series, summarize, tcp_poses
-from boom_core.model import BoomModel, load_model
-from boom_core.obstacles import Box, Cylinder, ObstacleSet, Plane, Sphere
-from boom_core.orientation import log_so3, quat_to_matrix
-from boom_core.planner import initial_band_from_joint_line
-from boom_core.runlog import RunLog
-from boom_core.scenario import Scenario, list_scenarios, load_scenario
-from boom_core.sim import goal_pose
+from boom_core.robot.kinematics import Kinematics
+from boom_core.simulation.metrics import RunSummary, boom_clearance_series, summarize, tcp_poses
+from boom_core.robot.model import BoomModel, load_model
+from boom_core.world.obstacles import Box, Cylinder, ObstacleSet, Plane, Sphere
+from boom_core.geometry.orientation import log_so3, quat_to_matrix
+from boom_core.planning.planner import initial_band_from_joint_line
+from boom_core.simulation.runlog import RunLog
+from boom_core.world.scenario import Scenario, list_scenarios, load_scenario
+from boom_core.simulation.lockstep import goal_pose
 
 TOPICS = ('/joint_states', '/tcp/trajectory', '/planner/band', '/obstacles', '/boom_controller/status',
           '/boom_controller/setpoint', '/planner/status', '/hydraulic_drive_sim/status')

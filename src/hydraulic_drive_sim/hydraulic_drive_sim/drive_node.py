@@ -1,6 +1,7 @@
 """``hydraulic_drive_sim``: the 12 simulated electro-hydraulic drives as a node.
 
-Thin wrapper of :mod:`boom_core.hydraulics` (all the dynamics live there):
+Thin wrapper of a :class:`boom_core.plant.base.Plant` (all the dynamics live there; the model is
+chosen by the ``plant`` parameter from :data:`boom_core.plant.registry.PLANT_KINDS`):
 
 * subscribes ``/drive/command`` (``trajectory_msgs/JointTrajectory``, one point
   q, qd, qdd, docs/interfaces.md); malformed commands (names, lengths, NaN/inf)
@@ -26,17 +27,10 @@ import math
 import sys
 
 import numpy as np
-from boom_core.hydraulics import (
-    CommandStatus,
-    DriveCommand,
-    DriveConfigError,
-    advance,
-    check_command,
-    initial_state,
-    load_drive_params,
-)
-from boom_core.model import JOINT_NAMES, ModelError, load_model
-from boom_core.scenario import ScenarioError, load_scenario
+from boom_core.plant.base import CommandStatus, DriveCommand, PlantError, check_command
+from boom_core.plant.registry import PLANT_KINDS, make_plant
+from boom_core.robot.model import JOINT_NAMES, ModelError, load_model
+from boom_core.world.scenario import ScenarioError, load_scenario
 from boom_ros.joint_msgs import JointMsgError, command_from_msg, joint_state_to_msg
 from boom_ros.node_utils import (
     LATCHED_QOS,
@@ -59,6 +53,7 @@ LOG_THROTTLE = 1.0  # [s] between repeated warnings of one kind
 FILE_PARAMS = (
     Param('robot_file', '', 'robot description YAML (empty: config/boom.yaml)', read_only=True),
     Param('drives_file', '', 'drive parameters YAML (empty: config/drives.yaml)', read_only=True),
+    Param('plant', 'kinematic', 'plant model', read_only=True, choices=tuple(sorted(PLANT_KINDS))),
 )
 
 
@@ -72,7 +67,7 @@ def runtime_params(q_home) -> tuple[Param, ...]:
         Param('initial_positions', [float(v) for v in q_home],
               'initial q, 12 values in eq. 1 order (ignored when scenario_file is set)', 'm | rad',
               read_only=True),
-        Param('scenario_file', '', 'scenario YAML (boom_core.scenario) whose start.q (12 values, '
+        Param('scenario_file', '', 'scenario YAML (boom_core.world.scenario) whose start.q (12 values, '
               'eq. 1 order) sets the initial configuration', read_only=True),
         Param('diagnostics_period', 1.0, 'period of /diagnostics and of the status republish', 's',
               lo=0.05, hi=60.0),
@@ -102,7 +97,7 @@ def drive_mode(stopped: bool, has_command: bool, command_age: float, timeout: fl
 
 
 def scenario_initial_q(path: str, model) -> np.ndarray:
-    """The start configuration ``start.q`` of a scenario (boom_core.scenario); ConfigError otherwise."""
+    """The start configuration ``start.q`` of a scenario (boom_core.world.scenario); ConfigError otherwise."""
     try:
         return np.array(load_scenario(path, model).q_start)
     except ScenarioError as exc:
@@ -117,16 +112,16 @@ class DriveNode(Node):
         files = declare_parameters(self, FILE_PARAMS)
         try:
             self.model = load_model(files['robot_file'] or None)
-            self.drives = load_drive_params(files['drives_file'] or None, self.model)
-        except ModelError as exc:  # DriveConfigError is a ModelError
+        except ModelError as exc:
             raise ConfigError(str(exc)) from exc
         self.p = declare_parameters(self, runtime_params(self.model.q_home))
         q0 = (scenario_initial_q(self.p['scenario_file'], self.model)
               if self.p['scenario_file'] else self.p['initial_positions'])
         try:
-            self.state = initial_state(self.drives, q0)
-        except DriveConfigError as exc:
+            self.plant = make_plant(files['plant'], self.model, q0, files['drives_file'] or None)
+        except (ModelError, PlantError) as exc:  # DriveConfigError is a ModelError
             raise ConfigError(str(exc)) from exc
+        self.state = self.plant.measure()
         self.t_anchor = self._now()          # node-clock time of state.t = 0 [s]
         self._published_t: float | None = None  # state.t of the last /joint_states
         self.command: DriveCommand | None = None
@@ -147,7 +142,8 @@ class DriveNode(Node):
         self.create_timer(self.p['diagnostics_period'], self._publish_diagnostics)
         self._publish_status()
         self.get_logger().info(
-            f'drives ready: {len(JOINT_NAMES)} actuators, integration {1.0 / self.drives.dt:.0f} Hz, '
+            f'drives ready: {len(JOINT_NAMES)} actuators, {self.plant.kind} plant, integration '
+            f'{1.0 / self.plant.dt:.0f} Hz, '
             f'publishing at {self.p["rate"]:.0f} Hz, command timeout {self.p["command_timeout"]} s')
 
     def _now(self) -> float:
@@ -162,9 +158,9 @@ class DriveNode(Node):
             self._problem('refused', f'command refused: {exc}')
             return
         command = DriveCommand(q=sample.q, qd=sample.qd, qdd=sample.qdd)
-        if check_command(command, self.drives) is CommandStatus.CLAMPED:
-            over = [n for n, v, lo, hi in zip(JOINT_NAMES, sample.q, self.drives.q_min, self.drives.q_max)
-                    if not lo <= v <= hi]
+        m = self.model
+        if check_command(command, m.q_min, m.q_max) is CommandStatus.CLAMPED:
+            over = [n for n, v, lo, hi in zip(JOINT_NAMES, sample.q, m.q_min, m.q_max) if not lo <= v <= hi]
             self._problem('clamped', f'command positions clamped to the limits: {over}')
         if self.stopped:
             return                            # validated, not applied while STOPPED
@@ -204,10 +200,10 @@ class DriveNode(Node):
             self.t_anchor += lag - self.p['max_catch_up']
             self.counts['overruns'] += 1
             lag = self.p['max_catch_up']
-        t_before = self.state.t
-        self.state = advance(self.state, self.command if mode is DriveMode.RUNNING else None,
-                             self.drives, lag)
-        if self.state.t > t_before or self._published_t is None:
+        advanced = self.plant.advance(self.command if mode is DriveMode.RUNNING else None, lag)
+        if advanced > 0.0:
+            self.state = self.plant.measure()
+        if advanced > 0.0 or self._published_t is None:
             # a tick that came early integrates no whole 1 kHz step: nothing new to publish
             self._published_t = self.state.t
             self.pub_js.publish(joint_state_to_msg(self.t_anchor + self.state.t, self.state.q, self.state.qd))

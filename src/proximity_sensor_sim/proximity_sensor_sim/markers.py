@@ -10,7 +10,7 @@ stays on screen when the node stops publishing.
 from __future__ import annotations
 
 import numpy as np
-from boom_core.proximity import ProximityFlag, SensorDistances
+from boom_core.world.proximity import ProximityFlag, SensorDistances
 from builtin_interfaces.msg import Duration
 from geometry_msgs.msg import Point
 from std_msgs.msg import ColorRGBA

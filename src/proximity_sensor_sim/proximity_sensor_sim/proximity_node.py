@@ -1,7 +1,7 @@
 """``proximity_sensor_sim``: simulated proximity sensors on the boom as a node.
 
-Thin wrapper: kinematics (:class:`boom_core.kinematics.Kinematics`), distances
-(:class:`boom_core.proximity.ProximityWorld`), imperfections
+Thin wrapper: kinematics (:class:`boom_core.robot.kinematics.Kinematics`), distances
+(:class:`boom_core.world.proximity.ProximityWorld`), imperfections
 (:mod:`proximity_sensor_sim.sensor_faults`), wire format (:mod:`boom_ros.proximity_msgs`).
 
 * subscribes ``/joint_states`` (malformed messages are refused, counted, logged
@@ -27,10 +27,10 @@ import sys
 import time
 
 import numpy as np
-from boom_core.kinematics import Kinematics
-from boom_core.model import ModelError, load_model
-from boom_core.obstacles import ObstacleSet
-from boom_core.proximity import ProximityFlag, ProximityWorld
+from boom_core.robot.kinematics import Kinematics
+from boom_core.robot.model import ModelError, load_model
+from boom_core.world.obstacles import ObstacleSet
+from boom_core.world.proximity import ProximityFlag, ProximityWorld
 from boom_ros.joint_msgs import JointMsgError, joint_state_from_msg
 from boom_ros.node_utils import (
     LATCHED_QOS,

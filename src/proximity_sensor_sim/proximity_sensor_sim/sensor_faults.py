@@ -1,6 +1,6 @@
 """Sensor imperfections and the stale reading of the proximity sensor simulation (pure, no ROS).
 
-The true readings come from :meth:`boom_core.proximity.ProximityWorld.sensor_distances`
+The true readings come from :meth:`boom_core.world.proximity.ProximityWorld.sensor_distances`
 (convention there: ``vector = -distance * n``, ``n`` the unit direction away from the
 obstacle). On top of them the simulation can apply, in this order (all off by default):
 
@@ -24,7 +24,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from boom_core.proximity import ProximityFlag, SensorDistances
+from boom_core.world.proximity import ProximityFlag, SensorDistances
 
 _NO_OBSTACLE = int(ProximityFlag.NO_OBSTACLE_IN_RANGE)
 _PENETRATION = int(ProximityFlag.PENETRATION)

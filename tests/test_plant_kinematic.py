@@ -1,4 +1,4 @@
-"""Electro-hydraulic drive model (boom_core.hydraulics) against analytic oracles.
+"""Electro-hydraulic drive model (boom_core.plant.kinematic) against analytic oracles.
 
 Oracles: the closed-form solution of the spool lag + integrator, the
 zero-order-hold discretisation of the same linear plant by scipy's matrix
@@ -11,7 +11,7 @@ import math
 import numpy as np
 import pytest
 import yaml
-from boom_core.hydraulics import (
+from boom_core.plant.kinematic import (
     CommandStatus,
     DriveCommand,
     DriveConfigError,
@@ -26,7 +26,7 @@ from boom_core.hydraulics import (
     load_drive_params,
     step,
 )
-from boom_core.model import JOINT_NAMES, default_config_dir
+from boom_core.robot.model import JOINT_NAMES, default_config_dir
 from scipy.linalg import expm
 
 N = len(JOINT_NAMES)
@@ -232,7 +232,7 @@ def test_non_finite_command_is_never_integrated_and_closes_the_valves(model, bad
     arrays = {'q': good.q.copy(), 'qd': good.qd.copy(), 'qdd': good.qdd.copy()}
     arrays[field][4] = bad
     c = DriveCommand(**arrays)
-    assert check_command(c, p) is CommandStatus.NON_FINITE
+    assert check_command(c, p.q_min, p.q_max) is CommandStatus.NON_FINITE
     for nxt, ref in ((step(s, c, p), step(s, None, p)), (advance(s, c, p, 0.1), advance(s, None, p, 0.1))):
         assert np.all(np.isfinite(nxt.q)) and np.all(np.isfinite(nxt.qd)) and np.all(np.isfinite(nxt.spool))
         np.testing.assert_array_equal(nxt.q, ref.q)
@@ -242,7 +242,7 @@ def test_non_finite_command_is_never_integrated_and_closes_the_valves(model, bad
 def test_wrong_shape_command_is_refused(model):
     p = make_params(model)
     c = DriveCommand(q=np.zeros(11), qd=np.zeros(11), qdd=np.zeros(11))
-    assert check_command(c, p) is CommandStatus.WRONG_SHAPE
+    assert check_command(c, p.q_min, p.q_max) is CommandStatus.WRONG_SHAPE
     s = initial_state(p, mid(model))
     np.testing.assert_array_equal(step(s, c, p).q, s.q)
 
@@ -251,7 +251,7 @@ def test_out_of_limit_position_command_is_clamped_to_the_stop(model):
     p = make_params(model)
     beyond = np.asarray(model.q_max) + 1.0
     c = cmd(beyond, qd=np.ones(N))
-    assert check_command(c, p) is CommandStatus.CLAMPED
+    assert check_command(c, p.q_min, p.q_max) is CommandStatus.CLAMPED
     s = advance(initial_state(p, mid(model)), c, p, 60.0)
     np.testing.assert_allclose(s.q, model.q_max, atol=1e-9)
     assert np.all(s.q <= model.q_max)

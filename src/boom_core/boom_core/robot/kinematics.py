@@ -27,8 +27,8 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from .linkage import transmission, transmission_lists
-from .model import JOINT_NAMES, LINKAGE_NAMES, BoomModel
+from boom_core.robot.linkage import transmission, transmission_lists
+from boom_core.robot.model import JOINT_NAMES, LINKAGE_NAMES, BoomModel
 
 _WORLD_ALIGNED = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 #: name of the TCP operational frame in the pinocchio model

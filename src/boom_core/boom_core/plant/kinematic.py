@@ -1,4 +1,4 @@
-"""Electro-hydraulic drive model of the 12 actuators (paper Fig. 9, last block).
+"""The ``kinematic`` plant: the 12 electro-hydraulic drives as massless velocity sources (Fig. 9, last block).
 
 Every actuator ``i`` (``JOINT_NAMES`` order, eq. 1) is a proportional valve
 with a first-order spool and an integrating actuator (cylinder or hydraulic
@@ -46,7 +46,6 @@ is vectorised over the 12 actuators.
 """
 from __future__ import annotations
 
-import enum
 import math
 import os
 import pathlib
@@ -56,7 +55,8 @@ from typing import Any
 
 import numpy as np
 
-from .model import JOINT_NAMES, BoomModel, ModelError, default_config_dir, load_model, read_config_yaml
+from boom_core.plant.base import CommandStatus, DriveCommand, Plant, PlantError, PlantMeasurement, check_command
+from boom_core.robot.model import JOINT_NAMES, BoomModel, ModelError, default_config_dir, load_model, read_config_yaml
 
 #: per-actuator fields of config/drives.yaml and their units
 DRIVE_FIELDS = {'tau': 's', 'deadband': '-', 'v_sat': 'm/s or rad/s', 'kp': '1/s',
@@ -68,16 +68,6 @@ DEADBAND_SMOOTHING = 0.1
 
 class DriveConfigError(ModelError):
     """Invalid drive parameters; the message names the field and the value."""
-
-
-class CommandStatus(enum.Enum):
-    """Outcome of :func:`check_command` (a command is never an exception)."""
-
-    OK = 'ok'
-    CLAMPED = 'clamped'          # finite, some q_cmd outside the limits: clamped
-    NON_FINITE = 'non_finite'    # NaN/inf anywhere: refused, valves close
-    WRONG_SHAPE = 'wrong_shape'  # not 3 x (12,): refused, valves close
-    NONE = 'none'                # no command: valves close
 
 
 def _frozen(values: Any) -> np.ndarray:
@@ -162,16 +152,6 @@ class DriveState:
     spool: np.ndarray
 
 
-@dataclass(frozen=True)
-class DriveCommand:
-    """One set point per actuator, shape (12,): ``q`` [m | rad], ``qd``
-    [per s] velocity feedforward, ``qdd`` [per s^2] acceleration feedforward."""
-
-    q: np.ndarray
-    qd: np.ndarray
-    qdd: np.ndarray
-
-
 def initial_state(params: DriveParams, q0: Any, t: float = 0.0) -> DriveState:
     """A resting state at ``q0`` (12,); raises :class:`DriveConfigError` when
     ``q0`` has the wrong shape, is non-finite or lies outside the end stops."""
@@ -186,21 +166,6 @@ def initial_state(params: DriveParams, q0: Any, t: float = 0.0) -> DriveState:
     return DriveState(t=float(t), q=_frozen(q), qd=_frozen(np.zeros(n)), spool=_frozen(np.zeros(n)))
 
 
-def check_command(command: DriveCommand | None, params: DriveParams) -> CommandStatus:
-    """Classify ``command``: NONE, WRONG_SHAPE, NON_FINITE (refused), CLAMPED or OK."""
-    if command is None:
-        return CommandStatus.NONE
-    n = (len(params.names),)
-    arrays = [np.asarray(command.q), np.asarray(command.qd), np.asarray(command.qdd)]
-    if any(a.shape != n for a in arrays):
-        return CommandStatus.WRONG_SHAPE
-    if not all(np.isfinite(a).all() for a in arrays):
-        return CommandStatus.NON_FINITE
-    if (arrays[0] < params.q_min).any() or (arrays[0] > params.q_max).any():
-        return CommandStatus.CLAMPED
-    return CommandStatus.OK
-
-
 def feedforward(command: DriveCommand | None, params: DriveParams) -> tuple[np.ndarray, np.ndarray] | None:
     """The usable part of ``command``: ``(q_cmd, ff)`` or None (valves close).
 
@@ -208,7 +173,7 @@ def feedforward(command: DriveCommand | None, params: DriveParams) -> tuple[np.n
     [per s] (``tau * qdd`` only with ``accel_feedforward``), zeroed on clamped
     actuators so that a clamped set point is a plain hold at the stop.
     """
-    status = check_command(command, params)
+    status = check_command(command, params.q_min, params.q_max)
     if status in (CommandStatus.NONE, CommandStatus.WRONG_SHAPE, CommandStatus.NON_FINITE):
         return None
     q = np.asarray(command.q, dtype=float)
@@ -219,11 +184,6 @@ def feedforward(command: DriveCommand | None, params: DriveParams) -> tuple[np.n
     if status is CommandStatus.CLAMPED:
         ff = np.where(q_cmd != q, 0.0, ff)
     return q_cmd, ff
-
-
-def spool_command(q: np.ndarray, q_cmd: np.ndarray, ff: np.ndarray, params: DriveParams) -> np.ndarray:
-    """``u = clip((ff + kp (q_cmd - q)) / v_sat, -1, 1)`` then the deadband compensation, (12,) [-]."""
-    return compensate_deadband(np.clip((ff + params.kp * (q_cmd - q)) / params.v_sat, -1.0, 1.0), params)
 
 
 def compensate_deadband(u: np.ndarray, params: DriveParams) -> np.ndarray:
@@ -240,22 +200,31 @@ def flow(x: np.ndarray, deadband: np.ndarray) -> np.ndarray:
     return np.copysign(np.maximum(np.abs(x) - deadband, 0.0), x) / (1.0 - deadband)
 
 
-def actuator_velocity(q: np.ndarray, spool: np.ndarray, params: DriveParams) -> np.ndarray:
-    """``qd = v_sat phi(x) + v_leak``, zeroed where it pushes into an end stop."""
+def actuator_velocity(q: np.ndarray, spool: np.ndarray, params: DriveParams,
+                      speed: np.ndarray | None = None) -> np.ndarray:
+    """``qd = f (v_sat phi(x) + v_leak)``, zeroed where it pushes into an end stop; ``speed`` the
+    per-actuator factor f of injected faults (None: 1)."""
     qd = params.v_sat * flow(spool, params.deadband) + params.leak
+    if speed is not None:
+        qd = qd * speed
     blocked = ((q >= params.q_max) & (qd > 0.0)) | ((q <= params.q_min) & (qd < 0.0))
     return np.where(blocked, 0.0, qd)
 
 
 def _substeps(q: np.ndarray, x: np.ndarray, target: tuple[np.ndarray, np.ndarray] | None,
-              params: DriveParams, n: int, dt: float, alpha: np.ndarray, weight: np.ndarray) -> None:
-    """``n`` integration steps of length ``dt``, in place on ``q`` and ``x``."""
+              params: DriveParams, n: int, dt: float, alpha: np.ndarray, weight: np.ndarray,
+              speed: np.ndarray | None = None) -> None:
+    """``n`` integration steps of length ``dt``, in place on ``q`` and ``x``; ``speed`` scales the
+    actuator speed per actuator (fault injection; None: unscaled)."""
     db = params.deadband
     has_db = bool((db > 0.0).any())
     inv_vsat = 1.0 / params.v_sat
     gain = params.kp * inv_vsat
     flow_gain = dt * params.v_sat / (1.0 - db)
     drift = dt * params.leak
+    if speed is not None:
+        flow_gain = flow_gain * speed
+        drift = drift * speed
     has_leak = bool(drift.any())
     u = np.zeros_like(q)
     if target is not None:
@@ -317,7 +286,7 @@ def step(state: DriveState, command: DriveCommand | None, params: DriveParams,
 
 
 def advance(state: DriveState, command: DriveCommand | None, params: DriveParams,
-            duration: float) -> DriveState:
+            duration: float, speed: np.ndarray | None = None) -> DriveState:
     """Hold ``command`` for ``floor(duration / dt)`` fixed steps of ``params.dt``.
 
     The remainder is not integrated (``state.t`` advances by whole steps
@@ -329,15 +298,16 @@ def advance(state: DriveState, command: DriveCommand | None, params: DriveParams
     n = math.floor(duration / params.dt + 1e-9)
     if n == 0:
         return state
-    return _integrate(state, command, params, n, params.dt, params.alpha, params.mean_weight)
+    return _integrate(state, command, params, n, params.dt, params.alpha, params.mean_weight, speed)
 
 
 def _integrate(state: DriveState, command: DriveCommand | None, params: DriveParams,
-               n: int, dt: float, alpha: np.ndarray, weight: np.ndarray) -> DriveState:
+               n: int, dt: float, alpha: np.ndarray, weight: np.ndarray,
+               speed: np.ndarray | None = None) -> DriveState:
     q = np.array(state.q, dtype=float)
     x = np.array(state.spool, dtype=float)
-    _substeps(q, x, feedforward(command, params), params, n, dt, alpha, weight)
-    qd = actuator_velocity(q, x, params)
+    _substeps(q, x, feedforward(command, params), params, n, dt, alpha, weight, speed)
+    qd = actuator_velocity(q, x, params, speed)
     return DriveState(t=state.t + n * dt, q=_frozen(q), qd=_frozen(qd), spool=_frozen(x))
 
 
@@ -400,8 +370,53 @@ def drive_params_from_dict(cfg: Any, model: BoomModel, source: str = 'drives') -
 
 def load_drive_params(path: str | os.PathLike | None = None, model: BoomModel | None = None) -> DriveParams:
     """Load and validate ``config/drives.yaml`` (default) against ``model``
-    (default :func:`boom_core.model.load_model`)."""
+    (default :func:`boom_core.robot.model.load_model`)."""
     path = pathlib.Path(path) if path is not None else default_config_dir() / 'drives.yaml'
     model = model if model is not None else load_model()
     cfg = read_config_yaml(path, 'drive parameters', DriveConfigError)
     return drive_params_from_dict(cfg, model, source=str(path))
+
+
+# ---------------------------------------------------------------- plant
+
+class KinematicPlant(Plant):
+    """The velocity-source drives of this module behind the :class:`~boom_core.plant.base.Plant`
+    interface (no masses, forces or pressures: ``effort`` and ``pressures`` are None)."""
+
+    kind = 'kinematic'
+
+    def __init__(self, params: DriveParams, q0: Any, t: float = 0.0):
+        super().__init__()
+        self.params = params
+        self.reset(q0, t)
+
+    @classmethod
+    def from_config(cls, model: BoomModel, q0: Any, drives_file: str | os.PathLike | None = None,
+                    t: float = 0.0) -> KinematicPlant:
+        """The plant of ``config/drives.yaml`` (or ``drives_file``) for ``model``, at rest at ``q0``."""
+        return cls(load_drive_params(drives_file, model), q0, t)
+
+    @property
+    def dt(self) -> float:
+        return self.params.dt
+
+    @property
+    def state(self) -> DriveState:
+        """The simulation state (positions, velocities, spools), without sensor offsets."""
+        return self._state
+
+    def reset(self, q0: Any, t: float = 0.0) -> None:
+        try:
+            self._state = initial_state(self.params, q0, t)
+        except DriveConfigError as exc:
+            raise PlantError(str(exc)) from exc
+
+    def advance(self, command: DriveCommand | None, duration: float) -> float:
+        t0 = self._state.t
+        self._state = advance(self._state, command, self.params, duration, self.speed_factors())
+        return self._state.t - t0
+
+    def measure(self) -> PlantMeasurement:
+        s = self._state
+        offset = self.sensor_offsets()
+        return PlantMeasurement(t=s.t, q=s.q if offset is None else s.q + offset, qd=s.qd)

@@ -5,19 +5,19 @@ functions the nodes call, each at its node's rate, on one simulated clock
 (no transport delay, no jitter): faster than real time, bit-for-bit
 repeatable. Data flow per controller tick (``dt_c = 1 / controller_rate``):
 
-1. the obstacle publisher's world: :func:`boom_core.scenario.obstacles_at` at
+1. the obstacle publisher's world: :func:`boom_core.world.scenario.obstacles_at` at
    ``obstacle_rate``;
 2. ``/joint_states``: the drive state, sampled every ``1 / joint_state_rate``;
 3. ``/proximity``: :meth:`ProximityWorld.sensor_distances` of the sensor points
    of the last joint state, every ``1 / proximity_rate``;
 4. ``/tcp/trajectory``: :meth:`Planner.update` every ``1 / planner_rate``;
 5. ``/drive/command``: :meth:`Controller.step` with the latest of each, the setpoint
-   from :class:`~boom_core.tcp_trajectory.PlanFollower` (switches at each trajectory's
+   from :class:`~boom_core.planning.tcp_trajectory.PlanFollower` (switches at each trajectory's
    t0 on the controller's trajectory clock, which runs at ``task_scale``);
 6. the drive integrates the command at its fixed 1 kHz step for ``dt_c``.
 
-The result is a :class:`~boom_core.runlog.RunLog`, judged by
-:mod:`boom_core.metrics` exactly like a recording of the node graph.
+The result is a :class:`~boom_core.simulation.runlog.RunLog`, judged by
+:mod:`boom_core.simulation.metrics` exactly like a recording of the node graph.
 """
 from __future__ import annotations
 
@@ -25,22 +25,23 @@ import dataclasses
 import math
 import time
 from dataclasses import dataclass
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import numpy as np
 import yaml
 
-from . import hydraulics
-from .controller import Controller, ControllerParams, TcpSetpoint
-from .kinematics import Kinematics
-from .model import BoomModel, default_config_dir
-from .orientation import quat_to_matrix
-from .obstacles import Pose
-from .planner import Planner, PlannerParams, initial_band_from_joint_line
-from .proximity import ProximityWorld
-from .runlog import RunLog
-from .scenario import Scenario, obstacles_at
-from .tcp_trajectory import PlanFollower
+from boom_core.plant.base import DriveCommand, Fault, Plant
+from boom_core.plant.registry import make_plant
+from boom_core.control.controller import Controller, ControllerParams, TcpSetpoint
+from boom_core.robot.kinematics import Kinematics
+from boom_core.robot.model import BoomModel, default_config_dir
+from boom_core.geometry.orientation import quat_to_matrix
+from boom_core.world.obstacles import Pose
+from boom_core.planning.planner import Planner, PlannerParams, initial_band_from_joint_line
+from boom_core.world.proximity import ProximityWorld
+from boom_core.simulation.runlog import RunLog
+from boom_core.world.scenario import Scenario, obstacles_at
+from boom_core.planning.tcp_trajectory import PlanFollower
 
 
 @dataclass(frozen=True)
@@ -89,10 +90,15 @@ class SimResult:
 
 
 def run_scenario(model: BoomModel, scenario: Scenario, controller_params: ControllerParams,
-                 planner_params: PlannerParams, drive_params: hydraulics.DriveParams,
+                 planner_params: PlannerParams, plant: Plant,
                  config: SimConfig = SimConfig(), duration: float | None = None,
-                 progress: Callable[[float, str], None] | None = None) -> SimResult:
-    """Run ``scenario`` in lockstep for ``duration`` [s] (default: the scenario's)."""
+                 progress: Callable[[float, str], None] | None = None,
+                 faults: Sequence[tuple[float, Fault]] = ()) -> SimResult:
+    """Run ``scenario`` in lockstep for ``duration`` [s] (default: the scenario's).
+
+    ``plant`` is reset to the scenario's start; each ``(t, fault)`` of ``faults`` is injected into it
+    at the first controller tick at or after ``t`` [s] (faults injected before the call stay).
+    """
     duration = scenario.duration if duration is None else float(duration)
     rate = config.controller_rate
     dt = 1.0 / rate
@@ -115,19 +121,22 @@ def run_scenario(model: BoomModel, scenario: Scenario, controller_params: Contro
         nodes = np.vstack((start_p, goal_p))
     planner.set_task(Pose(start_p, start_r), Pose(goal_p, goal_r), nodes)
 
-    state = hydraulics.initial_state(drive_params, scenario.q_start)
+    plant.reset(scenario.q_start)
+    pending = sorted(faults, key=lambda item: item[0])
+    state = plant.measure()
     proximity = ProximityWorld()
     log = RunLog(scenario=scenario.name)
     meas_q, meas_qd = np.array(state.q), np.array(state.qd)
     sensors = None
     follower = PlanFollower()
     setpoint = None
-    command = None
     world = None
     revision = None
     wall0 = time.perf_counter()
     for k in range(n_ticks):
         t = k * dt
+        while pending and pending[0][0] <= t + 1e-12:
+            plant.inject(pending.pop(0)[1])
         if k % every_obs == 0:
             world = obstacles_at(scenario, t)
             signature = world.pose_signature()
@@ -157,8 +166,8 @@ def run_scenario(model: BoomModel, scenario: Scenario, controller_params: Contro
             if setpoint is not None:
                 log.add_setpoint(t, setpoint.p, setpoint.R)
         log.add_status(t, 'boom_controller', out.status.name)
-        command = hydraulics.DriveCommand(out.q_cmd, out.qd_cmd, out.qdd_cmd)
-        state = hydraulics.advance(state, command, drive_params, dt)
+        plant.advance(DriveCommand(out.q_cmd, out.qd_cmd, out.qdd_cmd), dt)
+        state = plant.measure()
         if progress is not None and k % int(rate) == 0:
             progress(t, out.status.name)
     log.add_state(n_ticks * dt, np.array(state.q), np.array(state.qd))
@@ -201,4 +210,4 @@ def default_sim_setup(model: BoomModel, config_dir=None) -> dict:
                        joint_line_nodes=int(pln.get('joint_line_nodes', 50)))
     return dict(controller_params=ControllerParams.from_dict(_fields(ControllerParams, ctl)),
                 planner_params=PlannerParams.from_dict(_fields(PlannerParams, pln), model),
-                drive_params=hydraulics.load_drive_params(model=model), config=config)
+                plant=make_plant(str(drv.get('plant', 'kinematic')), model, model.q_home), config=config)

@@ -5,7 +5,7 @@ Pure core (no ROS). One :class:`Planner` per task:
 1. Global path (sec. 5): the shortest path in joint space, the straight line
    :math:`q(s) = q_0 + s(q_E - q_0)`, :math:`s\in[0,1]`, mapped through the forward kinematics
    (:func:`initial_band_from_joint_line`), or any given TCP polyline.
-2. Every :meth:`Planner.update` relaxes the band (eq. 5-10, :func:`boom_core.band.relax`) against
+2. Every :meth:`Planner.update` relaxes the band (eq. 5-10, :func:`boom_core.planning.band.relax`) against
    the obstacles AS THEY ARE NOW, with a bounded number of iterations (continuous relaxation;
    moving obstacles get the larger influence distance :math:`d_0 + k_v|v|`, sec. 4).
 3. When the band moved by more than ``replan_tolerance`` (largest node-to-polyline distance
@@ -38,7 +38,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .band import (
+from boom_core.planning.band import (
     BandParams,
     BandState,
     BandStatus,
@@ -47,14 +47,14 @@ from .band import (
     relax,
     respace,
 )
-from .distances import pack_obstacles, point_distances
-from .kinematics import Kinematics
-from .model import BoomModel
-from .obstacles import ObstacleSet, Pose
-from .orientation import Geodesic
-from .spline import BezierSpline, SplineKind
-from .tcp_trajectory import TcpState, TcpTrajectory, blend_start_angular_velocity
-from .timing import TcpLimits, TimeLawError, plan_time_law
+from boom_core.world.distances import pack_obstacles, point_distances
+from boom_core.robot.kinematics import Kinematics
+from boom_core.robot.model import BoomModel
+from boom_core.world.obstacles import ObstacleSet, Pose
+from boom_core.geometry.orientation import Geodesic
+from boom_core.planning.spline import BezierSpline, SplineKind
+from boom_core.planning.tcp_trajectory import TcpState, TcpTrajectory, blend_start_angular_velocity
+from boom_core.planning.timing import TcpLimits, TimeLawError, plan_time_law
 
 
 class PlannerError(ValueError):
@@ -73,7 +73,7 @@ class PlanStatus(enum.Enum):
 
 @dataclass(frozen=True)
 class PlannerParams:
-    """Planner parameters (SI units); band fields as in :class:`boom_core.band.BandParams`.
+    """Planner parameters (SI units); band fields as in :class:`boom_core.planning.band.BandParams`.
 
     TCP limits ``vel`` [m/s], ``acc`` [m/s^2], ``ang_vel`` [rad/s], ``ang_acc`` [rad/s^2] are norms
     (default: the model's ``tcp_limits``, see :meth:`from_dict`).
@@ -297,7 +297,7 @@ def build_trajectory(t0: float, nodes: np.ndarray, velocity: np.ndarray, rot_sta
 
 def join_angular_velocity(traj: TcpTrajectory, omega: np.ndarray, params: PlannerParams) -> TcpTrajectory:
     r"""``traj`` starting with the angular velocity ``omega`` (3,) [rad/s] of the trajectory it replaces:
-    :func:`boom_core.tcp_trajectory.blend_start_angular_velocity` over
+    :func:`boom_core.planning.tcp_trajectory.blend_start_angular_velocity` over
     T = max(``orientation_blend_time``, :math:`6|\Delta\omega|/` ``ang_acc``), so that the blend's own
     angular acceleration stays within ``ang_acc`` (a shorter trajectory is extended at rest to T)."""
     jump = float(np.linalg.norm(np.asarray(omega, dtype=float) - traj.angular_velocities[0]))

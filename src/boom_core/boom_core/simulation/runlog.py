@@ -1,8 +1,8 @@
 """What a run of the scenario leaves behind, whichever way it ran.
 
-The lockstep simulation (:mod:`boom_core.sim`) fills a :class:`RunLog`
+The lockstep simulation (:mod:`boom_core.simulation.lockstep`) fills a :class:`RunLog`
 directly; ``boom report`` fills one from an MCAP recording of the real node
-graph. :mod:`boom_core.metrics` computes the acceptance figures from it, so
+graph. :mod:`boom_core.simulation.metrics` computes the acceptance figures from it, so
 both paths are judged by the same code.
 """
 from __future__ import annotations
@@ -11,8 +11,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .obstacles import ObstacleSet
-from .orientation import exp_so3, log_so3
+from boom_core.world.obstacles import ObstacleSet
+from boom_core.geometry.orientation import exp_so3, log_so3
 
 
 @dataclass

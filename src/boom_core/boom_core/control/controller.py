@@ -23,7 +23,7 @@ Per step (``Controller.step``):
    brake, which stops the clock, it decays at that rate: a brief brake resumes at almost full
    speed, a long one ramps up from 0). s = 1 is the plain PD with feed-forward, s = 0
    brakes the TCP (:math:`\\ddot w_{cmd} = -K_d\\dot w_{meas}`);
-5. p = P (a_limits + a_damping) + p_ext (:mod:`boom_core.redundancy`), eq. 3 solved under the
+5. p = P (a_limits + a_damping) + p_ext (:mod:`boom_core.control.redundancy`), eq. 3 solved under the
    joint-limit box by saturation in the nullspace with task scaling;
 6. the command is integrated over the period from the *reference* (previous command) state,
    :math:`\\dot q_{cmd} = \\dot q_{ref} + \\ddot q\\,dt`, :math:`q_{cmd} = q_{ref} + \\dot q_{ref} dt + \\ddot q dt^2/2`,
@@ -47,10 +47,10 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from .kinematics import Kinematics
-from .model import BoomModel
-from .proximity import ProximityFlag, SensorDistances
-from .redundancy import (
+from boom_core.robot.kinematics import Kinematics
+from boom_core.robot.model import BoomModel
+from boom_core.world.proximity import ProximityFlag, SensorDistances
+from boom_core.control.redundancy import (
     AccelerationBox,
     kkt_factor,
     LimitPush,
@@ -373,7 +373,7 @@ def tcp_error(p_des: np.ndarray, rot_des: np.ndarray, p: np.ndarray, rot: np.nda
     """Pose error :math:`e = [p_{des} - p;\\ \\log(R_{des} R^T)]` (world; rotation vector) [m, rad], (6,).
 
     The log map is pinocchio's ``log3`` (C++, ~0.3 us; tested against
-    :func:`boom_core.orientation.log_so3`).
+    :func:`boom_core.geometry.orientation.log_so3`).
     """
     return np.concatenate((p_des - p, pin.log3(rot_des @ rot.T)))
 
@@ -489,7 +489,7 @@ class Controller:
         ``influence_distance`` for sensors with nothing in range; ``near``: indices of the in-range
         sensors with clearance below the reach of the repulsion or the scaling and a non-zero vector,
         ``normals`` their n_i = -vector/distance (unit vector obstacle -> sensor, both outside and
-        inside, boom_core.proximity convention); ``penetrating``: None, or the list of sensors with
+        inside, boom_core.world.proximity convention); ``penetrating``: None, or the list of sensors with
         the PENETRATION flag or an in-range clearance <= ``collision_distance``. One pass on Python
         floats over the sensors (a handful of them are near).
         """
@@ -682,7 +682,7 @@ class Controller:
         """Integrate qdd, clipped into the box [lo, hi] of :meth:`_bounds`, over dt from the reference.
 
         The box keeps :math:`|\\ddot q| \\le \\ddot q_{max}` and :math:`|\\dot q_{ref} + \\ddot q\\,dt| \\le
-        \\dot q_{max}` (:func:`boom_core.redundancy.acceleration_bounds`), so the velocity clip below
+        \\dot q_{max}` (:func:`boom_core.control.redundancy.acceleration_bounds`), so the velocity clip below
         only removes round-off and the returned qdd is the one integrated into qd; the position clip
         holds an axis at its end stop when even full braking cannot keep it inside (then q_cmd is not the
         integral)."""

@@ -3,7 +3,7 @@
 Generalized coordinates in paper eq. 1 order:
 :math:`q = [s_1, \\dots, s_6, \\beta_1, \\dots, \\beta_6]^T` (``JOINT_NAMES``).
 ``s1..s5`` are cylinder displacements [m] acting through triangle linkages
-(:mod:`boom_core.linkage`), ``s6`` the micro manipulator's linear axis [m],
+(:mod:`boom_core.robot.linkage`), ``s6`` the micro manipulator's linear axis [m],
 ``beta1`` the slewing angle [rad], ``beta2..beta5`` the tool orientation
 axes and ``beta6`` the brush rotation [rad].
 
@@ -22,7 +22,7 @@ from collections.abc import Mapping
 import numpy as np
 import yaml
 
-from .linkage import Linkages, length_range
+from boom_core.robot.linkage import Linkages, length_range
 
 JOINT_NAMES = ('s1', 's2', 's3', 's4', 's5', 's6',
                'beta1', 'beta2', 'beta3', 'beta4', 'beta5', 'beta6')

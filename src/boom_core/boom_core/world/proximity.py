@@ -5,7 +5,7 @@ implementations (``method`` of :meth:`ProximityWorld.sensor_distances`):
 
 * ``closed_form`` (default, 3-6x faster than fcl from 50 to 200 primitives, see
   docs/benchmarks.md): one dense vectorized pass of the closed forms of
-  :mod:`boom_core.distances` (:func:`~boom_core.distances.nearest_within`, a single
+  :mod:`boom_core.world.distances` (:func:`~boom_core.world.distances.nearest_within`, a single
   rounded-box formula for all solids, normals only for each sensor's nearest obstacle):
   its cost is numpy call overhead plus a small linear term in the obstacle count;
 * ``fcl``: one python-fcl collision object per primitive in a broad-phase
@@ -19,7 +19,7 @@ fcl quirks handled here (python-fcl 0.7 / FCL 0.7):
 * penetration: fcl's unsigned distance returns -1 (nearest points meaningless) and
   ``enable_signed_distance`` gives wrong values for boxes; a sensor for which fcl
   reports a distance <= 0 is evaluated with the closed forms of
-  :mod:`boom_core.distances` against every obstacle (negative distance = depth);
+  :mod:`boom_core.world.distances` against every obstacle (negative distance = depth);
 * planes: ``fcl.distance`` against ``fcl.Halfspace`` or ``fcl.Plane`` crashes the
   process (segfault), so half-spaces never enter fcl; they are evaluated in closed
   form for all sensors at once and merged with the fcl result.
@@ -37,8 +37,8 @@ from dataclasses import dataclass
 import fcl
 import numpy as np
 
-from .distances import nearest_within, pack_obstacles, point_distances
-from .obstacles import ObstacleError, ObstacleSet, Primitive
+from boom_core.world.distances import nearest_within, pack_obstacles, point_distances
+from boom_core.world.obstacles import ObstacleError, ObstacleSet, Primitive
 
 
 class ProximityFlag(enum.IntFlag):
@@ -203,7 +203,7 @@ class ProximityWorld:
         :param points: (ns,3) [m] sensor points in world.
         :param sensing_range: [m] > 0; farther obstacles are reported as NO_OBSTACLE_IN_RANGE.
         :param method: ``closed_form`` (default): one dense numpy pass over all
-            (sensor, obstacle) pairs (:func:`boom_core.distances.nearest_within`); ``fcl``: one
+            (sensor, obstacle) pairs (:func:`boom_core.world.distances.nearest_within`); ``fcl``: one
             python-fcl broad-phase (DynamicAABBTree) distance query per sensor, nearest
             points enabled; ``fcl_loop``: fcl distance to every object in a loop (the
             baseline). The same result within fcl's accuracy; see docs/benchmarks.md for

@@ -7,7 +7,7 @@ A scenario YAML file (``config/scenarios/<name>.yaml``) has the keys
 ``start: {q: [12 floats]}``: start configuration (eq. 1 order); the start pose is its FK
 ``goal: {q: [12 floats]}`` or ``goal: {position: [3], orientation: [x, y, z, w]}``
 ``safety_margin`` [m]: the smallest admissible whole-boom clearance
-``obstacles``: list of obstacle entries (schema of :mod:`boom_core.obstacle_groups`)
+``obstacles``: list of obstacle entries (schema of :mod:`boom_core.world.obstacle_groups`)
 ``obstacle_timeline`` (optional): commands applied in time order, each one of
   ``{t, op: move, id, position: [3], duration: T}``: the obstacle moves on a straight
   line from where it is to ``position`` at constant speed in ``T`` seconds (T = 0 or
@@ -32,9 +32,9 @@ from typing import Any
 import numpy as np
 import yaml
 
-from .model import BoomModel, default_config_dir
-from .obstacle_groups import obstacles_from_config, primitives_from_entry
-from .obstacles import ObstacleError, ObstacleSet, Pose
+from boom_core.robot.model import BoomModel, default_config_dir
+from boom_core.world.obstacle_groups import obstacles_from_config, primitives_from_entry
+from boom_core.world.obstacles import ObstacleError, ObstacleSet, Pose
 
 
 TIMELINE_OPS = ('add', 'move', 'remove', 'clear')

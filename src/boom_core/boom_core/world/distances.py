@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .obstacles import ObstacleSet, Primitive
+from boom_core.world.obstacles import ObstacleSet, Primitive
 
 KIND_CODES = {'sphere': 0, 'cylinder': 1, 'box': 2, 'plane': 3}
 

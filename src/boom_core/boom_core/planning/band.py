@@ -14,7 +14,7 @@ negative gradients (paper-notes items 1 and 2 correct the signs of eq. 6 and 8):
     f_{ext,j} = c_{ext} \\sum_k (d_{0,k} - d_{jk}) n_{jk} \\;[d_{jk} < d_{0,k}]          (8, corrected)
 
 with ``d_jk`` the signed closed-form distance of node j to obstacle k (< 0 inside) and
-``n_jk`` the unit direction away from the obstacle (:mod:`boom_core.distances`): EVERY
+``n_jk`` the unit direction away from the obstacle (:mod:`boom_core.world.distances`): EVERY
 primitive within its influence distance repels. Moving obstacles (paper sec. 4) get a
 larger influence distance ``d_{0,k} = d_0 + k_v |v_k|``. Update (eq. 9-10):
 ``r_i += alpha f_i`` for the internal nodes with the step capped at ``max_step``, then
@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .distances import (
+from boom_core.world.distances import (
     ObstaclePairs,
     PackedObstacles,
     distance_lower_bounds,
@@ -149,7 +149,7 @@ def external_potential(nodes: np.ndarray, obstacles, c_ext: float, d0_eff: np.nd
 
 def candidate_pairs(nodes: np.ndarray, packed: PackedObstacles, d0_eff: np.ndarray, margin: float = 0.0):
     """(node, column) index pairs that may lie within d0_eff: ``lb_jk < d0_k + margin`` with
-    the :func:`boom_core.distances.distance_lower_bounds` (AABB distance for solids, exact
+    the :func:`boom_core.world.distances.distance_lower_bounds` (AABB distance for solids, exact
     half-space distance for planes); the other pairs exert no force (eq. 8)."""
     return np.nonzero(distance_lower_bounds(nodes, packed) < np.asarray(d0_eff) + margin)
 

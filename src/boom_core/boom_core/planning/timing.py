@@ -1,6 +1,6 @@
 r"""Time law mu(t) along a spline under TCP limits (paper sec. 3.2, eq. 15-18; angular part eq. 27).
 
-Problem. Path r(mu) (a :class:`~boom_core.spline.BezierSpline`) and the geodesic angle
+Problem. Path r(mu) (a :class:`~boom_core.planning.spline.BezierSpline`) and the geodesic angle
 :math:`\Delta\beta` (orientation beta = Delta beta mu, so beta' = Delta beta, beta'' = 0). With
 :math:`x = \dot\mu^2` and :math:`u = \ddot\mu` (the TOPP phase-plane variables):
 
@@ -39,7 +39,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from boom_core.spline import BezierSpline
+from boom_core.planning.spline import BezierSpline
 
 
 class TimeLawError(ValueError):

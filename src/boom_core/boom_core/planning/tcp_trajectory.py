@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from boom_core.orientation import (
+from boom_core.geometry.orientation import (
     Geodesic,
     exp_so3,
     log_so3,
@@ -31,8 +31,8 @@ from boom_core.orientation import (
     right_jacobian_dot,
     right_jacobian_inv,
 )
-from boom_core.spline import BezierSpline
-from boom_core.timing import TimeLaw, path_velocity_acceleration
+from boom_core.planning.spline import BezierSpline
+from boom_core.planning.timing import TimeLaw, path_velocity_acceleration
 
 #: Largest rotation between consecutive samples [rad] (J_r^-1 stays well conditioned below it).
 MAX_SAMPLE_ROTATION = 0.5 * np.pi

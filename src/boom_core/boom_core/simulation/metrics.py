@@ -3,7 +3,7 @@
 Definitions (all in "world", SI units; angles reported in degrees):
 
 * boom clearance :math:`c(t) = \\min_{l,k} sd_k(\\text{capsule}_l(q(t)))` (signed,
-  :func:`boom_core.distances.capsule_clearance`), sampled at ``clearance_rate``;
+  :func:`boom_core.world.distances.capsule_clearance`), sampled at ``clearance_rate``;
   a collision is a sample with :math:`c < ` the scenario's safety margin;
 * TCP tracking error :math:`e(t) = \\|p(q(t)) - p_{sp}(t)\\|` against the setpoint of
   the trajectory the controller followed at t; orientation error
@@ -12,7 +12,7 @@ Definitions (all in "world", SI units; angles reported in degrees):
   *reached* when within ``goal_tol_m`` / ``goal_tol_deg`` and the TCP is at rest;
 * duration: from the first trajectory's start to the first time after which the
   TCP stays at the goal within tolerance; the time-optimal reference is the time
-  law (:func:`boom_core.timing.plan_time_law`, within 1 % of TOPP-RA) on the
+  law (:func:`boom_core.planning.timing.plan_time_law`, within 1 % of TOPP-RA) on the
   executed setpoint path (resampled at equal arc length) from rest to rest under
   the same limits: what the motion would take with one plan and no slow-down.
 """
@@ -22,13 +22,13 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from .distances import capsule_clearance
-from .kinematics import Kinematics
-from .model import BoomModel
-from .orientation import log_so3
-from .runlog import RunLog
-from .spline import BezierSpline
-from .timing import TcpLimits, plan_time_law
+from boom_core.world.distances import capsule_clearance
+from boom_core.robot.kinematics import Kinematics
+from boom_core.robot.model import BoomModel
+from boom_core.geometry.orientation import log_so3
+from boom_core.simulation.runlog import RunLog
+from boom_core.planning.spline import BezierSpline
+from boom_core.planning.timing import TcpLimits, plan_time_law
 
 
 @dataclass(frozen=True)
@@ -106,7 +106,7 @@ def optimal_duration(model: BoomModel, positions: np.ndarray, angle: float, spac
 
     The path (k, 3) is resampled at equal arc length (nodes ``spacing`` apart, so
     that the uniform spline parameter of eq. 14 matches the geometry) and
-    interpolated by the C2 spline; the time law of :mod:`boom_core.timing` (within
+    interpolated by the C2 spline; the time law of :mod:`boom_core.planning.timing` (within
     1 % of TOPP-RA) gives the duration with the geodesic ``angle`` [rad].
     """
     pts = np.asarray(positions, dtype=float)

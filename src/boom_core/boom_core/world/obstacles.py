@@ -3,7 +3,7 @@
 Every primitive is a frozen dataclass with a pose in the inertial frame "world"
 (SI units), an integer ``id`` unique within an :class:`ObstacleSet`, a ``group``
 name (complex obstacles such as a tree are several primitives sharing a group,
-see :mod:`boom_core.obstacle_groups`) and an optional linear ``velocity`` [m/s].
+see :mod:`boom_core.world.obstacle_groups`) and an optional linear ``velocity`` [m/s].
 
 Geometry conventions (local frame = the pose's frame):
 
@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .orientation import matrix_to_quat, quat_to_matrix
+from boom_core.geometry.orientation import matrix_to_quat, quat_to_matrix
 
 #: A quaternion is accepted when | ||q|| - 1 | <= this, then normalised.
 QUATERNION_NORM_TOL = 1e-3

@@ -18,7 +18,7 @@ import os
 import numpy as np
 import yaml
 
-from .obstacles import (
+from boom_core.world.obstacles import (
     Box,
     Cylinder,
     ObstacleError,

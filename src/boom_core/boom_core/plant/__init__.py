@@ -1,0 +1,1 @@
+"""The simulated physical system: drive and boom models behind one plant interface."""

@@ -1,0 +1,1 @@
+"""The manipulator: robot description (model), cylinder linkages, kinematics in actuator coordinates."""

@@ -1,0 +1,1 @@
+"""The environment: obstacle primitives and groups, distances, proximity sensors, scenarios."""

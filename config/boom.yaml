@@ -66,6 +66,11 @@ chain:
 # Tool center point: a fixed offset in the brush frame (the brush face).
 tcp: {link: brush, offset: [0.35, 0.0, 0.0]}
 
+# Payload carried by the tool (rigid-body dynamics): a point mass [kg] at com [m] in the frame of
+# the TCP link (tcp.link, the brush frame; the TCP is at tcp.offset there). Scenarios may override
+# it (`payload:`), the drive (truth) and the controller (its estimate) at run time by parameter.
+payload: {mass: 0.0, com: [0.35, 0.0, 0.0]}
+
 # Cartesian TCP limits for the planner's time law.
 tcp_limits: {vel: 0.5, acc: 0.25, ang_vel: 0.30, ang_acc: 0.30}
 

@@ -1,6 +1,7 @@
 """The plant interface (boom_core.plant.base) and its fault injection, on every registered plant."""
 import numpy as np
 import pytest
+import yaml
 
 from boom_core.plant.base import (
     DriveCommand,
@@ -25,9 +26,22 @@ def _toward(model, q0, fraction=0.2):
     return DriveCommand(target, z, z)
 
 
+@pytest.fixture(scope='module')
+def leak_free_drives(tmp_path_factory):
+    """config/drives.yaml without leakage: a held load then stays exactly put on every plant (the
+    creep of the modelled leakage is checked in test_plant_dynamic.py)."""
+    from boom_core.robot.model import default_config_dir
+    cfg = yaml.safe_load((default_config_dir() / 'drives.yaml').read_text())
+    for row in cfg.get('hydraulic', {}).get('actuators', {}).values():
+        row['leakage'] = 0.0
+    path = tmp_path_factory.mktemp('drives') / 'drives.yaml'
+    path.write_text(yaml.safe_dump(cfg))
+    return path
+
+
 @pytest.fixture(params=sorted(PLANT_KINDS))
-def plant(request, model):
-    return make_plant(request.param, model, _mid(model))
+def plant(request, model, leak_free_drives):
+    return make_plant(request.param, model, _mid(model), leak_free_drives)
 
 
 def test_every_registered_plant_implements_the_interface(plant, model):

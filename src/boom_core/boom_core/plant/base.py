@@ -86,6 +86,20 @@ class PlantError(ValueError):
     """Invalid plant configuration, initial state or fault; the message names the value."""
 
 
+def initial_positions(q0, q_min: np.ndarray, q_max: np.ndarray, names: Sequence[str] = JOINT_NAMES,
+                      error: type[ValueError] = PlantError) -> np.ndarray:
+    """``q0`` as a float array (n,) inside ``[q_min, q_max]``; ``error`` naming the coordinate otherwise."""
+    q = np.array(q0, dtype=float)
+    n = len(names)
+    if q.shape != (n,):
+        raise error(f'initial positions: expected {n} values, got shape {q.shape}')
+    for i, name in enumerate(names):
+        if not math.isfinite(q[i]) or not q_min[i] <= q[i] <= q_max[i]:
+            raise error(f'initial positions.{name}: {float(q[i])!r} is not finite or outside '
+                        f'[{q_min[i]!r}, {q_max[i]!r}]')
+    return q
+
+
 # ------------------------------------------------------------------ faults
 
 def actuator_index(actuator: int | str, names: Sequence[str] = JOINT_NAMES) -> int:
@@ -211,6 +225,10 @@ class Plant(abc.ABC):
     def speed_factors(self) -> np.ndarray | None:
         """Per-actuator speed factors (12,) of the injected faults, or None when all are 1."""
         return None if (self._speed == 1.0).all() else self._speed.copy()
+
+    def set_payload(self, payload) -> None:
+        """Carry ``payload`` (:class:`boom_core.robot.model.Payload`, the truth) from now on; a plant
+        without masses ignores it (the default)."""
 
     def sensor_offsets(self) -> np.ndarray | None:
         """Per-actuator measured-position offsets (12,) of the injected faults, or None when all are 0."""

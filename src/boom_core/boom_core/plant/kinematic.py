@@ -55,7 +55,15 @@ from typing import Any
 
 import numpy as np
 
-from boom_core.plant.base import CommandStatus, DriveCommand, Plant, PlantError, PlantMeasurement, check_command
+from boom_core.plant.base import (
+    CommandStatus,
+    DriveCommand,
+    Plant,
+    PlantError,
+    PlantMeasurement,
+    check_command,
+    initial_positions,
+)
 from boom_core.robot.model import JOINT_NAMES, BoomModel, ModelError, default_config_dir, load_model, read_config_yaml
 
 #: per-actuator fields of config/drives.yaml and their units
@@ -155,14 +163,8 @@ class DriveState:
 def initial_state(params: DriveParams, q0: Any, t: float = 0.0) -> DriveState:
     """A resting state at ``q0`` (12,); raises :class:`DriveConfigError` when
     ``q0`` has the wrong shape, is non-finite or lies outside the end stops."""
-    q = np.array(q0, dtype=float)
+    q = initial_positions(q0, params.q_min, params.q_max, params.names, DriveConfigError)
     n = len(params.names)
-    if q.shape != (n,):
-        raise DriveConfigError(f'initial positions: expected {n} values, got shape {q.shape}')
-    for i, name in enumerate(params.names):
-        if not math.isfinite(q[i]) or not params.q_min[i] <= q[i] <= params.q_max[i]:
-            raise DriveConfigError(f'initial positions.{name}: {float(q[i])!r} is not finite or outside '
-                                   f'[{params.q_min[i]!r}, {params.q_max[i]!r}]')
     return DriveState(t=float(t), q=_frozen(q), qd=_frozen(np.zeros(n)), spool=_frozen(np.zeros(n)))
 
 

@@ -7,12 +7,14 @@ from collections.abc import Callable
 from typing import Any
 
 from boom_core.plant.base import Plant, PlantError
+from boom_core.plant.dynamic import DynamicPlant
 from boom_core.plant.kinematic import KinematicPlant
 from boom_core.robot.model import BoomModel
 
 #: name -> factory ``(model, q0, drives_file) -> Plant``
 PLANT_KINDS: dict[str, Callable[..., Plant]] = {
     KinematicPlant.kind: KinematicPlant.from_config,
+    DynamicPlant.kind: DynamicPlant.from_config,
 }
 
 

@@ -65,6 +65,35 @@ class Sensor:
 
 
 @dataclass(frozen=True)
+class Payload:
+    """A point mass carried by the tool: ``mass`` [kg] (>= 0) at ``com`` [m], (3,) in the frame of
+    the TCP link (``tcp.link`` of the description: the brush frame; the TCP itself is at
+    ``tcp.offset`` there)."""
+
+    mass: float
+    com: np.ndarray
+
+    def __post_init__(self):
+        if isinstance(self.mass, bool) or not isinstance(self.mass, (int, float, np.floating)) \
+                or not math.isfinite(self.mass) or self.mass < 0.0:
+            raise ModelError(f'payload.mass: expected a finite number >= 0 kg, got {self.mass!r}')
+        com = np.array(self.com, dtype=float)
+        if com.shape != (3,) or not np.isfinite(com).all():
+            raise ModelError(f'payload.com: expected 3 finite numbers [m], got {self.com!r}')
+        com.setflags(write=False)
+        object.__setattr__(self, 'mass', float(self.mass))
+        object.__setattr__(self, 'com', com)
+
+
+def payload_from_dict(entry: Any, where: str = 'payload') -> Payload:
+    """A :class:`Payload` from ``{mass: kg, com: [x, y, z] m}``; :class:`ModelError` naming ``where``."""
+    mass = _number(entry, 'mass', where)
+    if mass < 0.0:
+        raise ModelError(f'{where}.mass: must be >= 0 kg, got {mass!r}')
+    return Payload(mass, _vector3(entry, 'com', where))
+
+
+@dataclass(frozen=True)
 class BoomModel:
     """Validated robot description. Arrays are read-only; (12,) in eq. 1 order."""
 
@@ -81,6 +110,8 @@ class BoomModel:
     tcp_limits: Mapping[str, float]
     sensors: tuple[Sensor, ...]
     source: str = ''
+    #: the payload of the description (config/boom.yaml ``payload``; default none)
+    payload: Payload | None = None
 
     @property
     def sensor_names(self) -> tuple[str, ...]:
@@ -276,11 +307,15 @@ def model_from_dict(cfg: Mapping, source: str = '<dict>') -> BoomModel:
     names = [s.name for s in sensors]
     if len(set(names)) != len(names):
         raise ModelError(f'boom.sensors: sensor names must be unique, got {names}')
+    if cfg.get('payload') is not None:
+        payload = payload_from_dict(cfg['payload'])
+    else:
+        payload = Payload(0.0, np.asarray(_vector3(tcp, 'offset', 'tcp')))
     return BoomModel(
         name=str(cfg.get('name', 'boom')), q_min=lim['min'], q_max=lim['max'], qd_max=lim['vel'],
         qdd_max=lim['acc'], q_home=lim['home'], linkages=linkages, chain=chain, tcp_link=tcp_link,
         tcp_offset=_vector3(tcp, 'offset', 'tcp'), tcp_limits=tcp_limits, sensors=tuple(sensors),
-        source=source)
+        source=source, payload=payload)
 
 
 def read_config_yaml(path: str | os.PathLike, what: str, error: type[ValueError] = ModelError):

@@ -45,6 +45,7 @@ hydraulic:
   relief_override: 2.0e+6      # [Pa] pressure rise above the setting at the rated relief flow: pressure <= 350 bar
   valve_dp: 1.0e+6             # [Pa] rated pressure drop per metering edge of valve_flow (10 bar, datasheet convention)
   laminar_dp: 2.0e+5           # [Pa] below 2 bar across an edge the flow turns laminar (smooth orifice law)
+  rated_payload: 500.0        # [kg] payload at the TCP the drive gains are designed for (reflected inertias at home)
   hold_pressure: 3.0e+6        # [Pa] pressure of the unloaded chamber when the plant starts at rest (30 bar)
   friction: true              # viscous and smoothed Coulomb friction (false: none)
   deadband_compensation: 1.0  # [-] fraction of the valve overlap the amplifier compensates (as the kinematic plant)
@@ -55,7 +56,7 @@ hydraulic:
   # dead_volume_a/b [m^3] hoses + valve + end volumes (longer hoses further out on the boom);
   # valve_flow [m^3/s] rated flow per edge at valve_dp with full spool: the velocity limit of boom.yaml x 1.3
   #   with 50 bar per edge; spool_tau [s] first-order spool lag (large proportional valves 30 ms, small 15 ms);
-  # deadband [-] spool overlap; relief_flow [m^3/s] port relief rated flow (2 x valve_flow);
+  # deadband [-] spool overlap; relief_flow [m^3/s] port relief rated flow (3 x valve_flow: what the piston displaces when the boom coasts into a closed valve);
   # anticavitation_flow [m^3/s] check valve from tank at 1 bar (2 x valve_flow: no cavitation at full speed);
   # leakage [m^3/(s Pa)] across the piston / motor (1e-15 = 0.6 mL/min at 100 bar for a sound cylinder);
   # viscous [N s/m | N m s/rad], coulomb [N | N m] seals and bearings (~1 % of the rated force),
@@ -64,50 +65,50 @@ hydraulic:
   # damping_ratio [-] of the hydraulic mode by force (pressure) feedback (docs/drives.md: derivation of k_f).
   actuators:
     s1:    {kind: cylinder, bore: 0.22, rod: 0.14, dead_volume_a: 0.003, dead_volume_b: 0.003, valve_flow: 3.3e-3,
-            spool_tau: 0.03, deadband: 0.02, relief_flow: 6.6e-3, anticavitation_flow: 6.6e-3, leakage: 1.0e-15,
+            spool_tau: 0.03, deadband: 0.005, relief_flow: 0.0099, anticavitation_flow: 6.6e-3, leakage: 1.0e-15,
             viscous: 2.0e+4, coulomb: 5.0e+3, coulomb_velocity: 0.005, stop_stiffness: 5.0e+9, stop_damping: 1.0e+7,
-            cushion: 0.03, cushion_damping: 1.0e+6, kp: 3.0, kd: 0.0, damping_ratio: 0.5}
+            cushion: 0.03, cushion_damping: 1.0e+6, kp: 5.0, kd: 0.0, damping_ratio: 0.5}
     s2:    {kind: cylinder, bore: 0.24, rod: 0.16, dead_volume_a: 0.005, dead_volume_b: 0.005, valve_flow: 3.95e-3,
-            spool_tau: 0.03, deadband: 0.02, relief_flow: 7.9e-3, anticavitation_flow: 7.9e-3, leakage: 1.0e-15,
+            spool_tau: 0.03, deadband: 0.005, relief_flow: 0.0119, anticavitation_flow: 7.9e-3, leakage: 1.0e-15,
             viscous: 2.0e+4, coulomb: 6.0e+3, coulomb_velocity: 0.005, stop_stiffness: 5.0e+9, stop_damping: 1.0e+7,
-            cushion: 0.03, cushion_damping: 1.0e+6, kp: 3.0, kd: 0.0, damping_ratio: 0.5}
+            cushion: 0.03, cushion_damping: 1.0e+6, kp: 5.0, kd: 0.0, damping_ratio: 0.5}
     s3:    {kind: cylinder, bore: 0.22, rod: 0.14, dead_volume_a: 0.007, dead_volume_b: 0.007, valve_flow: 3.3e-3,
-            spool_tau: 0.03, deadband: 0.02, relief_flow: 6.6e-3, anticavitation_flow: 6.6e-3, leakage: 1.0e-15,
+            spool_tau: 0.03, deadband: 0.005, relief_flow: 0.0099, anticavitation_flow: 6.6e-3, leakage: 1.0e-15,
             viscous: 2.0e+4, coulomb: 5.0e+3, coulomb_velocity: 0.005, stop_stiffness: 5.0e+9, stop_damping: 1.0e+7,
-            cushion: 0.03, cushion_damping: 1.0e+6, kp: 3.0, kd: 0.0, damping_ratio: 0.5}
+            cushion: 0.03, cushion_damping: 1.0e+6, kp: 5.0, kd: 0.0, damping_ratio: 0.5}
     s4:    {kind: cylinder, bore: 0.18, rod: 0.11, dead_volume_a: 0.008, dead_volume_b: 0.008, valve_flow: 2.2e-3,
-            spool_tau: 0.025, deadband: 0.02, relief_flow: 4.4e-3, anticavitation_flow: 4.4e-3, leakage: 1.0e-15,
+            spool_tau: 0.025, deadband: 0.005, relief_flow: 0.0066, anticavitation_flow: 4.4e-3, leakage: 1.0e-15,
             viscous: 1.5e+4, coulomb: 3.0e+3, coulomb_velocity: 0.005, stop_stiffness: 5.0e+9, stop_damping: 1.0e+7,
-            cushion: 0.03, cushion_damping: 1.0e+6, kp: 4.0, kd: 0.0, damping_ratio: 0.5}
+            cushion: 0.03, cushion_damping: 1.0e+6, kp: 6.0, kd: 0.0, damping_ratio: 0.5}
     s5:    {kind: cylinder, bore: 0.14, rod: 0.09, dead_volume_a: 0.009, dead_volume_b: 0.009, valve_flow: 1.34e-3,
-            spool_tau: 0.025, deadband: 0.02, relief_flow: 2.7e-3, anticavitation_flow: 2.7e-3, leakage: 1.0e-15,
+            spool_tau: 0.025, deadband: 0.005, relief_flow: 0.00402, anticavitation_flow: 2.7e-3, leakage: 1.0e-15,
             viscous: 1.0e+4, coulomb: 2.0e+3, coulomb_velocity: 0.005, stop_stiffness: 5.0e+9, stop_damping: 2.0e+6,
-            cushion: 0.03, cushion_damping: 5.0e+5, kp: 4.0, kd: 0.0, damping_ratio: 0.5}
+            cushion: 0.03, cushion_damping: 5.0e+5, kp: 6.0, kd: 0.0, damping_ratio: 0.5}
     s6:    {kind: cylinder, bore: 0.04, rod: 0.025, dead_volume_a: 5.0e-4, dead_volume_b: 5.0e-4, valve_flow: 1.46e-4,
-            spool_tau: 0.015, deadband: 0.02, relief_flow: 2.9e-4, anticavitation_flow: 2.9e-4, leakage: 1.0e-15,
+            spool_tau: 0.015, deadband: 0.005, relief_flow: 0.000438, anticavitation_flow: 2.9e-4, leakage: 1.0e-15,
             viscous: 500.0, coulomb: 200.0, coulomb_velocity: 0.02, stop_stiffness: 5.0e+6, stop_damping: 1.0e+4,
             cushion: 0.02, cushion_damping: 5.0e+3, kp: 12.0, kd: 0.0, damping_ratio: 0.5}
     beta1: {kind: motor, displacement: 5.6e-5, gear: 250.0, dead_volume_a: 0.004, dead_volume_b: 0.004, valve_flow: 1.22e-3,
-            spool_tau: 0.03, deadband: 0.02, relief_flow: 2.4e-3, anticavitation_flow: 2.4e-3, leakage: 1.0e-13,
+            spool_tau: 0.03, deadband: 0.005, relief_flow: 0.00366, anticavitation_flow: 2.4e-3, leakage: 1.0e-13,
             viscous: 1.0e+4, coulomb: 5.0e+3, coulomb_velocity: 0.005, stop_stiffness: 5.0e+9, stop_damping: 1.0e+7,
             cushion: 0.05, cushion_damping: 1.0e+6, kp: 2.5, kd: 0.0, damping_ratio: 0.5}
-    beta2: {kind: rotary, displacement: 6.0e-4, dead_volume_a: 5.0e-4, dead_volume_b: 5.0e-4, valve_flow: 2.1e-4,
-            spool_tau: 0.015, deadband: 0.02, relief_flow: 4.2e-4, anticavitation_flow: 4.2e-4, leakage: 5.0e-15,
+    beta2: {kind: rotary, displacement: 1.2e-3, dead_volume_a: 5.0e-4, dead_volume_b: 5.0e-4, valve_flow: 4.2e-4,
+            spool_tau: 0.015, deadband: 0.005, relief_flow: 0.00126, anticavitation_flow: 8.4e-4, leakage: 5.0e-15,
             viscous: 20.0, coulomb: 50.0, coulomb_velocity: 0.02, stop_stiffness: 1.0e+7, stop_damping: 2.0e+4,
             cushion: 0.05, cushion_damping: 2.0e+3, kp: 12.0, kd: 0.0, damping_ratio: 0.5}
-    beta3: {kind: rotary, displacement: 5.0e-4, dead_volume_a: 5.0e-4, dead_volume_b: 5.0e-4, valve_flow: 1.75e-4,
-            spool_tau: 0.015, deadband: 0.02, relief_flow: 3.5e-4, anticavitation_flow: 3.5e-4, leakage: 5.0e-15,
+    beta3: {kind: rotary, displacement: 1.2e-3, dead_volume_a: 5.0e-4, dead_volume_b: 5.0e-4, valve_flow: 4.2e-4,
+            spool_tau: 0.015, deadband: 0.005, relief_flow: 0.00126, anticavitation_flow: 8.4e-4, leakage: 5.0e-15,
             viscous: 20.0, coulomb: 50.0, coulomb_velocity: 0.02, stop_stiffness: 5.0e+6, stop_damping: 1.0e+4,
             cushion: 0.05, cushion_damping: 2.0e+3, kp: 12.0, kd: 0.0, damping_ratio: 0.5}
-    beta4: {kind: rotary, displacement: 1.5e-4, dead_volume_a: 3.0e-4, dead_volume_b: 3.0e-4, valve_flow: 7.0e-5,
-            spool_tau: 0.015, deadband: 0.02, relief_flow: 1.4e-4, anticavitation_flow: 1.4e-4, leakage: 5.0e-15,
+    beta4: {kind: rotary, displacement: 3.0e-4, dead_volume_a: 2.0e-4, dead_volume_b: 2.0e-4, valve_flow: 1.4e-4,
+            spool_tau: 0.015, deadband: 0.005, relief_flow: 0.00042, anticavitation_flow: 2.8e-4, leakage: 5.0e-15,
             viscous: 5.0, coulomb: 10.0, coulomb_velocity: 0.05, stop_stiffness: 5.0e+4, stop_damping: 100.0,
             cushion: 0.05, cushion_damping: 50.0, kp: 12.0, kd: 0.0, damping_ratio: 0.5}
-    beta5: {kind: rotary, displacement: 1.5e-4, dead_volume_a: 3.0e-4, dead_volume_b: 3.0e-4, valve_flow: 7.0e-5,
-            spool_tau: 0.015, deadband: 0.02, relief_flow: 1.4e-4, anticavitation_flow: 1.4e-4, leakage: 5.0e-15,
+    beta5: {kind: rotary, displacement: 4.0e-4, dead_volume_a: 2.0e-4, dead_volume_b: 2.0e-4, valve_flow: 1.86e-4,
+            spool_tau: 0.015, deadband: 0.005, relief_flow: 0.000558, anticavitation_flow: 3.7e-4, leakage: 5.0e-15,
             viscous: 5.0, coulomb: 20.0, coulomb_velocity: 0.05, stop_stiffness: 4.0e+5, stop_damping: 800.0,
             cushion: 0.05, cushion_damping: 200.0, kp: 12.0, kd: 0.0, damping_ratio: 0.5}
     beta6: {kind: motor, displacement: 2.0e-6, gear: 10.0, dead_volume_a: 8.0e-4, dead_volume_b: 8.0e-4, valve_flow: 2.33e-5,
-            spool_tau: 0.015, deadband: 0.02, relief_flow: 4.7e-5, anticavitation_flow: 4.7e-5, leakage: 1.0e-13,
+            spool_tau: 0.015, deadband: 0.005, relief_flow: 6.99e-05, anticavitation_flow: 4.7e-5, leakage: 1.0e-13,
             viscous: 0.5, coulomb: 2.0, coulomb_velocity: 0.05, stop_stiffness: 3.0e+4, stop_damping: 60.0,
             cushion: 0.1, cushion_damping: 20.0, kp: 12.0, kd: 0.0, damping_ratio: 0.5}

@@ -228,7 +228,8 @@ class Plant(abc.ABC):
 
     def set_payload(self, payload) -> None:
         """Carry ``payload`` (:class:`boom_core.robot.model.Payload`, the truth) from now on; a plant
-        without masses ignores it (the default)."""
+        without masses ignores it (the default keeps it only)."""
+        self._payload = payload
 
     def sensor_offsets(self) -> np.ndarray | None:
         """Per-actuator measured-position offsets (12,) of the injected faults, or None when all are 0."""

@@ -83,12 +83,13 @@ def stop_force(p: HydraulicParams, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
 
 def drive_control(p: HydraulicParams, kf: np.ndarray, q: np.ndarray, qd: np.ndarray, force: np.ndarray,
                   target: tuple, force_ref: np.ndarray, supply: float) -> np.ndarray:
-    """Spool command u (12,) in [-1, 1] of the decentralised force controllers (hydraulics module doc):
+    r"""Spool command u (12,) in [-1, 1] of the decentralised force controllers (hydraulics module doc):
     :math:`w = \\dot q_{cmd} + \\tau\\ddot q_{cmd} + k_p e + k_d\\dot e + k_f (F_{ff} - F)`,
     :math:`u = w / v_{max}(F)`, then the valve amplifier's deadband compensation.
-    ``target`` = (q_cmd, qd_cmd, qdd_cmd) (12,) each; ``force_ref`` the feedforward force (12,)."""
-    q_cmd, qd_cmd, qdd_cmd = target
-    w = qd_cmd + p.spool_tau * qdd_cmd + p.kp * (q_cmd - q) + p.kd * (qd_cmd - qd) + kf * (force_ref - force)
+    ``target`` = (q_cmd, qd_cmd, qdd_cmd, w_c) (12,) each with :math:`w_c = \dot F_{ff} / k_h` the flow that
+    compresses the oil to the changing feedforward force; ``force_ref`` the feedforward force (12,)."""
+    q_cmd, qd_cmd, qdd_cmd, comp = target
+    w = qd_cmd + p.spool_tau * qdd_cmd + comp + p.kp * (q_cmd - q) + p.kd * (qd_cmd - qd) + kf * (force_ref - force)
     u = np.clip(w / full_opening_speed(p, force, w > 0.0, supply), -1.0, 1.0)
     return compensate_deadband(u, p)
 
@@ -104,15 +105,15 @@ class DynamicPlant(Plant):
         super().__init__()
         self.model = model
         self.params = params
-        self.dynamics = RigidBodyDynamics(model, model.payload)
-        # drive gains from the nominal configuration (home, description payload): the drives know
+        # drive gains from the nominal configuration (home, rated payload at the TCP): the drives know
         # only their own pressures and position, so their gains are constants
-        inertia = np.diag(self.dynamics.mass_matrix(model.q_home))
-        self.nominal_inertia = inertia
-        self.kf = force_gain(params, model.q_home, inertia)
-        self._check_stability(inertia)
-        if payload is not None:
-            self.dynamics.set_payload(payload)
+        self.dynamics = RigidBodyDynamics(model, Payload(params.rated_payload, model.tcp_offset))
+        self.nominal_inertia = np.diag(self.dynamics.mass_matrix(model.q_home))
+        self.kf = force_gain(params, model.q_home, self.nominal_inertia)
+        # the stability check on the lightest boom (no payload)
+        self.dynamics.set_payload(Payload(0.0, model.tcp_offset))
+        self._check_stability(np.diag(self.dynamics.mass_matrix(model.q_home)))
+        self.dynamics.set_payload(payload or model.payload or Payload(0.0, model.tcp_offset))
         self._alpha = np.exp(-params.dt / params.spool_tau)
         self.reset(q0, t)
 
@@ -186,6 +187,7 @@ class DynamicPlant(Plant):
         self._x = np.zeros(n)
         self._supply = p.supply_pressure
         self._load = actuator_force(p, pressures)      # the drives' load estimate (low-pass of F)
+        self._last_effort = None                       # (time, effort) of the last new feedforward
 
     @property
     def time(self) -> float:
@@ -216,8 +218,18 @@ class DynamicPlant(Plant):
             clamped = q_cmd != q
             qd = np.where(clamped, 0.0, qd)
             qdd = np.where(clamped, 0.0, qdd)
-        effort = None if command.effort is None else np.asarray(command.effort, dtype=float)
-        return (q_cmd, qd, qdd), effort
+        if command.effort is None:
+            self._last_effort = None
+            return (q_cmd, qd, qdd, 0.0), None
+        effort = np.asarray(command.effort, dtype=float)
+        # compressibility feedforward: the oil column shortens by dF/k_h when the force rises by dF
+        comp = 0.0
+        last = self._last_effort
+        if last is not None and self._t > last[0] and not np.array_equal(effort, last[1]):
+            comp = (effort - last[1]) / ((self._t - last[0]) * hydraulic_stiffness(p, self._q))
+        if last is None or not np.array_equal(effort, last[1]):
+            self._last_effort = (self._t, effort)
+        return (q_cmd, qd, qdd, comp), effort
 
     def _integrate(self, target, n: int) -> None:
         p, dyn = self.params, self.dynamics

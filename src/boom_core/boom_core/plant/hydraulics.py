@@ -97,6 +97,7 @@ GLOBAL_SPEC = {
     'laminar_dp': ('Pa', 1e3, 1e6),
     'hold_pressure': ('Pa', 1e5, 1e7),
     'max_w_dt': ('-', 0.01, 1.0),
+    'rated_payload': ('kg', 0.0, 1e4),
 }
 #: per-actuator keys: (unit, lower bound, upper bound); geometry depends on the kind
 ACTUATOR_SPEC = {
@@ -183,6 +184,7 @@ class HydraulicParams:
     laminar_dp: float = 2.0e5
     hold_pressure: float = 3.0e6
     max_w_dt: float = 0.5
+    rated_payload: float = 0.0
     friction: bool = True
     deadband_compensation: float = 1.0
     names: tuple[str, ...] = JOINT_NAMES

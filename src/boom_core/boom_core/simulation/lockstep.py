@@ -33,8 +33,9 @@ import yaml
 from boom_core.plant.base import DriveCommand, Fault, Plant
 from boom_core.plant.registry import make_plant
 from boom_core.control.controller import Controller, ControllerParams, TcpSetpoint
+from boom_core.control.inverse_dynamics import InverseDynamics
 from boom_core.robot.kinematics import Kinematics
-from boom_core.robot.model import BoomModel, default_config_dir
+from boom_core.robot.model import BoomModel, Payload, default_config_dir
 from boom_core.geometry.orientation import quat_to_matrix
 from boom_core.world.obstacles import Pose
 from boom_core.planning.planner import Planner, PlannerParams, initial_band_from_joint_line
@@ -93,11 +94,15 @@ def run_scenario(model: BoomModel, scenario: Scenario, controller_params: Contro
                  planner_params: PlannerParams, plant: Plant,
                  config: SimConfig = SimConfig(), duration: float | None = None,
                  progress: Callable[[float, str], None] | None = None,
-                 faults: Sequence[tuple[float, Fault]] = ()) -> SimResult:
+                 faults: Sequence[tuple[float, Fault]] = (), payload: Payload | None = None,
+                 payload_estimate: Payload | None = None, inverse_dynamics: bool = True) -> SimResult:
     """Run ``scenario`` in lockstep for ``duration`` [s] (default: the scenario's).
 
     ``plant`` is reset to the scenario's start; each ``(t, fault)`` of ``faults`` is injected into it
     at the first controller tick at or after ``t`` [s] (faults injected before the call stay).
+    ``payload``: what the boom carries (default: the scenario's, else the description's);
+    ``payload_estimate``: the controller's estimate of it (default: the same); ``inverse_dynamics``:
+    send the feedforward forces of :class:`~boom_core.control.inverse_dynamics.InverseDynamics`.
     """
     duration = scenario.duration if duration is None else float(duration)
     rate = config.controller_rate
@@ -121,7 +126,10 @@ def run_scenario(model: BoomModel, scenario: Scenario, controller_params: Contro
         nodes = np.vstack((start_p, goal_p))
     planner.set_task(Pose(start_p, start_r), Pose(goal_p, goal_r), nodes)
 
+    truth = payload or scenario.payload or model.payload
+    plant.set_payload(truth)
     plant.reset(scenario.q_start)
+    inverse = InverseDynamics(model, payload_estimate or truth) if inverse_dynamics else None
     pending = sorted(faults, key=lambda item: item[0])
     state = plant.measure()
     proximity = ProximityWorld()
@@ -166,8 +174,11 @@ def run_scenario(model: BoomModel, scenario: Scenario, controller_params: Contro
             if setpoint is not None:
                 log.add_setpoint(t, setpoint.p, setpoint.R)
         log.add_status(t, 'boom_controller', out.status.name)
-        plant.advance(DriveCommand(out.q_cmd, out.qd_cmd, out.qdd_cmd), dt)
+        effort = inverse.effort(out.q_cmd, out.qd_cmd, out.qdd_cmd) if inverse is not None else None
+        plant.advance(DriveCommand(out.q_cmd, out.qd_cmd, out.qdd_cmd, effort), dt)
         state = plant.measure()
+        if k % every_log == 0 and state.effort is not None:
+            log.add_drive(t, state.effort, state.pressures)
         if progress is not None and k % int(rate) == 0:
             progress(t, out.status.name)
     log.add_state(n_ticks * dt, np.array(state.q), np.array(state.qd))

@@ -24,7 +24,8 @@ class RunLog:
     ``bands``: ``(t, nodes (m, 3))``; ``obstacles``: ``(t, ObstacleSet)`` whenever it changed;
     ``statuses``: ``(t, source, text)`` status changes (controller, planner, drive);
     ``setpoints``: ``(t, p (3,), R (3, 3))`` the TCP setpoint the controller used at t
-    (with its time scaling near obstacles the trajectory clock lags the wall clock).
+    (with its time scaling near obstacles the trajectory clock lags the wall clock);
+    ``drive``: ``(t, effort (12,) [N | N m], pressures (12, 2) [Pa])`` of a plant that measures them.
     """
 
     scenario: str = ''
@@ -36,6 +37,7 @@ class RunLog:
     obstacles: list = field(default_factory=list)
     statuses: list = field(default_factory=list)
     setpoints: list = field(default_factory=list)
+    drive: list = field(default_factory=list)
     #: setpoints further apart than this [s] are not interpolated (a pause in the stream)
     max_setpoint_gap: float = 0.2
     _sp_times: np.ndarray | None = field(default=None, repr=False)
@@ -45,6 +47,11 @@ class RunLog:
         self.t_state.append(float(t))
         self.q.append(np.array(q, dtype=float))
         self.qd.append(np.array(qd, dtype=float))
+
+    def add_drive(self, t: float, effort: np.ndarray, pressures: np.ndarray | None) -> None:
+        """Append one sample of the actuator forces and chamber pressures."""
+        self.drive.append((float(t), np.array(effort, dtype=float),
+                           None if pressures is None else np.array(pressures, dtype=float)))
 
     def add_status(self, t: float, source: str, text: str) -> None:
         """Append a status when it differs from that source's previous one."""

@@ -15,6 +15,8 @@ A scenario YAML file (``config/scenarios/<name>.yaml``) has the keys
   ``{t, op: add, id, type, ...}``: a new obstacle entry (obstacle schema) appears;
   ``{t, op: remove, id}``: the primitive with that id disappears;
   ``{t, op: clear}``: every obstacle disappears.
+``payload`` (optional): ``{mass: kg, com: [3] m in the TCP link frame}``, the load carried in this
+  task (default: ``payload`` of config/boom.yaml)
 ``expect`` (optional): ``reach_goal: true|false`` (false: the goal is unreachable and
   the task must end in a safe stop).
 
@@ -32,7 +34,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from boom_core.robot.model import BoomModel, default_config_dir
+from boom_core.robot.model import BoomModel, ModelError, Payload, default_config_dir, payload_from_dict
 from boom_core.world.obstacle_groups import obstacles_from_config, primitives_from_entry
 from boom_core.world.obstacles import ObstacleError, ObstacleSet, Pose
 
@@ -74,6 +76,8 @@ class Scenario:
     reach_goal: bool = True
     source: str = ''
     raw: dict = field(default_factory=dict, repr=False)
+    #: the payload of this task (None: the robot description's)
+    payload: Payload | None = None
 
 
 def _floats(value: Any, n: int, where: str) -> np.ndarray:
@@ -190,13 +194,19 @@ def scenario_from_dict(doc: Any, model: BoomModel, source: str = '<dict>') -> Sc
         if ev.action in ('move', 'remove') and ev.obstacle_id not in known:
             raise ScenarioError(f'obstacle_timeline: {ev.action} of unknown obstacle id {ev.obstacle_id}')
     expect = doc.get('expect') or {}
+    payload = None
+    if doc.get('payload') is not None:
+        try:
+            payload = payload_from_dict(doc['payload'], 'payload')
+        except ModelError as exc:
+            raise ScenarioError(str(exc)) from None
     return Scenario(
         name=str(doc['name']), description=str(doc.get('description', '')),
         duration=_number(doc, 'duration', 'scenario', positive=True),
         q_start=q_start, q_goal=q_goal, goal_position=goal_p, goal_orientation=goal_r,
         safety_margin=_number(doc, 'safety_margin', 'scenario', default=0.1),
         obstacles=obstacles, timeline=timeline, reach_goal=bool(expect.get('reach_goal', True)),
-        source=source, raw=dict(doc))
+        source=source, raw=dict(doc), payload=payload)
 
 
 def scenario_path(name_or_path: str | os.PathLike) -> pathlib.Path:

@@ -4,7 +4,9 @@ hydraulic_drive_sim:
   ros__parameters:
     robot_file: ''              # '' -> config/boom.yaml
     drives_file: ''             # '' -> config/drives.yaml
-    plant: kinematic            # plant model (boom_core.plant.registry.PLANT_KINDS)
+    plant: kinematic            # plant model (boom_core.plant.registry.PLANT_KINDS): kinematic | dynamic
+    payload_mass: -1.0          # [kg] payload carried (truth; negative: config/boom.yaml payload)
+    payload_com: [0.35, 0.0, 0.0]  # [m] its centre of mass in the TCP link frame
     rate: 250.0                 # [Hz] /joint_states publish rate (integration: 1 kHz)
     command_timeout: 0.1        # [s] hold after this command age (0 disables)
     # initial_positions: [12 values, eq. 1 order]  # default: home of config/boom.yaml

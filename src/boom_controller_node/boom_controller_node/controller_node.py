@@ -48,6 +48,7 @@ from boom_core.control.controller import (
     ControlStatus,
     TcpSetpoint,
 )
+from boom_core.control.inverse_dynamics import InverseDynamics
 from boom_core.robot.model import ModelError, load_model
 from boom_core.geometry.orientation import matrix_to_quat
 from boom_core.planning.tcp_trajectory import PlanFollower
@@ -59,6 +60,8 @@ from boom_ros.node_utils import (
     Param,
     declare_parameters,
     diagnostic_array,
+    payload_from_params,
+    payload_params,
     run_node,
 )
 from boom_ros.proximity_msgs import ProximityMsgError, proximity_from_msg
@@ -98,6 +101,13 @@ NODE_PARAMS = (
 )
 
 
+#: the inverse dynamics below the IK (Fig. 9) and its payload estimate (settable at run time)
+DYNAMICS_PARAMS = (
+    Param('inverse_dynamics', True, 'send the feedforward actuator forces of the inverse dynamics (effort)'),
+    *payload_params('payload estimate at the tool'),
+)
+
+
 def controller_param_table() -> tuple[Param, ...]:
     """One ROS parameter per :data:`boom_core.control.controller.PARAM_SPECS` row (same name, units, bounds)."""
     rows = []
@@ -130,6 +140,8 @@ class ControllerNode(Node):
         self._check_joy_axes(self.p['joy_axes'])
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.ctrl = Controller(self.model, params)
+        self.dyn_p = declare_parameters(self, DYNAMICS_PARAMS, self._on_dynamics)
+        self.inverse = InverseDynamics(self.model, payload_from_params(self.dyn_p, self.model))
         self.period = 1.0 / self.p['rate']
         self.ns = len(self.model.sensors)
 
@@ -196,6 +208,13 @@ class ControllerNode(Node):
         return SetParametersResult(successful=True)
 
     # ------------------------------------------------------------ inputs
+    def _on_dynamics(self, _changed: dict) -> None:
+        """The payload estimate changed (the inverse dynamics uses it from the next step)."""
+        try:
+            self.inverse.set_payload(payload_from_params(self.dyn_p, self.model))
+        except ConfigError as exc:
+            self.get_logger().warn(f'payload estimate not changed: {exc}')
+
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
 
@@ -286,7 +305,8 @@ class ControllerNode(Node):
         self.counts['steps'] += 1
         self.last_out = out
         if not out.info.get('no_reference'):
-            self.pub_cmd.publish(command_to_msg(now, out.q_cmd, out.qd_cmd, out.qdd_cmd))
+            effort = self.inverse.effort(out.q_cmd, out.qd_cmd, out.qdd_cmd) if self.dyn_p['inverse_dynamics'] else None
+            self.pub_cmd.publish(command_to_msg(now, out.q_cmd, out.qd_cmd, out.qdd_cmd, effort=effort))
         if status is not self.status:
             self.status = status
             self.pub_status.publish(String(data=status.value))

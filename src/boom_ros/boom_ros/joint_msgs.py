@@ -30,13 +30,14 @@ class JointSample:
     """Arrays of one joint message in ``names`` order, shape (n,) each.
 
     ``stamp`` [s] from ``header.stamp``; ``qd``/``qdd`` are zeros when the
-    message left them empty (see the parsing functions).
+    message left them empty (see the parsing functions); ``effort`` [N | N m] None when empty.
     """
 
     stamp: float
     q: np.ndarray
     qd: np.ndarray
     qdd: np.ndarray
+    effort: np.ndarray | None = None
 
 
 def stamp_to_sec(stamp: Time) -> float:
@@ -98,15 +99,17 @@ def _array(values, n: int, field: str) -> list[float]:
     return arr.tolist()
 
 
-def joint_state_to_msg(stamp: float, q, qd, names: Sequence[str] = JOINT_NAMES) -> JointState:
+def joint_state_to_msg(stamp: float, q, qd, names: Sequence[str] = JOINT_NAMES, effort=None) -> JointState:
     """A ``JointState`` with ``name = names``, ``position = q``, ``velocity = qd``
     (shape (n,) each, finite, else :class:`JointMsgError`), ``header.stamp``
-    = ``stamp`` [s]; ``effort`` empty."""
+    = ``stamp`` [s]; ``effort`` the actuator forces [N | N m] (n,) or empty (None)."""
     msg = JointState()
     msg.header.stamp = sec_to_stamp(stamp)
     msg.name = list(names)
     msg.position = _array(q, len(names), 'position')
     msg.velocity = _array(qd, len(names), 'velocity')
+    if effort is not None:
+        msg.effort = _array(effort, len(names), 'effort')
     return msg
 
 
@@ -124,10 +127,11 @@ def joint_state_from_msg(msg: JointState, names: Sequence[str] = JOINT_NAMES,
     return JointSample(stamp_to_sec(msg.header.stamp), q, qd, np.zeros(n))
 
 
-def command_to_msg(stamp: float, q, qd, qdd, names: Sequence[str] = JOINT_NAMES) -> JointTrajectory:
+def command_to_msg(stamp: float, q, qd, qdd, names: Sequence[str] = JOINT_NAMES, effort=None) -> JointTrajectory:
     """The drive command of docs/interfaces.md: ``joint_names = names``, exactly one
     point with positions ``q``, velocities ``qd``, accelerations ``qdd``
-    (shape (n,) each, finite), ``time_from_start = 0``, stamp ``stamp`` [s]."""
+    (shape (n,) each, finite), ``effort`` the feedforward actuator forces [N | N m] (n,) or empty
+    (None), ``time_from_start = 0``, stamp ``stamp`` [s]."""
     n = len(names)
     msg = JointTrajectory()
     msg.header.stamp = sec_to_stamp(stamp)
@@ -136,16 +140,18 @@ def command_to_msg(stamp: float, q, qd, qdd, names: Sequence[str] = JOINT_NAMES)
     point.positions = _array(q, n, 'positions')
     point.velocities = _array(qd, n, 'velocities')
     point.accelerations = _array(qdd, n, 'accelerations')
+    if effort is not None:
+        point.effort = _array(effort, n, 'effort')
     msg.points = [point]
     return msg
 
 
 def command_from_msg(msg: JointTrajectory, names: Sequence[str] = JOINT_NAMES) -> JointSample:
-    """``(q, qd, qdd)`` of a one-point ``JointTrajectory`` reordered to ``names``.
+    """``(q, qd, qdd, effort)`` of a one-point ``JointTrajectory`` reordered to ``names``.
 
     Exactly one point; ``positions`` n finite values; ``velocities`` and
-    ``accelerations`` n finite values or empty (zeros). Raises
-    :class:`JointMsgError`.
+    ``accelerations`` n finite values or empty (zeros); ``effort`` n finite values or empty
+    (None: no feedforward force). Raises :class:`JointMsgError`.
     """
     if len(msg.points) != 1:
         raise JointMsgError(f'points: expected exactly 1 point, got {len(msg.points)}')
@@ -155,4 +161,7 @@ def command_from_msg(msg: JointTrajectory, names: Sequence[str] = JOINT_NAMES) -
     q = _values(point.positions, n, 'positions', idx, False, msg.joint_names)
     qd = _values(point.velocities, n, 'velocities', idx, True, msg.joint_names)
     qdd = _values(point.accelerations, n, 'accelerations', idx, True, msg.joint_names)
-    return JointSample(stamp_to_sec(msg.header.stamp), q, qd, qdd)
+    effort = None
+    if len(point.effort):
+        effort = _values(point.effort, n, 'effort', idx, False, msg.joint_names)
+    return JointSample(stamp_to_sec(msg.header.stamp), q, qd, qdd, effort)

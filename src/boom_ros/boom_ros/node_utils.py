@@ -129,6 +129,24 @@ def declare_parameters(node: Node, table: Sequence[Param],
     return values
 
 
+def payload_params(what: str) -> tuple[Param, ...]:
+    """``payload_mass`` [kg] (negative: the robot description's payload) and ``payload_com`` [m] (TCP
+    link frame) parameter rows; ``what`` says whose payload (the drive's truth, the controller's estimate)."""
+    return (Param('payload_mass', -1.0, f'{what}; negative: the robot description\'s', 'kg', lo=-1.0, hi=5000.0),
+            Param('payload_com', [0.35, 0.0, 0.0], f'{what}: centre of mass in the TCP link frame (3 values)', 'm'))
+
+
+def payload_from_params(values: dict, model):
+    """The :class:`boom_core.robot.model.Payload` of the :func:`payload_params` values; ConfigError if invalid."""
+    from boom_core.robot.model import ModelError, Payload
+    if values['payload_mass'] < 0.0:
+        return model.payload
+    try:
+        return Payload(float(values['payload_mass']), [float(v) for v in values['payload_com']])
+    except (ModelError, TypeError, ValueError) as exc:
+        raise ConfigError(str(exc)) from exc
+
+
 LEVELS = {'OK': DiagnosticStatus.OK, 'WARN': DiagnosticStatus.WARN,
           'ERROR': DiagnosticStatus.ERROR, 'STALE': DiagnosticStatus.STALE}
 

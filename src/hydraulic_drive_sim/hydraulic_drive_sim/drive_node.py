@@ -38,12 +38,14 @@ from boom_ros.node_utils import (
     Param,
     declare_parameters,
     diagnostic_array,
+    payload_from_params,
+    payload_params,
     run_node,
 )
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-from std_msgs.msg import String
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
@@ -74,6 +76,22 @@ def runtime_params(q_home) -> tuple[Param, ...]:
         Param('max_catch_up', 0.1, 'largest time integrated in one tick; a later tick skips ahead',
               's', lo=0.005, hi=10.0),
     )
+
+
+#: the payload the boom carries (the truth; settable at run time)
+PAYLOAD_PARAMS = payload_params('payload at the tool (truth)')
+
+
+def pressures_to_msg(pressures) -> Float64MultiArray:
+    """Chamber pressures (12, 2) [Pa] as a ``Float64MultiArray``, dims ``actuator`` (12, eq. 1 order)
+    x ``chamber`` (2: A, B), row-major (docs/interfaces.md)."""
+    arr = np.asarray(pressures, dtype=float)
+    msg = Float64MultiArray()
+    n, k = arr.shape
+    msg.layout.dim = [MultiArrayDimension(label='actuator', size=n, stride=n * k),
+                      MultiArrayDimension(label='chamber', size=k, stride=k)]
+    msg.data = arr.reshape(-1).tolist()
+    return msg
 
 
 class DriveMode(enum.Enum):
@@ -121,6 +139,9 @@ class DriveNode(Node):
             self.plant = make_plant(files['plant'], self.model, q0, files['drives_file'] or None)
         except (ModelError, PlantError) as exc:  # DriveConfigError is a ModelError
             raise ConfigError(str(exc)) from exc
+        self.payload_p = declare_parameters(self, PAYLOAD_PARAMS, self._on_payload)
+        self.plant.set_payload(payload_from_params(self.payload_p, self.model))
+        self.plant.reset(q0)
         self.state = self.plant.measure()
         self.t_anchor = self._now()          # node-clock time of state.t = 0 [s]
         self._published_t: float | None = None  # state.t of the last /joint_states
@@ -132,6 +153,7 @@ class DriveNode(Node):
         self.last_problem = ''
 
         self.pub_js = self.create_publisher(JointState, '/joint_states', 10)
+        self.pub_pressures = self.create_publisher(Float64MultiArray, '/drive/pressures', 10)
         self.pub_status = self.create_publisher(
             String, '~/status', LATCHED_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
@@ -146,6 +168,13 @@ class DriveNode(Node):
             f'{1.0 / self.plant.dt:.0f} Hz, '
             f'publishing at {self.p["rate"]:.0f} Hz, command timeout {self.p["command_timeout"]} s')
 
+    def _on_payload(self, _changed: dict) -> None:
+        """A payload picked up or dropped (the truth changes; the boom keeps its state)."""
+        try:
+            self.plant.set_payload(payload_from_params(self.payload_p, self.model))
+        except ConfigError as exc:
+            self.get_logger().warn(f'payload not changed: {exc}')
+
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
 
@@ -157,7 +186,7 @@ class DriveNode(Node):
             self.command = None               # refuse: valves close now
             self._problem('refused', f'command refused: {exc}')
             return
-        command = DriveCommand(q=sample.q, qd=sample.qd, qdd=sample.qdd)
+        command = DriveCommand(q=sample.q, qd=sample.qd, qdd=sample.qdd, effort=sample.effort)
         m = self.model
         if check_command(command, m.q_min, m.q_max) is CommandStatus.CLAMPED:
             over = [n for n, v, lo, hi in zip(JOINT_NAMES, sample.q, m.q_min, m.q_max) if not lo <= v <= hi]
@@ -206,7 +235,10 @@ class DriveNode(Node):
         if advanced > 0.0 or self._published_t is None:
             # a tick that came early integrates no whole 1 kHz step: nothing new to publish
             self._published_t = self.state.t
-            self.pub_js.publish(joint_state_to_msg(self.t_anchor + self.state.t, self.state.q, self.state.qd))
+            self.pub_js.publish(joint_state_to_msg(self.t_anchor + self.state.t, self.state.q, self.state.qd,
+                                                   effort=self.state.effort))
+            if self.state.pressures is not None:
+                self.pub_pressures.publish(pressures_to_msg(self.state.pressures))
         if mode is not self.mode:
             self.get_logger().info(f'drive state {self.mode.value} -> {mode.value}')
             self.mode = mode

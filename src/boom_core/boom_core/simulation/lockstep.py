@@ -221,4 +221,4 @@ def default_sim_setup(model: BoomModel, config_dir=None) -> dict:
                        joint_line_nodes=int(pln.get('joint_line_nodes', 50)))
     return dict(controller_params=ControllerParams.from_dict(_fields(ControllerParams, ctl)),
                 planner_params=PlannerParams.from_dict(_fields(PlannerParams, pln), model),
-                plant=make_plant(str(drv.get('plant', 'kinematic')), model, model.q_home), config=config)
+                plant=make_plant(str(drv.get('plant', 'dynamic')), model, model.q_home), config=config)

@@ -10,10 +10,12 @@ Run: .venv/bin/python benchmarks/bench_controller.py [--no-node]
   solver='daqp')``. qpsolvers 4.13 passes ``primal_start`` which daqp 0.7.2 does not accept: a shim
   drops that keyword (no other change to the call);
 * bare eq. 3 (this design's floor): kinematics update, PD task, one KKT solve, integration only;
-* node loop: the period between consecutive ``_tick`` calls of ``ControllerNode`` at 500 Hz
-  (inputs kept fresh, so every tick runs the full step and publishes) next to a bare rclpy timer
-  at 500 Hz, both in this process with run_node's executor (EventsExecutor, spin_once 0.1 s), in
+* node loop: the period between consecutive ``_tick`` calls of ``ControllerNode`` (its loop thread,
+  inputs kept fresh, so every tick runs the full step and publishes) next to a bare rclpy timer at
+  the same rate, both in this process with run_node's executor (EventsExecutor, spin_once 0.1 s), in
   alternating blocks (the shared machine's load drifts over seconds); also the duration of one tick.
+  At 500 Hz (the shipped rate; goal tick p50 <= 300 us) and at 1 kHz with normal scheduling and with
+  the loop thread at SCHED_FIFO 50 (goal: loop period p99 <= 1.1x the bare timer's).
 """
 from __future__ import annotations
 
@@ -141,30 +143,37 @@ def bench_pink(model) -> dict:
 
 
 def _timer_periods(node_factory, n: int) -> np.ndarray:
-    """Periods [s] between the first n+1 calls of the node's recorded timer callback."""
+    """Periods [s] between the first n+1 calls of the node's recorded callback (its loop thread, when it
+    has one, runs as run_node runs it: started once the node is in the executor)."""
     from rclpy.experimental import EventsExecutor
     node, stamps = node_factory()
     ex = EventsExecutor()
     ex.add_node(node)
+    for loop in getattr(node, 'loops', ()):
+        loop.start()
     try:
         while len(stamps) < n + 1:
             ex.spin_once(timeout_sec=0.1)
     finally:
+        for loop in getattr(node, 'loops', ()):
+            loop.stop()
         ex.remove_node(node)
         node.destroy_node()
         ex.shutdown()
     return np.diff(np.array(stamps[:n + 1]))
 
 
-def bench_node(model, n: int = 2500, blocks: int = 5) -> tuple[dict, dict]:
-    """Bare timer and controller node alternately, ``blocks`` blocks of n / blocks periods each (pooled),
-    so that both see the same background load of the shared machine."""
+def bench_node(model, rate: float = 500.0, n: int = 2500, blocks: int = 5, rt_priority: int = 0) -> tuple:
+    """Bare rclpy timer and controller node at ``rate`` alternately, ``blocks`` blocks of n / blocks
+    periods each (pooled), so that both see the same background load of the shared machine; the
+    node's loop thread at SCHED_FIFO ``rt_priority`` (0: normal scheduling). Returns (bare, node, tick)."""
     import rclpy
     from boom_controller_node.controller_node import ControllerNode
     from boom_ros.proximity_msgs import proximity_from_msg, proximity_to_msg
     from rclpy.node import Node
 
-    rclpy.init(args=['bench', '--ros-args', '-p', 'rate:=500.0'])
+    rclpy.init(args=['bench', '--ros-args', '-p', f'rate:={rate}', '-p', f'rt_priority:={rt_priority}'])
+    sys.setswitchinterval(0.0005)        # as run_node does for a node with a loop thread
     kin = Kinematics(model)
     kin.update(model.q_home)
     reading = proximity_from_msg(proximity_to_msg(
@@ -194,7 +203,7 @@ def bench_node(model, n: int = 2500, blocks: int = 5) -> tuple[dict, dict]:
     def bare_node():
         node = Node('bare_timer')
         stamps = []
-        node.create_timer(0.002, lambda: stamps.append(time.perf_counter()))
+        node.create_timer(1.0 / rate, lambda: stamps.append(time.perf_counter()))
         return node, stamps
 
     tick_s, bare_s, ctl_s = [], [], []
@@ -204,10 +213,13 @@ def bench_node(model, n: int = 2500, blocks: int = 5) -> tuple[dict, dict]:
             ctl_s.append(_timer_periods(controller_node, n // blocks))
     finally:
         rclpy.try_shutdown()
-    report('controller node: one _tick (step + publish)', np.array(tick_s))
-    bare = report('bare rclpy timer at 500 Hz: period', np.concatenate(bare_s))
-    ctl = report('controller node loop at 500 Hz: period', np.concatenate(ctl_s))
-    return bare, ctl
+    rt = f', SCHED_FIFO {rt_priority}' if rt_priority else ''
+    tick = report(f'controller node at {rate:.0f} Hz{rt}: one _tick (inputs, step, publish)', np.array(tick_s))
+    bare = report(f'bare rclpy timer at {rate:.0f} Hz: period', np.concatenate(bare_s))
+    ctl = report(f'controller node loop at {rate:.0f} Hz{rt}: period', np.concatenate(ctl_s))
+    print(f'ratio node loop period / bare timer at {rate:.0f} Hz{rt}: p50 {ctl["p50"] / bare["p50"]:.3f}  '
+          f'p99 {ctl["p99"] / bare["p99"]:.3f}   (goal p99 <= 1.1 at 1 kHz)')
+    return bare, ctl, tick
 
 
 def main(argv=()) -> dict:
@@ -221,10 +233,12 @@ def main(argv=()) -> dict:
     print(f'ratio bare eq. 3 / Pink solve_ik: p50 {floor["p50"] / pink["p50"]:.2f}')
     out = {'step': step, 'bare_eq3': floor, 'pink': pink}
     if '--no-node' not in argv:
-        bare, ctl = bench_node(model)
-        print(f'ratio node loop period / bare timer: p50 {ctl["p50"] / bare["p50"]:.3f}  '
-              f'p99 {ctl["p99"] / bare["p99"]:.3f}   (goal p99 <= 1.1)')
-        out.update(bare=bare, node=ctl)
+        bare, ctl, tick = bench_node(model, 500.0)
+        print(f'controller tick p50 at 500 Hz: {tick["p50"]:.0f} us   (goal <= 300 us)')
+        out.update(bare=bare, node=ctl, tick=tick)
+        for prio in (0, 50):
+            bare, ctl, tick = bench_node(model, 1000.0, n=5000, rt_priority=prio)
+            out[f'1kHz_rt{prio}'] = {'bare': bare, 'node': ctl, 'tick': tick}
     return out
 
 

@@ -14,6 +14,7 @@ boom_controller:
     joy_angular_scale: 0.2        # [rad/s] at full deflection
     viz_rate: 10.0                # [Hz] /visualization and status republish
     diagnostics_period: 1.0       # [s]
+    rt_priority: 50               # SCHED_FIFO priority of the control loop thread (0: normal scheduling; refused by the OS: one warning)
     # --- boom_core.control.controller.ControllerParams (PARAM_SPECS) ---
     kp: [4.0, 4.0, 4.0, 4.0, 4.0, 4.0]     # [1/s^2] TCP PD stiffness [x y z rx ry rz]
     kd: [4.0, 4.0, 4.0, 4.0, 4.0, 4.0]     # [1/s]   TCP PD damping (critically damped with kp)

@@ -13,3 +13,5 @@ hydraulic_drive_sim:
     scenario_file: ''           # scenario YAML whose start.q overrides initial_positions
     diagnostics_period: 1.0     # [s]
     max_catch_up: 0.1           # [s] largest time integrated in one tick
+    extrapolation_horizon: 0.05 # [s] the last command is extrapolated this long, then brake and hold (LATE)
+    rt_priority: 50             # SCHED_FIFO priority of the drive loop thread (0: normal scheduling)

@@ -8,6 +8,7 @@ proximity_sensor_sim:
     joint_state_timeout: 0.1     # [s] receive age after which every sensor is flagged stale (0 disables)
     visualization_rate: 10.0     # [Hz] /visualization arrows (0 disables)
     diagnostics_rate: 1.0        # [Hz] /diagnostics
+    rt_priority: 40              # SCHED_FIFO priority of the update loop thread (0: normal scheduling)
     # imperfections, all off by default
     noise_std: 0.0               # [m] gaussian noise on measured distances
     dropout_probability: 0.0     # per sensor and update: reported as no obstacle in range

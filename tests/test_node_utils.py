@@ -74,3 +74,33 @@ def test_later_changes_are_checked_and_reported(make_node):
     assert good.successful and values['rate'] == 250.0 and seen == {'rate': 250.0}
     out_of_range = node.set_parameters([Parameter('rate', value=math.inf)])[0]
     assert not out_of_range.successful and values['rate'] == 250.0
+
+
+def test_fixed_rate_loop_keeps_its_period_skips_missed_deadlines_and_reports_a_refused_priority(monkeypatch):
+    import os
+    import time
+
+    from boom_ros.node_utils import FixedRateLoop
+
+    calls = []
+    loop = FixedRateLoop(0.01, lambda: calls.append(time.monotonic()), keep=100).start()
+    time.sleep(0.5)
+    loop.stop()
+    assert 20 <= len(calls) <= 55                       # ~50 on a quiet machine; never a burst
+    slow = FixedRateLoop(0.01, lambda: time.sleep(0.025)).start()
+    time.sleep(0.3)
+    slow.stop()
+    assert slow.overruns >= 5 and slow.calls <= 14     # one call per ~3 periods, no catch-up burst
+
+    def refuse(*_a):
+        raise PermissionError(1, 'Operation not permitted')
+    monkeypatch.setattr(os, 'sched_setscheduler', refuse)
+    warnings = []
+    rt = FixedRateLoop(0.01, lambda: None, rt_priority=50, warn=warnings.append).start()
+    time.sleep(0.05)
+    rt.stop()
+    assert len(warnings) == 1 and 'SCHED_FIFO priority 50 refused' in warnings[0] and not rt.rt_active
+    assert rt.calls >= 2                                # still runs, with normal scheduling
+    boom = FixedRateLoop(0.01, lambda: 1 / 0).start()
+    time.sleep(0.05)
+    assert isinstance(boom.error, ZeroDivisionError) and not boom.running

@@ -30,3 +30,32 @@ def test_report_of_the_sample_recording_writes_the_figure_and_the_summary(tmp_pa
     assert summary['trajectories_received'] >= 1 and summary['tracking_max_m'] < 0.1
     out = capsys.readouterr().out
     assert 'min boom clearance' in out and 'TCP tracking' in out
+
+
+def test_physically_impossible_joint_states_are_skipped_counted_and_the_rest_is_kept(tmp_path):
+    """A foreign node's finite 1e6 m strokes between the drive's states: skipped (not in the figures'
+    data), counted per topic; every real state is kept."""
+    from collections import Counter
+
+    import numpy as np
+    from boom_core.robot.model import load_model
+    from boom_ros.joint_msgs import joint_state_bytes
+    from boom_tools.recorder import McapSink
+    from boom_tools.report import read_mcap
+
+    model = load_model()
+    sink = McapSink(tmp_path / 'foreign.mcap')
+    cid = sink.add_channel('/joint_states', 'sensor_msgs/msg/JointState')
+    q = np.array(model.q_home)
+    for k in range(20):
+        t = 1.0 + 0.004 * k
+        sink.write(cid, joint_state_bytes(t, q, np.zeros(12)), int(t * 1e9), int(t * 1e9))
+        if k % 5 == 2:
+            bad = q.copy()
+            bad[0] = 1e6
+            sink.write(cid, joint_state_bytes(t + 0.001, bad, np.zeros(12)), int((t + 0.001) * 1e9), 0)
+    sink.close()
+    skipped = Counter()
+    log = read_mcap(tmp_path / 'foreign.mcap', 'paper', model, skipped)
+    assert skipped == {'/joint_states': 4}
+    assert len(log.t_state) == 20 and np.max(np.abs(np.array(log.q))) < 10.0

@@ -5,8 +5,17 @@ Thin wrapper of :class:`boom_core.control.controller.Controller` (all the math l
 * subscribes ``/joint_states`` (sensor_msgs/JointState), ``/proximity`` (sensor_msgs/PointCloud2,
   boom_ros.proximity_msgs), ``/tcp/trajectory`` (trajectory_msgs/MultiDOFJointTrajectory,
   boom_ros.trajectory_msgs) and ``/joy`` (sensor_msgs/Joy);
-* a timer at ``rate`` runs one control step and publishes ``/drive/command``
-  (trajectory_msgs/JointTrajectory, one point q, qd, qdd) once a valid joint state was received;
+* a loop thread at ``rate`` (:class:`boom_ros.node_utils.FixedRateLoop`: absolute deadlines, SCHED_FIFO
+  ``rt_priority`` where the OS allows it; the executor thread, which serves /tcp/trajectory, /joy,
+  parameters and diagnostics, keeps normal scheduling) runs one control step and publishes
+  ``/drive/command`` (trajectory_msgs/JointTrajectory, one point q, qd, qdd) once a valid joint state
+  was received. /joint_states and /proximity are not callbacks: each step takes the newest message
+  queued since the last one (:class:`boom_ros.node_utils.LatestInput`), so a step always uses the
+  latest data and the node decodes each message at most once, without an executor wake-up;
+* ``/boom_controller/progress`` (sensor_msgs/TimeReference at ``setpoint_rate``): ``time_ref`` the
+  trajectory clock (the trajectory time the step sampled, docs/interfaces.md), ``header.stamp`` the
+  step time, ``source`` the status name: how far along the plan the boom really is (the planner
+  uses it for its conflict window and its DONE);
 * ``/boom_controller/status`` (``~/status``: follows the node name; std_msgs/String, transient local:
   the ControlStatus name, on change
   and at ``viz_rate``), ``/boom_controller/setpoint`` (geometry_msgs/PoseStamped at
@@ -18,6 +27,10 @@ Inputs and safety:
 
 * joint states or proximity older than ``joint_state_timeout`` / ``proximity_timeout`` (node clock,
   time of reception) are missing: the core brakes within the limits and reports STALE_INPUT;
+* a physically impossible joint state (positions outside the limits by more than a tolerance, a
+  change no actuator can make since the last accepted one: :mod:`boom_ros.plausibility`) is dropped
+  and counted (``joint_implausible``); the previous valid state keeps ageing, so a foreign publisher
+  cannot make the boom move, and a lost real stream still ends in STALE_INPUT;
   a /proximity message with the STALE_STATE flag on any sensor counts as missing;
 * a malformed or non-finite message is refused (logged, counted) and the next steps report
   INVALID_INPUT (brake) until a valid one arrives; nothing non-finite is ever published
@@ -37,6 +50,7 @@ from __future__ import annotations
 import gc
 import math
 import sys
+import threading
 import time
 
 import numpy as np
@@ -53,17 +67,22 @@ from boom_core.robot.model import ModelError, load_model
 from boom_core.geometry.orientation import matrix_to_quat
 from boom_core.planning.tcp_trajectory import PlanFollower
 from boom_core.world.proximity import ProximityFlag
-from boom_ros.joint_msgs import JointMsgError, command_to_msg, joint_state_from_msg, sec_to_stamp
+from boom_ros.joint_msgs import JointMsgError, command_bytes, joint_state_from_bytes, sec_to_stamp
 from boom_ros.node_utils import (
     LATCHED_QOS,
     ConfigError,
+    FixedRateLoop,
+    LatestInput,
     Param,
     declare_parameters,
     diagnostic_array,
     payload_from_params,
     payload_params,
+    input_node,
+    rt_priority_param,
     run_node,
 )
+from boom_ros.plausibility import JointPlausibility
 from boom_ros.proximity_msgs import ProximityMsgError, proximity_from_msg
 from boom_ros.trajectory_msgs import TrajectoryMsgError, trajectory_from_msg
 from diagnostic_msgs.msg import DiagnosticArray
@@ -71,7 +90,8 @@ from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
-from sensor_msgs.msg import JointState, Joy, PointCloud2
+from rclpy.serialization import deserialize_message
+from sensor_msgs.msg import JointState, Joy, PointCloud2, TimeReference
 from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory
 from visualization_msgs.msg import MarkerArray
@@ -98,6 +118,7 @@ NODE_PARAMS = (
     Param('setpoint_rate', 50.0, 'rate of /boom_controller/setpoint (rounded to a divisor of rate)', 'Hz',
           lo=1.0, hi=1000.0),
     Param('diagnostics_period', 1.0, 'period of /diagnostics', 's', lo=0.05, hi=60.0),
+    rt_priority_param(),
 )
 
 
@@ -155,8 +176,12 @@ class ControllerNode(Node):
         self.last_tick = None
         self.status = None
         self.last_out = None
-        self.counts = {'steps': 0, 'joint_refused': 0, 'proximity_refused': 0, 'trajectory_refused': 0,
-                       'trajectories': 0}
+        self.counts = {'steps': 0, 'joint_refused': 0, 'joint_implausible': 0, 'proximity_refused': 0,
+                       'trajectory_refused': 0, 'trajectories': 0}
+        self.plausible = JointPlausibility.of(self.model)
+        # the loop thread and the executor thread (trajectories, joystick, parameters) share the core
+        # and the follower: one lock, held for a step and for each change from a callback
+        self._lock = threading.Lock()
         self.last_problem = ''
         self._warned: dict[str, float] = {}
 
@@ -164,13 +189,17 @@ class ControllerNode(Node):
         self.pub_status = self.create_publisher(String, '~/status', LATCHED_QOS)   # /<node name>/status
         self.pub_viz = self.create_publisher(MarkerArray, '/visualization', 10)
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-        self.create_subscription(JointState, '/joint_states', self._on_joint_state, 10)
-        self.create_subscription(PointCloud2, '/proximity', self._on_proximity, 10)
+        self.inputs = input_node(self)
+        self.js_in = LatestInput(self.inputs, JointState, '/joint_states', 10)
+        self.prox_in = LatestInput(self.inputs, PointCloud2, '/proximity', 10)
         self.pub_setpoint = self.create_publisher(PoseStamped, '/boom_controller/setpoint', 10)
+        self.pub_progress = self.create_publisher(TimeReference, '~/progress', 10)  # /<node name>/progress
         plan_qos = QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.create_subscription(MultiDOFJointTrajectory, '/tcp/trajectory', self._on_trajectory, plan_qos)
         self.create_subscription(Joy, '/joy', self._on_joy, 10)
-        self.create_timer(self.period, self._tick)
+        self.loop = FixedRateLoop(self.period, self._tick, 'control_loop', self.p['rt_priority'],
+                                  warn=self.get_logger().warning)
+        self.loops = (self.loop,)             # started by run_node once the node is spun
         # markers and the status republish (~0.6 ms) run in the slack right after a control tick,
         # never as an independent timer callback that could delay the next tick
         self._slow_every = max(1, round(self.p['rate'] / self.p['viz_rate']))
@@ -204,7 +233,8 @@ class ControllerNode(Node):
             new = ControllerParams.from_dict(merged)
         except ControllerConfigError as exc:
             return SetParametersResult(successful=False, reason=str(exc))
-        self.ctrl.set_params(new)
+        with self._lock:
+            self.ctrl.set_params(new)
         return SetParametersResult(successful=True)
 
     # ------------------------------------------------------------ inputs
@@ -225,22 +255,37 @@ class ControllerNode(Node):
             self._warned[kind] = now
             self.get_logger().warning(text)
 
-    def _on_joint_state(self, msg: JointState) -> None:
+    def _on_joint_state(self, data: bytes, now: float) -> None:
         try:
-            sample = joint_state_from_msg(msg)
-            self.joint = (self._now(), sample.q, sample.qd)
+            sample = joint_state_from_bytes(data)
         except (JointMsgError, ValueError, TypeError) as exc:
             self.counts['joint_refused'] += 1
-            self.joint = (self._now(), None, None)
+            self.joint = (now, None, None)
             self._warn('joint', f'/joint_states refused: {exc}')
+            return
+        why = self.plausible.check(now, sample.q, sample.qd)
+        if why is not None:
+            self.counts['joint_implausible'] += 1
+            self._warn('joint_implausible', f'/joint_states dropped (physically impossible): {why}')
+            return
+        self.joint = (now, sample.q, sample.qd)
 
-    def _on_proximity(self, msg: PointCloud2) -> None:
+    def _on_proximity(self, msg: PointCloud2, now: float) -> None:
         try:
-            self.prox = (self._now(), proximity_from_msg(msg, self.ns))
+            self.prox = (now, proximity_from_msg(msg, self.ns))
         except (ProximityMsgError, ValueError, TypeError) as exc:
             self.counts['proximity_refused'] += 1
-            self.prox = (self._now(), 'invalid')
+            self.prox = (now, 'invalid')
             self._warn('proximity', f'/proximity refused: {exc}')
+
+    def _take_inputs(self, now: float) -> None:
+        """The newest /joint_states and /proximity queued since the last step (decoded once each)."""
+        raw = self.js_in.take()
+        if raw is not None:
+            self._on_joint_state(raw, now)
+        raw = self.prox_in.take()
+        if raw is not None:
+            self._on_proximity(deserialize_message(raw, PointCloud2), now)
 
     def _on_trajectory(self, msg: MultiDOFJointTrajectory) -> None:
         try:
@@ -249,7 +294,8 @@ class ControllerNode(Node):
             self.counts['trajectory_refused'] += 1
             self._warn('trajectory', f'/tcp/trajectory refused (previous plan kept): {exc}')
             return
-        self.follower.push(traj, self._now())
+        with self._lock:
+            self.follower.push(traj, self._now())
         self.counts['trajectories'] += 1
 
     def _on_joy(self, msg: Joy) -> None:
@@ -275,7 +321,12 @@ class ControllerNode(Node):
         return q, qd, sensors
 
     def _tick(self) -> None:
+        with self._lock:
+            self._step()
+
+    def _step(self) -> None:
         now = self._now()
+        self._take_inputs(now)
         dt = self.period if self.last_tick is None else min(max(now - self.last_tick, 0.25 * self.period),
                                                              4.0 * self.period)
         self.last_tick = now
@@ -285,6 +336,7 @@ class ControllerNode(Node):
             twist = self.joy[1]
         done = False
         self.setpoint = None
+        clock = self.follower.clock         # the trajectory time this step samples
         if twist is not None:
             self.follower.clear()
             out = self.ctrl.step_velocity(now, q, qd, twist, sensors, dt)
@@ -295,18 +347,19 @@ class ControllerNode(Node):
                 done = self.follower.done
             out = self.ctrl.step(now, q, qd, self.setpoint, sensors, dt)
             self.follower.advance(out.task_scale * dt)
+        status = out.status
+        if done and status is ControlStatus.OK:
+            status = ControlStatus.TRAJECTORY_DONE
         self._ticks_since_setpoint += 1
         if self.setpoint is not None and self._ticks_since_setpoint >= self._setpoint_every:
             self._ticks_since_setpoint = 0
             self.pub_setpoint.publish(setpoint_msg(now, self.setpoint))
-        status = out.status
-        if done and status is ControlStatus.OK:
-            status = ControlStatus.TRAJECTORY_DONE
+            self.pub_progress.publish(progress_msg(now, clock, status.value))
         self.counts['steps'] += 1
         self.last_out = out
         if not out.info.get('no_reference'):
             effort = self.inverse.effort(out.q_cmd, out.qd_cmd, out.qdd_cmd) if self.dyn_p['inverse_dynamics'] else None
-            self.pub_cmd.publish(command_to_msg(now, out.q_cmd, out.qd_cmd, out.qdd_cmd, effort=effort))
+            self.pub_cmd.publish(command_bytes(now, out.q_cmd, out.qd_cmd, out.qdd_cmd, effort=effort))  # serialized
         if status is not self.status:
             self.status = status
             self.pub_status.publish(String(data=status.value))
@@ -337,6 +390,10 @@ class ControllerNode(Node):
             values.update(min_distance=out.min_distance, task_scale=round(out.task_scale, 4),
                           sigma_min=round(out.info.get('sigma_min', float('nan')), 4),
                           pos_error=out.info.get('pos_error'), reason=out.info.get('reason', ''))
+        values.update(loop_overruns=self.loop.overruns, rt_priority=self.loop.rt_priority if self.loop.rt_active else 0,
+                      trajectory_clock=f'{self.follower.clock:.3f}' if self.follower.clock is not None else 'none')
+        if self.joint is not None and self.joint[1] is not None:   # the measured state (viewers, the demo monitor)
+            values['q'] = ' '.join(f'{v:.5f}' for v in self.joint[1])
         values['last_problem'] = self.last_problem
         self.pub_diag.publish(diagnostic_array(self, level, status, values))
 
@@ -349,6 +406,17 @@ def setpoint_msg(t: float, sp: TcpSetpoint) -> PoseStamped:
     msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = (float(v) for v in sp.p)
     x, y, z, w = (float(v) for v in matrix_to_quat(sp.R))
     msg.pose.orientation.x, msg.pose.orientation.y, msg.pose.orientation.z, msg.pose.orientation.w = x, y, z, w
+    return msg
+
+
+def progress_msg(t: float, clock: float, status: str) -> TimeReference:
+    """``/boom_controller/progress``: trajectory clock ``clock`` [s] (``time_ref``) at step time ``t`` [s]
+    (``header.stamp``), ``source`` = the status name."""
+    msg = TimeReference()
+    msg.header.frame_id = 'world'
+    msg.header.stamp = sec_to_stamp(t)
+    msg.time_ref = sec_to_stamp(max(0.0, clock))
+    msg.source = status
     return msg
 
 

@@ -22,6 +22,16 @@ Outputs
 
 A timer at ``rate`` calls :meth:`Planner.update` (continuous relaxation). Parameters: see
 ``config/boom_planner.yaml`` and ``ros2 param describe``.
+
+Plan time: the planner follows the controller's progress, not the wall clock. The controller
+publishes its trajectory clock on ``/<wait_for_controller>/progress`` (sensor_msgs/TimeReference:
+``time_ref`` = trajectory time at step time ``header.stamp``); the planner's time is that clock
+advanced by the message's age (at most ``PROGRESS_EXTRAPOLATION``), wall time until the first
+message. The controller's clock stops while it brakes and slows near obstacles, so this is where
+the boom really is along the plan: the moving-obstacle conflict window, the start of a replanned
+trajectory and the end of the motion are all judged on it. DONE is reported only once the controller
+also reports TRAJECTORY_DONE (it has finished the trajectory and holds the goal pose); until then the
+status stays OK ("finishing").
 """
 from __future__ import annotations
 
@@ -37,7 +47,7 @@ from boom_core.planning.planner import (
     initial_band_from_joint_line,
 )
 from boom_core.world.scenario import ScenarioError, load_scenario
-from boom_ros.joint_msgs import JointMsgError, joint_state_from_msg
+from boom_ros.joint_msgs import JointMsgError, joint_state_from_msg, stamp_to_sec
 from boom_ros.node_utils import (
     LATCHED_QOS,
     ConfigError,
@@ -52,7 +62,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Point, PoseStamped
 from nav_msgs.msg import Path
 from rclpy.node import Node
-from sensor_msgs.msg import JointState
+from sensor_msgs.msg import JointState, TimeReference
 from std_msgs.msg import String
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 from visualization_msgs.msg import Marker, MarkerArray
@@ -61,6 +71,8 @@ NODE_NAME = 'boom_planner'
 LOG_THROTTLE = 2.0  # [s]
 #: controller states in which it cannot follow a trajectory (no valid joint state or sensor data)
 _NOT_READY = ('STALE_INPUT', 'INVALID_INPUT')
+#: largest age [s] by which a /<controller>/progress message is extrapolated (it comes at 50 Hz)
+PROGRESS_EXTRAPOLATION = 0.1
 
 NODE_PARAMS = (
     Param('robot_file', '', 'robot description YAML (empty: config/boom.yaml)', read_only=True),
@@ -165,11 +177,16 @@ class PlannerNode(Node):
         self.create_subscription(MarkerArray, '/obstacles', self._on_obstacles, LATCHED_QOS)
         self.create_subscription(PoseStamped, '/planner/goal', self._on_goal, 10)
         self.create_subscription(Path, '/planner/global_path', self._on_path, 10)
-        self.create_subscription(JointState, '/joint_states', self._on_joint_states, 10)
+        # the start comes from the first joint state only without a scenario; the subscription ends then
+        self._js_sub = (self.create_subscription(JointState, '/joint_states', self._on_joint_states, 10)
+                        if self.start_pose is None else None)
         self.controller_status: str | None = None
+        self.progress: tuple[float, float] | None = None   # (trajectory clock, its step time) [s]
         if self.p['wait_for_controller']:
             self._controller_status_topic = f'/{self.p["wait_for_controller"]}/status'
             self.create_subscription(String, self._controller_status_topic, self._on_controller_status, LATCHED_QOS)
+            self.create_subscription(TimeReference, f'/{self.p["wait_for_controller"]}/progress',
+                                     self._on_progress, 10)
         self.create_timer(1.0 / self.p['rate'], self._tick)
         self.create_timer(self.p['diagnostics_period'], self._publish_diagnostics)
         self._status_text('PLANNING: waiting for ' + ('obstacles' if self.start_pose else 'a start and a goal'))
@@ -217,9 +234,22 @@ class PlannerNode(Node):
         for err in errors:
             self._refuse(f'/obstacles: {err}')
 
+    def _plan_time(self) -> float:
+        """The controller's trajectory clock now [s] (module doc); wall time before its first report."""
+        now = self._now()
+        if self.progress is None:
+            return now
+        clock, stamp = self.progress
+        return clock + min(max(now - stamp, 0.0), PROGRESS_EXTRAPOLATION)
+
+    def _on_progress(self, msg: TimeReference) -> None:
+        clock, stamp = stamp_to_sec(msg.time_ref), stamp_to_sec(msg.header.stamp)
+        if np.isfinite(clock) and np.isfinite(stamp):
+            self.progress = (clock, stamp)
+
     def _at_rest(self) -> bool:
         tr = self.planner.trajectory
-        return tr is None or self._now() >= tr.t0 + tr.duration
+        return tr is None or self._plan_time() >= tr.t0 + tr.duration
 
     def _on_goal(self, msg: PoseStamped) -> None:
         try:
@@ -255,6 +285,9 @@ class PlannerNode(Node):
             return
         self.q_start = sample.q
         self.start_pose = Pose(*forward_tcp(self.model, sample.q))
+        if self._js_sub is not None:            # the start is known: no more joint states needed
+            self.destroy_subscription(self._js_sub)
+            self._js_sub = None
 
     def _on_controller_status(self, msg: String) -> None:
         self.controller_status = msg.data
@@ -306,7 +339,7 @@ class PlannerNode(Node):
                 return
         if not self.task_set and not self._set_task():
             return
-        t_now = self._now()
+        t_now = self._plan_time()
         update = self.planner.update(t_now, self.obstacles)
         self.last = update
         if update.trajectory is not None:
@@ -316,6 +349,11 @@ class PlannerNode(Node):
             except TrajectoryMsgError as exc:       # never publish a bad trajectory
                 self.get_logger().error(f'trajectory not published: {exc}')
         self._publish_band(update.band_nodes)
+        if update.status is PlanStatus.DONE and self.p['wait_for_controller'] \
+                and self.controller_status != 'TRAJECTORY_DONE':
+            self._status_text(f'OK: finishing: waiting for {self.p["wait_for_controller"]} to report '
+                              f'TRAJECTORY_DONE (now {self.controller_status})')
+            return
         self._status_text(f'{update.status.name}: {update.reason}')
 
     def _status_text(self, text: str) -> None:

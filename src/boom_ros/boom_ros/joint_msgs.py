@@ -17,8 +17,11 @@ from dataclasses import dataclass
 import numpy as np
 from boom_core.robot.model import JOINT_NAMES
 from builtin_interfaces.msg import Time
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from boom_ros import cdr
 
 
 class JointMsgError(ValueError):
@@ -165,3 +168,55 @@ def command_from_msg(msg: JointTrajectory, names: Sequence[str] = JOINT_NAMES) -
     if len(point.effort):
         effort = _values(point.effort, n, 'effort', idx, False, msg.joint_names)
     return JointSample(stamp_to_sec(msg.header.stamp), q, qd, qdd, effort)
+
+
+# -- serialized form (raw publishers and subscriptions, boom_ros.cdr) --------------------------------
+
+_NAMES_BLOB = cdr.string_sequence(JOINT_NAMES)
+_NAMES_ENCODED = cdr.encoded_names(JOINT_NAMES)
+
+
+def _finite_array(values, n: int, field: str) -> np.ndarray:
+    arr = np.asarray(values, dtype=float)
+    if arr.shape != (n,):
+        raise JointMsgError(f'{field}: expected shape ({n},), got {arr.shape}')
+    if not np.isfinite(arr).all():
+        raise JointMsgError(f'{field}: refusing to publish non-finite values {arr.tolist()}')
+    return arr
+
+
+def joint_state_bytes(stamp: float, q, qd, effort=None) -> bytes:
+    """:func:`joint_state_to_msg` (names ``JOINT_NAMES``) serialized, for a raw publish; same checks."""
+    n = len(JOINT_NAMES)
+    sec_to_stamp(stamp)                 # validates the stamp
+    return cdr.encode_joint_state(stamp, _finite_array(q, n, 'position'), _finite_array(qd, n, 'velocity'),
+                                  _NAMES_BLOB, None if effort is None else _finite_array(effort, n, 'effort'))
+
+
+def command_bytes(stamp: float, q, qd, qdd, effort=None) -> bytes:
+    """:func:`command_to_msg` (names ``JOINT_NAMES``) serialized, for a raw publish; same checks."""
+    n = len(JOINT_NAMES)
+    sec_to_stamp(stamp)
+    return cdr.encode_command(stamp, _finite_array(q, n, 'positions'), _finite_array(qd, n, 'velocities'),
+                              _finite_array(qdd, n, 'accelerations'), _NAMES_BLOB,
+                              None if effort is None else _finite_array(effort, n, 'effort'))
+
+
+def joint_state_from_bytes(data: bytes, require_velocity: bool = True) -> JointSample:
+    """:func:`joint_state_from_msg` of a serialized JointState (names ``JOINT_NAMES``): the direct
+    decoder when the message has the stack's own layout, else rclpy's deserializer and the full
+    validation (same result, same :class:`JointMsgError`)."""
+    fast = cdr.decode_joint_state(data, _NAMES_ENCODED, len(JOINT_NAMES))
+    if fast is not None:
+        stamp, q, qd = fast
+        return JointSample(stamp, q, qd, np.zeros(len(JOINT_NAMES)))
+    return joint_state_from_msg(deserialize_message(data, JointState), require_velocity=require_velocity)
+
+
+def command_from_bytes(data: bytes) -> JointSample:
+    """:func:`command_from_msg` of a serialized one-point JointTrajectory (fast path as
+    :func:`joint_state_from_bytes`)."""
+    fast = cdr.decode_command(data, _NAMES_ENCODED, len(JOINT_NAMES))
+    if fast is not None:
+        return JointSample(*fast)
+    return command_from_msg(deserialize_message(data, JointTrajectory))

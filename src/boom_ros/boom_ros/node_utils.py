@@ -9,8 +9,11 @@ SIGINT exits 0, a configuration error exits 1 with one clear message.
 from __future__ import annotations
 
 import math
+import os
 import signal
 import sys
+import threading
+import time
 from dataclasses import dataclass
 from typing import Any
 from collections.abc import Callable, Sequence
@@ -162,6 +165,183 @@ def diagnostic_array(node: Node, level: str, message: str, values: dict | None =
     return arr
 
 
+#: Python's GIL switch interval in a node with a :class:`FixedRateLoop` [s]: a thread that holds the GIL
+#: (an executor callback) hands it to the waiting loop within this (the default 5 ms is 2.5 periods at 500 Hz)
+LOOP_SWITCH_INTERVAL = 0.0005
+
+
+def rt_priority_param(default: int = 0) -> Param:
+    """The ``rt_priority`` row of a node with a :class:`FixedRateLoop` (same text everywhere)."""
+    return Param('rt_priority', default, 'SCHED_FIFO priority of the loop thread (1-99; 0: normal scheduling; '
+                 'refused by the OS without CAP_SYS_NICE / an rtprio limit: one warning, normal scheduling)',
+                 lo=0, hi=99, read_only=True)
+
+
+def set_fifo_priority(priority: int) -> str | None:
+    """Put the calling thread under SCHED_FIFO at ``priority`` (1-99; 0: leave it alone).
+
+    Linux schedules threads individually: ``sched_setscheduler(0, ...)`` affects the calling thread
+    only, so an executor spinning in another thread keeps normal scheduling. Returns None on success
+    (or for 0), else the reason the OS refused (no CAP_SYS_NICE, RLIMIT_RTPRIO, no such policy).
+    """
+    if priority <= 0:
+        return None
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(int(priority)))
+    except (OSError, AttributeError, ValueError) as exc:
+        return f'{type(exc).__name__}: {exc}'
+    return None
+
+
+def middleware_threads_fifo(priority: int, exclude: set[int]) -> int:
+    """Put this process's threads other than ``exclude`` (native thread ids: the main / executor
+    thread, the loop threads) under SCHED_FIFO ``priority``; the number changed.
+
+    These are the middleware's threads (Fast DDS's shared-memory and UDP receive threads, its event
+    thread, the EventsExecutor's timer thread): they move a message from the publisher's shared
+    memory into the reader's queue, so under another process's load a loop at real-time priority
+    would otherwise find its inputs late. They block between events, none of them spins. Threads
+    the OS refuses, or that are gone, are skipped.
+    """
+    changed = 0
+    if priority <= 0:
+        return 0
+    try:
+        tids = [int(t) for t in os.listdir('/proc/self/task')]
+    except OSError:
+        return 0
+    for tid in tids:
+        if tid in exclude:
+            continue
+        try:
+            if os.sched_getscheduler(tid) != os.SCHED_FIFO:
+                os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(priority))
+                changed += 1
+        except (OSError, AttributeError):
+            continue
+    return changed
+
+
+class FixedRateLoop:
+    """Calls ``callback()`` every ``period`` s in its own thread, on absolute deadlines.
+
+    Deadline k is ``t_start + k * period`` (time.monotonic); the thread sleeps until it, so the
+    callback's own duration does not stretch the period. A callback that ends after the next deadline
+    skips the deadlines already missed (no burst of catch-up calls) and counts an overrun. The thread
+    runs at SCHED_FIFO ``rt_priority`` when the OS allows it (``warn`` gets one message when it does
+    not); it never spins: between calls it sleeps. ``periods`` keeps the last ``keep`` measured
+    periods [s] (for benchmarks and diagnostics).
+    """
+
+    def __init__(self, period: float, callback: Callable[[], None], name: str = 'loop',
+                 rt_priority: int = 0, warn: Callable[[str], None] | None = None, keep: int = 0):
+        if not (period > 0.0 and math.isfinite(period)):
+            raise ConfigError(f'{name}: period must be finite and > 0, got {period!r} s')
+        self.period = float(period)
+        self.callback = callback
+        self.name = name
+        self.rt_priority = int(rt_priority)
+        self.warn = warn
+        self.overruns = 0
+        self.calls = 0
+        self.rt_active = False
+        self.keep = int(keep)
+        self.periods: list[float] = []
+        self.error: BaseException | None = None
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+
+    def start(self) -> FixedRateLoop:
+        self._thread = threading.Thread(target=self._run, name=self.name, daemon=True)
+        self._thread.start()
+        return self
+
+    def stop(self, timeout: float = 2.0) -> None:
+        self._stop.set()
+        if self._thread is not None and self._thread is not threading.current_thread():
+            self._thread.join(timeout)
+
+    @property
+    def running(self) -> bool:
+        return self._thread is not None and self._thread.is_alive()
+
+    @property
+    def native_id(self) -> int | None:
+        return self._thread.native_id if self._thread is not None else None
+
+    def _run(self) -> None:
+        refused = set_fifo_priority(self.rt_priority)
+        self.rt_active = self.rt_priority > 0 and refused is None
+        if refused and self.warn is not None:
+            self.warn(f'{self.name}: SCHED_FIFO priority {self.rt_priority} refused by the OS ({refused}); '
+                      'running with normal scheduling')
+        period = self.period
+        deadline = time.monotonic() + period
+        last = None
+        while not self._stop.is_set():
+            delay = deadline - time.monotonic()
+            if delay > 0.0:
+                time.sleep(delay)
+            now = time.monotonic()
+            if self.keep:
+                if last is not None:
+                    self.periods.append(now - last)
+                    if len(self.periods) > 2 * self.keep:
+                        del self.periods[:-self.keep]
+                last = now
+            try:
+                self.callback()
+            except Exception as exc:  # noqa: BLE001 - reported by run_node, which stops the node
+                self.error = exc
+                return
+            self.calls += 1
+            deadline += period
+            late = time.monotonic() - deadline
+            if late > 0.0:          # missed one or more deadlines: skip them
+                self.overruns += 1
+                deadline += period * math.ceil(late / period)
+
+
+class LatestInput:
+    """The newest message of a topic, taken when asked: no callback, no executor wake-up per message.
+
+    The subscription (raw: serialized bytes) belongs to an input node that no executor spins
+    (:func:`input_node`); :meth:`take` takes everything queued since the last call (rclpy's
+    ``take_message``, as its executors do) and keeps the newest. A consumer that runs at its own rate
+    (a control loop) and only needs the latest sample thus pays neither the executor's dispatch nor
+    the decoding of the samples it would overwrite. ``depth`` bounds what queues between two calls.
+    """
+
+    def __init__(self, node: Node, msg_type, topic: str, qos: QoSProfile | int = 10):
+        self.msg_type = msg_type
+        self.topic = topic
+        self.sub = node.create_subscription(msg_type, topic, _never_called, qos, raw=True)
+        self.taken = 0
+
+    def take(self) -> bytes | None:
+        """Serialized bytes of the newest message queued since the last call, or None."""
+        newest = None
+        with self.sub.handle:
+            while (got := self.sub.handle.take_message(self.msg_type, True)) is not None:
+                newest = got[0]
+                self.taken += 1
+        return newest
+
+
+def _never_called(_msg) -> None:  # pragma: no cover - input nodes are never spun
+    raise AssertionError('an input node must not be spun')
+
+
+def input_node(node: Node) -> Node:
+    """A hidden companion node (``_<name>_inputs``, same context and namespace) for :class:`LatestInput`
+    subscriptions; never added to an executor. Destroyed with ``node`` by :func:`run_node`."""
+    import rclpy
+    companion = rclpy.create_node(f'_{node.get_name()}_inputs', namespace=node.get_namespace(),
+                                  context=node.context, enable_rosout=False, start_parameter_services=False)
+    node._input_nodes = [*getattr(node, '_input_nodes', []), companion]
+    return companion
+
+
 def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None) -> int:
     """Jazzy ``main`` body: init, build the node, spin, shut down; returns the exit code.
 
@@ -171,6 +351,12 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None) -> 
     :class:`ConfigError` at construction prints one line and exits 1. The
     spin uses ``EventsExecutor.spin_once`` with a finite timeout (an infinite
     one busy-spins with these wheels).
+
+    A node may own :class:`FixedRateLoop` s in ``node.loops`` (its control loop): they are started once
+    the node is in the executor and stopped before ``on_shutdown()``; a loop whose callback raised
+    ends the node with exit code 1 (the exception is printed). The executor thread keeps normal
+    scheduling whatever the loops' priority; when the loops run at SCHED_FIFO, the middleware's
+    threads get one priority below them (:func:`middleware_threads_fifo`).
     """
     from rclpy.signals import SignalHandlerOptions
     rclpy.init(args=args if args is not None else sys.argv,
@@ -188,18 +374,42 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None) -> 
         except ImportError:  # pragma: no cover - older rclpy
             executor = rclpy.executors.SingleThreadedExecutor()
         executor.add_node(node)
+        loops = list(getattr(node, 'loops', ()))
+        if loops:
+            sys.setswitchinterval(LOOP_SWITCH_INTERVAL)
+        for loop in loops:
+            loop.start()
+        rt = [lp for lp in loops if lp.rt_priority > 0]
+        next_rt = time.monotonic() + 0.5        # once the loops run (they set their own priority)
         while not stop and rclpy.ok():
             executor.spin_once(timeout_sec=0.1)
+            if rt and time.monotonic() >= next_rt:
+                # the middleware's threads one below the loops (re-checked: threads come and go)
+                next_rt = time.monotonic() + 5.0
+                exclude = {threading.main_thread().native_id} | {lp.native_id for lp in rt}
+                if all(lp.rt_active for lp in rt):
+                    middleware_threads_fifo(min(lp.rt_priority for lp in rt) - 1, exclude)
+            failed = [lp for lp in loops if lp.error is not None]
+            if failed:
+                import traceback
+                for lp in failed:
+                    traceback.print_exception(lp.error, file=sys.stderr)
+                code = 1
+                break
     except ConfigError as exc:
         print(f'[ERROR] configuration: {exc}', file=sys.stderr, flush=True)
         code = 1
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        for loop in getattr(node, 'loops', ()):
+            loop.stop()
         if node is not None:
             on_exit = getattr(node, 'on_shutdown', None)
             if callable(on_exit) and rclpy.ok():
                 on_exit()
+            for companion in getattr(node, '_input_nodes', ()):
+                companion.destroy_node()
             node.destroy_node()
         rclpy.try_shutdown()
     return code

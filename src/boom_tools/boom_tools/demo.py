@@ -3,7 +3,9 @@
 1. ``boom launch --scenario NAME --duration D -o bags/NAME_<time>.mcap`` starts every
    node as its own process and records every topic to MCAP;
 2. a monitor node in this process prints live progress once a second: time,
-   planner phase, controller status, whole-boom clearance, TCP distance to the goal;
+   planner phase, controller status, whole-boom clearance, TCP distance to the goal. It reuses what
+   the nodes publish at low rates (the statuses, /obstacles, the measured joint positions ``q`` in the
+   controller's 1 Hz /diagnostics) instead of decoding /joint_states at 250 Hz;
 3. when the launch ends, ``boom report`` analyses the recording: the summary
    (goal reached, min boom clearance, tracking RMS/max, orientation error,
    duration against the time-optimal duration) and the PNG of Fig. 6-8.
@@ -50,7 +52,7 @@ def describe_model(path: str | None = None) -> str:
 
 
 class Monitor:
-    """Test-side style rclpy node in a private context that prints live progress."""
+    """An rclpy node in a private context that prints live progress (module doc, step 2)."""
 
     def __init__(self, model, scenario, goal_p):
         import rclpy
@@ -58,7 +60,7 @@ class Monitor:
         from rclpy.context import Context
         from rclpy.executors import SingleThreadedExecutor
         from boom_ros.node_utils import LATCHED_QOS
-        from sensor_msgs.msg import JointState
+        from diagnostic_msgs.msg import DiagnosticArray
         from std_msgs.msg import String
         from visualization_msgs.msg import MarkerArray
         self.model, self.scenario, self.goal_p = model, scenario, goal_p
@@ -69,7 +71,7 @@ class Monitor:
         self.q = None
         self.world = ObstacleSet()
         self.status = {'controller': '-', 'planner': '-'}
-        self.node.create_subscription(JointState, '/joint_states', self._on_js, 10)
+        self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, 10)
         self.node.create_subscription(String, '/boom_controller/status',
                                       lambda m: self.status.__setitem__('controller', m.data), 10)
         self.node.create_subscription(String, '/planner/status',
@@ -85,12 +87,19 @@ class Monitor:
         while not self.stop.is_set() and self.ctx.ok():
             self.executor.spin_once(timeout_sec=0.1)
 
-    def _on_js(self, msg):
-        from boom_ros.joint_msgs import JointMsgError, joint_state_from_msg
-        try:
-            self.q = joint_state_from_msg(msg).q
-        except JointMsgError:
-            pass
+    def _on_diagnostics(self, msg):
+        """The measured joint positions of the controller's diagnostics (``q``: 12 numbers, eq. 1 order)."""
+        for status in msg.status:
+            if status.name != '/boom_controller':
+                continue
+            for kv in status.values:
+                if kv.key == 'q':
+                    try:
+                        q = np.array([float(v) for v in kv.value.split()])
+                    except ValueError:
+                        return
+                    if q.shape == (12,) and np.all(np.isfinite(q)):
+                        self.q = q
 
     def _on_obstacles(self, msg):
         from boom_ros.obstacle_msgs import apply_marker_array

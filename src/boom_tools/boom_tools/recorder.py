@@ -34,6 +34,7 @@ from boom_tools.topics import TopicSpec
 DEFAULT_EXCLUDED = ('/rosout', '/parameter_events')
 DEFAULT_CHUNK_SIZE = 256 * 1024  # bytes, uncompressed
 DEFAULT_FLUSH_PERIOD = 0.5  # s
+DEFAULT_TAKE_PERIOD = 0.01  # s between two batches of taken messages
 
 
 @dataclasses.dataclass(frozen=True)
@@ -126,6 +127,10 @@ class McapSink:
             self._stream.close()
 
 
+def _never_called(_msg) -> None:  # pragma: no cover - the recorder takes its messages itself
+    raise AssertionError('the recorder node is never spun')
+
+
 def _topic_selected(topic: str, topics: Sequence[str] | None, exclude: Iterable[str]) -> bool:
     if topics:
         return topic in topics
@@ -153,11 +158,13 @@ class Recorder:
     def __init__(self, path: str | os.PathLike, topics: Sequence[str] | None = None,
                  exclude: Iterable[str] = DEFAULT_EXCLUDED, poll_period: float = 0.5,
                  chunk_size: int = DEFAULT_CHUNK_SIZE, flush_period: float = DEFAULT_FLUSH_PERIOD,
-                 node_name: str = 'boom_recorder', expected: Iterable[TopicSpec] = ()):
+                 node_name: str = 'boom_recorder', expected: Iterable[TopicSpec] = (),
+                 take_period: float = DEFAULT_TAKE_PERIOD):
         self.sink = McapSink(path, chunk_size, flush_period)
         self.topics = list(topics) if topics else None
         self.exclude = tuple(exclude)
         self.poll_period = poll_period
+        self.take_period = take_period
         self.node_name = node_name
         self.expected = tuple(expected)
         self.received: Counter = Counter()
@@ -180,27 +187,47 @@ class Recorder:
         return sorted(self._subs)
 
     def start(self) -> Recorder:
-        """Create the node, subscribe to the ``expected`` topics, start the spin thread; returns self."""
+        """Create the node, subscribe to the ``expected`` topics, start the recording thread; returns self."""
         import rclpy
         from rclpy.context import Context
-        from rclpy.executors import SingleThreadedExecutor
         self._context = Context()
         rclpy.init(context=self._context, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
         self._node = rclpy.create_node(self.node_name, context=self._context, enable_rosout=False,
                                        start_parameter_services=False)
-        self._executor = SingleThreadedExecutor(context=self._context)
-        self._executor.add_node(self._node)
         self._subscribe_expected()
-        self._node.create_timer(self.poll_period, self._poll_graph)
-        self._node.create_timer(min(0.1, self.sink.flush_period), self.sink.maybe_flush)
         self._poll_graph()
         self._thread = threading.Thread(target=self._spin, name='recorder-spin', daemon=True)
         self._thread.start()
         return self
 
     def _spin(self) -> None:
-        while not self._stop.is_set() and self._context.ok():
-            self._executor.spin_once(timeout_sec=0.05)
+        """The recording loop: every ``take_period`` s take every queued message of every subscription
+        (raw bytes and their message info, as rclpy's executors take them), flush the file when due,
+        poll the graph every ``poll_period`` s.
+
+        No executor: the node is never spun. Waking once per period for a batch instead of once per
+        message (an executor's wait set) costs ~10x less CPU at the graph's ~1000 messages/s; the
+        subscriptions' keep-last depth (100, :func:`boom_tools.qos.adapted_subscription_qos`) holds
+        ~0.2 s of the fastest topic (500 Hz), far more than a period.
+        """
+        next_poll = time.monotonic() + self.poll_period
+        while not self._stop.wait(self.take_period) and self._context.ok():
+            for topic, sub in list(self._subs.items()):
+                if sub is not None:
+                    self._take_all(topic, sub)
+            self.sink.maybe_flush()
+            if time.monotonic() >= next_poll:
+                next_poll = time.monotonic() + self.poll_period
+                self._poll_graph()
+
+    def _take_all(self, topic: str, sub) -> None:
+        from rclpy.exceptions import InvalidHandle
+        try:
+            with sub.handle:
+                while (taken := sub.handle.take_message(sub.msg_type, True)) is not None:
+                    self._on_message(topic, *taken)
+        except InvalidHandle:   # destroyed (re-subscribed) meanwhile
+            pass
 
     def _subscribe_expected(self) -> None:
         specs: dict[str, list[TopicSpec]] = {}
@@ -246,7 +273,7 @@ class Recorder:
             return
         self._types[topic] = type_name
         self._subs[topic] = self._node.create_subscription(
-            msg_type, topic, self._callback(topic), adapted_subscription_qos(offered), raw=True)
+            msg_type, topic, _never_called, adapted_subscription_qos(offered), raw=True)
 
     def _channel(self, topic: str, offered: list | None = None) -> int:
         """The topic's channel id, registered now with ``offered`` (else the graph's, else the declared profiles)."""
@@ -259,18 +286,16 @@ class Recorder:
                 topic, self._types[topic], profiles_to_yaml(offered))
         return cid
 
-    def _callback(self, topic: str):
-        def on_message(data: bytes, info: dict) -> None:
-            self.received[topic] += 1
-            log_time = info.get('received_timestamp') or time.time_ns()
-            publish_time = info.get('source_timestamp') or log_time
-            try:
-                self.sink.write(self._channel(topic), data, log_time, publish_time,
-                                int(info.get('publication_sequence_number', 0)) & 0xFFFFFFFF)
-                self.written[topic] += 1
-            except ValueError:  # closed while stopping
-                pass
-        return on_message
+    def _on_message(self, topic: str, data: bytes, info: dict) -> None:
+        self.received[topic] += 1
+        log_time = info.get('received_timestamp') or time.time_ns()
+        publish_time = info.get('source_timestamp') or log_time
+        try:
+            self.sink.write(self._channel(topic), data, log_time, publish_time,
+                            int(info.get('publication_sequence_number', 0)) & 0xFFFFFFFF)
+            self.written[topic] += 1
+        except ValueError:  # closed while stopping
+            pass
 
     def wait_for_topics(self, topics: Iterable[str], timeout: float = 10.0) -> bool:
         """Wait until every topic has a subscription (polling); True if they all do."""
@@ -289,7 +314,9 @@ class Recorder:
         self._stop.set()
         if self._thread is not None:
             self._thread.join(timeout=5.0)
-            self._executor.shutdown(timeout_sec=1.0)
+            for topic, sub in list(self._subs.items()):   # what arrived since the last period
+                if sub is not None:
+                    self._take_all(topic, sub)
             self._node.destroy_node()
             self._context.try_shutdown()
         self.sink.close()

@@ -9,6 +9,7 @@ time before every message and at ``clock_rate`` Hz in between.
 """
 from __future__ import annotations
 
+import sys
 import threading
 import time
 from dataclasses import dataclass
@@ -45,8 +46,34 @@ def _selected(topic: str, opts: ReplayOptions) -> bool:
     return (not opts.topics or topic in opts.topics) and topic not in opts.exclude
 
 
+def plausible_joint_states(msgs, joint_channels, model=None) -> tuple[list, int]:
+    """``msgs`` without the /joint_states messages (channels ``joint_channels``) that are malformed or
+    physically impossible (:mod:`boom_ros.plausibility`, judged on the log times against the last
+    accepted one); (kept messages, number skipped). Replaying them would feed every consumer values
+    no boom can have."""
+    from boom_core.robot.model import load_model
+    from boom_ros.joint_msgs import JointMsgError, joint_state_from_bytes
+    from boom_ros.plausibility import JointPlausibility
+    gate = JointPlausibility.of(model or load_model())
+    kept, skipped = [], 0
+    for m in msgs:
+        if m[0] in joint_channels:
+            try:
+                s = joint_state_from_bytes(m[2])
+                bad = gate.check(m[1] * 1e-9, s.q, s.qd) is not None
+            except (JointMsgError, ValueError, TypeError):
+                bad = True
+            if bad:
+                skipped += 1
+                continue
+        kept.append(m)
+    return kept, skipped
+
+
 def read_recording(path: str, opts: ReplayOptions):
-    """``(channels {id: (topic, type, qos)}, messages [(channel_id, log_time, data)])`` in log-time order."""
+    """``(channels {id: (topic, type, qos)}, messages [(channel_id, log_time, data)])`` in log-time order;
+    malformed or physically impossible /joint_states are left out (:func:`plausible_joint_states`,
+    the number is printed)."""
     from mcap.reader import make_reader
     with open(path, 'rb') as f:
         reader = make_reader(f)
@@ -63,6 +90,12 @@ def read_recording(path: str, opts: ReplayOptions):
                 for _, ch, m in reader.iter_messages(topics=[c[0] for c in chans.values()],
                                                      log_time_order=True)
                 if m.channel_id in chans]
+    joint = {cid for cid, (topic, t, _) in chans.items() if topic == '/joint_states' and t == 'sensor_msgs/msg/JointState'}
+    if joint:
+        msgs, skipped = plausible_joint_states(msgs, joint)
+        if skipped:
+            print(f'[replay] skipped {skipped} /joint_states message(s): malformed or physically impossible',
+                  file=sys.stderr)
     return chans, msgs
 
 

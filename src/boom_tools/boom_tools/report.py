@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+from collections import Counter
 import json
 import pathlib
 import sys
@@ -46,18 +47,29 @@ def _stamp(msg) -> float:
     return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
 
 
-def read_mcap(path: str | pathlib.Path, scenario_name: str = '') -> RunLog:
-    """Decode a recording into a RunLog (times: header stamps / log times in seconds)."""
+def read_mcap(path: str | pathlib.Path, scenario_name: str = '', model: BoomModel | None = None,
+              skipped: Counter | None = None) -> RunLog:
+    """Decode a recording into a RunLog (times: header stamps / log times in seconds).
+
+    A malformed message, or a physically impossible joint state (:mod:`boom_ros.plausibility`, judged
+    on the log times against the last accepted state: a foreign publisher's values, a 1e6 m stroke)
+    or a non-finite setpoint is skipped: counted per topic in ``skipped``, reported on stderr; the log
+    holds the rest.
+    """
     from mcap.reader import make_reader
     from rclpy.serialization import deserialize_message
 
     from boom_ros.joint_msgs import joint_state_from_msg
+    from boom_ros.plausibility import JointPlausibility
     from boom_ros.obstacle_msgs import apply_marker_array
     from boom_ros.trajectory_msgs import trajectory_from_msg
 
     log = RunLog(scenario=scenario_name)
     world = ObstacleSet()
     classes: dict = {}
+    plausible = JointPlausibility.of(model or load_model())
+    skipped = Counter() if skipped is None else skipped
+    first_reason: dict[str, str] = {}
     with open(path, 'rb') as fh:
         reader = make_reader(fh)
         for schema, channel, message in reader.iter_messages(topics=list(TOPICS), log_time_order=True):
@@ -68,12 +80,17 @@ def read_mcap(path: str | pathlib.Path, scenario_name: str = '') -> RunLog:
             try:
                 if topic == '/joint_states':
                     sample = joint_state_from_msg(msg)
+                    why = plausible.check(t_log, sample.q, sample.qd)
+                    if why is not None:
+                        raise ValueError(f'physically impossible: {why}')
                     log.add_state(sample.stamp, sample.q, sample.qd)
                 elif topic == '/tcp/trajectory':
                     log.trajectories.append((t_log, trajectory_from_msg(msg)))
                 elif topic == '/boom_controller/setpoint':
                     o = msg.pose.orientation
                     p = msg.pose.position
+                    if not np.all(np.isfinite([p.x, p.y, p.z, o.x, o.y, o.z, o.w])):
+                        raise ValueError('non-finite pose')
                     log.add_setpoint(_stamp(msg), np.array([p.x, p.y, p.z]),
                                      quat_to_matrix(np.array([o.x, o.y, o.z, o.w])))
                 elif topic == '/planner/band':
@@ -84,8 +101,11 @@ def read_mcap(path: str | pathlib.Path, scenario_name: str = '') -> RunLog:
                     log.add_obstacles(t_log, world)
                 else:
                     log.add_status(t_log, topic.split('/')[1], msg.data)
-            except ValueError as exc:  # a malformed message is reported, not fatal
-                print(f'[report] {topic} at {t_log:.3f}: skipped ({exc})', file=sys.stderr)
+            except ValueError as exc:  # a malformed or impossible message is skipped and counted, not fatal
+                skipped[topic] += 1
+                first_reason.setdefault(topic, f'at {t_log:.3f}: {exc}')
+    for topic, n in skipped.items():
+        print(f'[report] skipped {n} {topic} message(s); first {first_reason.get(topic, "")}', file=sys.stderr)
     return log
 
 
@@ -299,7 +319,11 @@ def main(argv: list[str] | None = None) -> int:
     name = args.scenario or scenario_from_file_name(path)
     model = load_model()
     scenario = load_scenario(name, model)
-    log = read_mcap(path, scenario.name)
+    skipped: Counter = Counter()
+    log = read_mcap(path, scenario.name, skipped=skipped)
+    if skipped:
+        print('skipped (malformed or physically impossible): '
+              + ', '.join(f'{n} {t}' for t, n in sorted(skipped.items())))
     if not log.t_state:
         print(f'{path}: no /joint_states in the recording', file=sys.stderr)
         return 1

@@ -3,18 +3,31 @@
 Thin wrapper of a :class:`boom_core.plant.base.Plant` (all the dynamics live there; the model is
 chosen by the ``plant`` parameter from :data:`boom_core.plant.registry.PLANT_KINDS`):
 
-* subscribes ``/drive/command`` (``trajectory_msgs/JointTrajectory``, one point
-  q, qd, qdd, docs/interfaces.md); malformed commands (names, lengths, NaN/inf)
-  are **refused**: the valves close at once (HOLD) and the reason goes to
-  the log (throttled) and ``/diagnostics``. Position set points outside the
-  limits are **clamped** to the end stops (feedforward zeroed on those
-  actuators) and reported (WARN);
-* a timer at ``rate`` advances the model to the node clock in fixed
+* takes ``/drive/command`` (``trajectory_msgs/JointTrajectory``, one point
+  q, qd, qdd at ``header.stamp``, docs/interfaces.md) at each tick: the newest command queued since
+  the last tick (:class:`boom_ros.node_utils.LatestInput`, no executor wake-up per command).
+  Malformed commands (names, lengths, NaN/inf) are **refused**: the valves close at once (HOLD) and
+  the reason goes to the log (throttled) and ``/diagnostics``. Physically impossible ones
+  (:mod:`boom_ros.plausibility`: set points outside the limits by more than its tolerance, faster
+  than 2x the velocity limit, or farther from the last accepted command than the actuators can move
+  in the time since; a stamp in the future) are **dropped** (counted ``commands_implausible``, WARN):
+  the last accepted command goes on ageing. Set points outside the limits within the tolerance are
+  **clamped** to the end stops (feedforward zeroed on those actuators) and reported (WARN);
+* the command is a trajectory point, not a set point (:func:`extrapolate_command`): each tick drives
+  the plant with the last command extrapolated to the middle of the integrated interval,
+  q + qd tau + qdd tau^2 / 2 and qd + qdd tau, tau = that time minus the command's stamp, for
+  tau <= ``extrapolation_horizon``; a late command (a busy
+  controller) is thus followed on its path instead of stopping the boom and jumping when the next
+  arrives. Past the horizon the valves close and the actuators brake and hold (LATE), past
+  ``command_timeout`` the state is TIMEOUT;
+* a loop thread at ``rate`` (:class:`boom_ros.node_utils.FixedRateLoop`, SCHED_FIFO ``rt_priority``
+  where the OS allows it) advances the model to the node clock in fixed
   ``integration_step`` sub-steps (config/drives.yaml, 1 kHz) and publishes
   ``/joint_states`` (stamp = node-clock time of the simulated state);
-* ``~/status`` (``std_msgs/String``, transient local): RUNNING (fresh valid
-  command), HOLD (no valid command yet / since a refusal or a resume),
-  TIMEOUT (last command older than ``command_timeout``), STOPPED (``~/stop``
+* ``~/status`` (``std_msgs/String``, transient local): RUNNING (valid command
+  not older than ``extrapolation_horizon``), HOLD (no valid command yet / since a refusal or a
+  resume), LATE (older than the horizon: braking, holding), TIMEOUT (last command older than
+  ``command_timeout``), STOPPED (``~/stop``
   until ``~/resume``; commands are validated but not applied while stopped,
   after a resume the drives wait for the next command). In every state but RUNNING the valves close with the
   spool dynamics and the actuators hold position;
@@ -25,23 +38,29 @@ from __future__ import annotations
 import enum
 import math
 import sys
+import threading
 
 import numpy as np
 from boom_core.plant.base import CommandStatus, DriveCommand, PlantError, check_command
 from boom_core.plant.registry import PLANT_KINDS, make_plant
 from boom_core.robot.model import JOINT_NAMES, ModelError, load_model
 from boom_core.world.scenario import ScenarioError, load_scenario
-from boom_ros.joint_msgs import JointMsgError, command_from_msg, joint_state_to_msg
+from boom_ros.joint_msgs import JointMsgError, command_from_bytes, joint_state_bytes
 from boom_ros.node_utils import (
     LATCHED_QOS,
     ConfigError,
+    FixedRateLoop,
+    LatestInput,
     Param,
     declare_parameters,
     diagnostic_array,
     payload_from_params,
     payload_params,
+    input_node,
+    rt_priority_param,
     run_node,
 )
+from boom_ros.plausibility import JointPlausibility
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
@@ -75,6 +94,9 @@ def runtime_params(q_home) -> tuple[Param, ...]:
               lo=0.05, hi=60.0),
         Param('max_catch_up', 0.1, 'largest time integrated in one tick; a later tick skips ahead',
               's', lo=0.005, hi=10.0),
+        Param('extrapolation_horizon', 0.05, 'the last command (q, qd, qdd at its stamp) is extrapolated '
+              'for at most this long; past it the valves close (LATE: brake and hold)', 's', lo=0.0, hi=1.0),
+        rt_priority_param(),
     )
 
 
@@ -99,19 +121,36 @@ class DriveMode(enum.Enum):
 
     RUNNING = 'RUNNING'
     HOLD = 'HOLD'
+    LATE = 'LATE'
     TIMEOUT = 'TIMEOUT'
     STOPPED = 'STOPPED'
 
 
-def drive_mode(stopped: bool, has_command: bool, command_age: float, timeout: float) -> DriveMode:
-    """STOPPED > HOLD (no valid command) > TIMEOUT (age > timeout > 0) > RUNNING."""
+def drive_mode(stopped: bool, has_command: bool, command_age: float, timeout: float,
+               horizon: float = math.inf) -> DriveMode:
+    """STOPPED > HOLD (no valid command) > TIMEOUT (age > timeout > 0) > LATE (age > horizon) > RUNNING."""
     if stopped:
         return DriveMode.STOPPED
     if not has_command:
         return DriveMode.HOLD
     if timeout > 0.0 and command_age > timeout:
         return DriveMode.TIMEOUT
+    if command_age > horizon:
+        return DriveMode.LATE
     return DriveMode.RUNNING
+
+
+def extrapolate_command(command: DriveCommand, tau: float, q_min: np.ndarray, q_max: np.ndarray,
+                        qd_max: np.ndarray) -> DriveCommand:
+    r"""The trajectory point ``command`` (q, qd, qdd at its stamp) ``tau`` [s] later, at constant
+    acceleration: :math:`q + \dot q\tau + \ddot q\tau^2/2`, :math:`\dot q + \ddot q\tau`, :math:`\ddot q`
+    (shapes (12,)); q clipped to [q_min, q_max], qd to :math:`\pm` qd_max. ``tau`` <= 0 returns it unchanged.
+    """
+    if tau <= 0.0:
+        return command
+    qd = np.clip(command.qd + command.qdd * tau, -qd_max, qd_max)
+    q = np.clip(command.q + command.qd * tau + command.qdd * (0.5 * tau * tau), q_min, q_max)
+    return DriveCommand(q=q, qd=qd, qdd=command.qdd, effort=command.effort)
 
 
 def scenario_initial_q(path: str, model) -> np.ndarray:
@@ -146,10 +185,14 @@ class DriveNode(Node):
         self.t_anchor = self._now()          # node-clock time of state.t = 0 [s]
         self._published_t: float | None = None  # state.t of the last /joint_states
         self.command: DriveCommand | None = None
-        self.command_time = -math.inf
+        self.command_time = -math.inf          # stamp of the command [s, node clock]
+        self.plausible = JointPlausibility.of(self.model)
+        self.plausible.reset(self.t_anchor, self.state.q)
+        self._lock = threading.Lock()          # the loop thread and the stop / resume services
         self.stopped = False
         self.mode = DriveMode.HOLD
-        self.counts = {'accepted': 0, 'refused': 0, 'clamped': 0, 'overruns': 0}
+        self.counts = {'accepted': 0, 'refused': 0, 'implausible': 0, 'clamped': 0, 'overruns': 0,
+                       'extrapolated': 0}
         self.last_problem = ''
 
         self.pub_js = self.create_publisher(JointState, '/joint_states', 10)
@@ -157,10 +200,13 @@ class DriveNode(Node):
         self.pub_status = self.create_publisher(
             String, '~/status', LATCHED_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-        self.create_subscription(JointTrajectory, '/drive/command', self._on_command, 10)
+        self.inputs = input_node(self)
+        self.cmd_in = LatestInput(self.inputs, JointTrajectory, '/drive/command', 10)
         self.create_service(Trigger, '~/stop', self._on_stop)
         self.create_service(Trigger, '~/resume', self._on_resume)
-        self.create_timer(1.0 / self.p['rate'], self._tick)
+        self.loop = FixedRateLoop(1.0 / self.p['rate'], self._tick, 'drive_loop', self.p['rt_priority'],
+                                  warn=self.get_logger().warning)
+        self.loops = (self.loop,)              # started by run_node once the node is spun
         self.create_timer(self.p['diagnostics_period'], self._publish_diagnostics)
         self._publish_status()
         self.get_logger().info(
@@ -179,15 +225,21 @@ class DriveNode(Node):
         return self.get_clock().now().nanoseconds * 1e-9
 
     # -- inputs ----------------------------------------------------------
-    def _on_command(self, msg: JointTrajectory) -> None:
+    def _on_command(self, data: bytes, now: float) -> None:
         try:
-            sample = command_from_msg(msg)
+            sample = command_from_bytes(data)
         except JointMsgError as exc:
             self.command = None               # refuse: valves close now
             self._problem('refused', f'command refused: {exc}')
             return
         command = DriveCommand(q=sample.q, qd=sample.qd, qdd=sample.qdd, effort=sample.effort)
         m = self.model
+        why = ('header.stamp: in the future by '
+               f'{sample.stamp - now:.3f} s' if sample.stamp > now + max(self.p['extrapolation_horizon'], 0.01)
+               else self.plausible.check(now, sample.q, sample.qd))
+        if why is not None:                   # dropped: the last accepted command goes on ageing
+            self._problem('implausible', f'command dropped (physically impossible): {why}')
+            return
         if check_command(command, m.q_min, m.q_max) is CommandStatus.CLAMPED:
             over = [n for n, v, lo, hi in zip(JOINT_NAMES, sample.q, m.q_min, m.q_max) if not lo <= v <= hi]
             self._problem('clamped', f'command positions clamped to the limits: {over}')
@@ -195,7 +247,7 @@ class DriveNode(Node):
             return                            # validated, not applied while STOPPED
         self.counts['accepted'] += 1
         self.command = command
-        self.command_time = self._now()
+        self.command_time = sample.stamp
 
     def _problem(self, kind: str, text: str) -> None:
         self.counts[kind] += 1
@@ -203,40 +255,57 @@ class DriveNode(Node):
         self.get_logger().warn(text, throttle_duration_sec=LOG_THROTTLE)
 
     def _on_stop(self, _request, response):
-        self.stopped = True
-        self.command = None
+        with self._lock:
+            self.stopped = True
+            self.command = None
+            self._step()
         response.success, response.message = True, 'stopped: valves closed, holding position'
-        self._tick()
         return response
 
     def _on_resume(self, _request, response):
-        was = self.stopped
-        self.stopped = False
-        if was:
-            self.command = None
+        with self._lock:
+            was = self.stopped
+            self.stopped = False
+            if was:
+                self.command = None
+            self._step()
         response.success = True
         response.message = 'resumed: holding until a fresh command' if was else 'was not stopped'
-        self._tick()
         return response
 
     # -- loop ------------------------------------------------------------
     def _tick(self) -> None:
+        with self._lock:
+            self._step()
+
+    def _step(self) -> None:
         now = self._now()
+        raw = self.cmd_in.take()
+        if raw is not None:
+            self._on_command(raw, now)
+        horizon = self.p['extrapolation_horizon']
         mode = drive_mode(self.stopped, self.command is not None, now - self.command_time,
-                          self.p['command_timeout'])
+                          self.p['command_timeout'], horizon)
         lag = (now - self.t_anchor) - self.state.t
         if lag > self.p['max_catch_up']:
             self.t_anchor += lag - self.p['max_catch_up']
             self.counts['overruns'] += 1
             lag = self.p['max_catch_up']
-        advanced = self.plant.advance(self.command if mode is DriveMode.RUNNING else None, lag)
+        command = None
+        if mode is DriveMode.RUNNING:
+            # the command's trajectory point at the middle of the interval about to be integrated
+            tau = min(self.t_anchor + self.state.t + 0.5 * lag - self.command_time, horizon)
+            command = extrapolate_command(self.command, tau, self.model.q_min, self.model.q_max,
+                                          self.model.qd_max)
+            self.counts['extrapolated'] += tau > 0.0
+        advanced = self.plant.advance(command, lag)
         if advanced > 0.0:
             self.state = self.plant.measure()
         if advanced > 0.0 or self._published_t is None:
             # a tick that came early integrates no whole 1 kHz step: nothing new to publish
             self._published_t = self.state.t
-            self.pub_js.publish(joint_state_to_msg(self.t_anchor + self.state.t, self.state.q, self.state.qd,
-                                                   effort=self.state.effort))
+            self.pub_js.publish(joint_state_bytes(self.t_anchor + self.state.t, self.state.q, self.state.qd,
+                                                  effort=self.state.effort))
             if self.state.pressures is not None:
                 self.pub_pressures.publish(pressures_to_msg(self.state.pressures))
         if mode is not self.mode:
@@ -252,7 +321,10 @@ class DriveNode(Node):
         if self.last_problem:
             level = 'WARN'
         values = {'state': self.mode.value, 'sim_time': f'{self.state.t:.3f}',
-                  **{f'commands_{k}' if k != 'overruns' else k: v for k, v in self.counts.items()},
+                  **{f'commands_{k}' if k not in ('overruns', 'extrapolated') else k: v
+                     for k, v in self.counts.items()},
+                  'loop_overruns': self.loop.overruns,
+                  'rt_priority': self.loop.rt_priority if self.loop.rt_active else 0,
                   'last_problem': self.last_problem or 'none'}
         message = self.mode.value + (f'; {self.last_problem}' if self.last_problem else '')
         self.pub_diag.publish(diagnostic_array(self, level, message, values))

@@ -4,18 +4,24 @@ Thin wrapper: kinematics (:class:`boom_core.robot.kinematics.Kinematics`), dista
 (:class:`boom_core.world.proximity.ProximityWorld`), imperfections
 (:mod:`proximity_sensor_sim.sensor_faults`), wire format (:mod:`boom_ros.proximity_msgs`).
 
-* subscribes ``/joint_states`` (malformed messages are refused, counted, logged
-  throttled) and ``/obstacles`` (MarkerArray, reliable + transient-local depth 1 like
+* takes the newest ``/joint_states`` at each update (:class:`boom_ros.node_utils.LatestInput`: no
+  callback per message, only the newest is decoded; malformed messages are refused, counted, logged
+  throttled; physically impossible ones, :mod:`boom_ros.plausibility`, are dropped and counted) and
+  subscribes ``/obstacles`` (MarkerArray, reliable + transient-local depth 1 like
   the obstacle publisher, so a late joiner gets the current world; markers are applied
   in order with RViz semantics by :func:`boom_ros.obstacle_msgs.apply_marker_array`,
   the publisher's arrays start with DELETEALL; an invalid marker is rejected with a
   warning naming its ns and id and the rest of the array is applied);
 * publishes ``/proximity`` (PointCloud2, one point per sensor) at ``rate``, computed
-  from the latest joint state (``header.stamp`` = its stamp). Before the first valid
+  from the latest joint state (``header.stamp`` = its stamp), and at once when ``/obstacles``
+  changes (an obstacle that appears reaches the controller without waiting for the next period). Before the first valid
   joint state nothing is published. When the last one was *received* more than
   ``joint_state_timeout`` s ago, every point is published stale: last known sensor
   point, zero vector, ``distance = sensing_range``, ``flags = 1 | 4`` -- distances of an
   old configuration are never published;
+* the updates run in a loop thread at ``rate`` (:class:`boom_ros.node_utils.FixedRateLoop`, SCHED_FIFO
+  ``rt_priority`` where the OS allows it: the distances are an input of the control loop);
+  the obstacle callback and the loop share one lock;
 * ``/visualization`` (MarkerArray: sensor points, distance arrows) at ``visualization_rate``;
 * ``/diagnostics`` at ``diagnostics_rate``: obstacle count, min distance, stale flag,
   rejected markers / joint states.
@@ -24,6 +30,7 @@ from __future__ import annotations
 
 import math
 import sys
+import threading
 import time
 
 import numpy as np
@@ -31,15 +38,20 @@ from boom_core.robot.kinematics import Kinematics
 from boom_core.robot.model import ModelError, load_model
 from boom_core.world.obstacles import ObstacleSet
 from boom_core.world.proximity import ProximityFlag, ProximityWorld
-from boom_ros.joint_msgs import JointMsgError, joint_state_from_msg
+from boom_ros.joint_msgs import JointMsgError, joint_state_from_bytes
 from boom_ros.node_utils import (
     LATCHED_QOS,
     ConfigError,
+    FixedRateLoop,
+    LatestInput,
     Param,
     declare_parameters,
     diagnostic_array,
+    input_node,
+    rt_priority_param,
     run_node,
 )
+from boom_ros.plausibility import JointPlausibility
 from boom_ros.obstacle_msgs import apply_marker_array
 from boom_ros.proximity_msgs import ProximityMsgError, proximity_to_msg
 from diagnostic_msgs.msg import DiagnosticArray
@@ -78,6 +90,7 @@ PARAMS = (
     Param('frozen_sensors', '', 'stuck sensors (names or indices, comma separated): they repeat '
           'their first reading forever'),
     Param('seed', 0, 'seed of the noise / dropout generator', lo=0, hi=2**31 - 1, read_only=True),
+    rt_priority_param(),
 )
 
 
@@ -104,6 +117,8 @@ class ProximitySensorSim(Node):
         self.rejected_last: list[str] = []
         self.rejected_total = 0
         self.js_errors = 0
+        self.js_implausible = 0
+        self.plausible = JointPlausibility.of(self.model)
         self.js_seq = 0
         self.js_sample = None
         self.js_received = -math.inf   # time.monotonic() of the last valid joint state
@@ -117,9 +132,13 @@ class ProximitySensorSim(Node):
         self.pub = self.create_publisher(PointCloud2, '/proximity', 10)
         self.viz_pub = self.create_publisher(MarkerArray, '/visualization', 10)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-        self.create_subscription(JointState, '/joint_states', self._on_joint_state, 10)
+        self.inputs = input_node(self)
+        self.js_in = LatestInput(self.inputs, JointState, '/joint_states', 10)
         self.create_subscription(MarkerArray, '/obstacles', self._on_obstacles, LATCHED_QOS)
-        self.create_timer(1.0 / self.p['rate'], self._tick)
+        self._lock = threading.Lock()
+        self.loop = FixedRateLoop(1.0 / self.p['rate'], self._tick, 'proximity_loop', self.p['rt_priority'],
+                                  warn=self.get_logger().warning)
+        self.loops = (self.loop,)              # started by run_node once the node is spun
         if self.p['visualization_rate'] > 0.0:
             self.create_timer(1.0 / self.p['visualization_rate'], self._publish_markers)
         self.create_timer(1.0 / self.p['diagnostics_rate'], self._publish_diagnostics)
@@ -153,9 +172,9 @@ class ProximitySensorSim(Node):
             self.get_logger().warning(text)
 
     # -- inputs -----------------------------------------------------------
-    def _on_joint_state(self, msg: JointState) -> None:
+    def _on_joint_state(self, data: bytes) -> None:
         try:
-            sample = joint_state_from_msg(msg, require_velocity=False)
+            sample = joint_state_from_bytes(data, require_velocity=False)
         except JointMsgError as exc:
             self.js_errors += 1
             self._warn('joint_state', f'/joint_states refused: {exc}')
@@ -164,10 +183,20 @@ class ProximitySensorSim(Node):
             self.js_errors += 1
             self._warn('joint_state', f'/joint_states refused: negative header.stamp {sample.stamp!r} s')
             return
-        self.js_sample, self.js_received = sample, time.monotonic()
+        now = time.monotonic()
+        why = self.plausible.check(now, sample.q, sample.qd)
+        if why is not None:
+            self.js_implausible += 1
+            self._warn('joint_implausible', f'/joint_states dropped (physically impossible): {why}')
+            return
+        self.js_sample, self.js_received = sample, now
         self.js_seq += 1
 
     def _on_obstacles(self, msg: MarkerArray) -> None:
+        with self._lock:
+            self._apply_obstacles(msg)
+
+    def _apply_obstacles(self, msg: MarkerArray) -> None:
         obstacles, errors = apply_marker_array(self.obstacles, msg)
         for e in errors:
             self.get_logger().warning(f'/obstacles marker rejected: {e}')
@@ -175,6 +204,7 @@ class ProximitySensorSim(Node):
         self.rejected_total += len(errors)
         self.obstacles = obstacles
         self.obstacle_rev += 1
+        self._update()                # publish the changed distances now, not at the next period
 
     # -- outputs ----------------------------------------------------------
     def _stale(self) -> bool:
@@ -194,6 +224,13 @@ class ProximitySensorSim(Node):
         return self.points, self.truth
 
     def _tick(self) -> None:
+        with self._lock:
+            self._update()
+
+    def _update(self) -> None:
+        raw = self.js_in.take()
+        if raw is not None:
+            self._on_joint_state(raw)
         if self.js_sample is None:
             return
         rng = self.p['sensing_range']
@@ -244,6 +281,7 @@ class ProximitySensorSim(Node):
             'rejected_markers_total': self.rejected_total,
             'rejected_markers_last': '; '.join(self.rejected_last),
             'rejected_joint_states': self.js_errors,
+            'implausible_joint_states': self.js_implausible,
             'published': self.published,
             'sensing_range': self.p['sensing_range'],
         }

@@ -38,20 +38,33 @@ from boom_core.planning.timing import TimeLaw, path_velocity_acceleration
 MAX_SAMPLE_ROTATION = 0.5 * np.pi
 
 
-def quintic_hermite(p0, v0, a0, p1, v1, a1, h: float, tau):
-    r"""Quintic through (p, v, a) at tau = 0 and tau = h; returns (p, dp/dtau, d2p/dtau2) at tau.
+def quintic_coefficients(p0, v0, a0, p1, v1, a1, h: float) -> np.ndarray:
+    r"""Coefficients (6, d) of the quintic through (p, v, a) at tau = 0 and tau = h (rows c0..c5, each (d,)).
 
-    :math:`p = \sum_j c_j\tau^j` with c0 = p0, c1 = v0, c2 = a0/2 and c3..c5 from the end conditions.
+    :math:`p(\tau) = \sum_j c_j\tau^j` with c0 = p0, c1 = v0, c2 = a0/2 and c3..c5 from the end conditions.
     """
     dp = p1 - p0
     c3 = (20.0 * dp - (8.0 * v1 + 12.0 * v0) * h - (3.0 * a0 - a1) * h * h) / (2.0 * h ** 3)
     c4 = (-30.0 * dp + (14.0 * v1 + 16.0 * v0) * h + (3.0 * a0 - 2.0 * a1) * h * h) / (2.0 * h ** 4)
     c5 = (12.0 * dp - 6.0 * (v1 + v0) * h - (a0 - a1) * h * h) / (2.0 * h ** 5)
-    c2 = 0.5 * a0
-    p = p0 + tau * (v0 + tau * (c2 + tau * (c3 + tau * (c4 + tau * c5))))
-    v = v0 + tau * (2.0 * c2 + tau * (3.0 * c3 + tau * (4.0 * c4 + tau * 5.0 * c5)))
-    a = 2.0 * c2 + tau * (6.0 * c3 + tau * (12.0 * c4 + tau * 20.0 * c5))
-    return p, v, a
+    return np.array([p0, v0, 0.5 * a0, c3, c4, c5], dtype=float)
+
+
+def quintic_basis(tau: float) -> np.ndarray:
+    """(3, 6) rows [tau^j], [d/dtau tau^j], [d2/dtau2 tau^j] for j = 0..5: ``basis @ coefficients`` =
+    (p, dp/dtau, d2p/dtau2)."""
+    t2 = tau * tau
+    t3 = t2 * tau
+    return np.array([[1.0, tau, t2, t3, t3 * tau, t3 * t2],
+                     [0.0, 1.0, 2.0 * tau, 3.0 * t2, 4.0 * t3, 5.0 * t3 * tau],
+                     [0.0, 0.0, 2.0, 6.0 * tau, 12.0 * t2, 20.0 * t3]])
+
+
+def quintic_hermite(p0, v0, a0, p1, v1, a1, h: float, tau):
+    r"""Quintic through (p, v, a) at tau = 0 and tau = h; returns (p, dp/dtau, d2p/dtau2) at tau
+    (:func:`quintic_coefficients` evaluated with :func:`quintic_basis`)."""
+    out = quintic_basis(float(tau)) @ quintic_coefficients(p0, v0, a0, p1, v1, a1, h)
+    return out[0], out[1], out[2]
 
 
 @dataclass(frozen=True)
@@ -122,6 +135,22 @@ class TcpTrajectory:
                           ('_wb', wb), ('_wdb', wdb)):
             val.setflags(write=False)
             object.__setattr__(self, name, val)
+        object.__setattr__(self, '_coefficients', {})   # interval k -> (6, 6) quintic coefficients
+
+    def _interval_coefficients(self, k: int) -> np.ndarray:
+        """(6, 6) quintic coefficients of interval k: columns 0-2 the position, 3-5 the body rotation
+        vector (computed once per interval: a controller samples each interval many times)."""
+        c = self._coefficients.get(k)
+        if c is None:
+            h = float(self.times[k + 1] - self.times[k])
+            z = np.zeros(3)
+            c = np.hstack((
+                quintic_coefficients(self.positions[k], self.velocities[k], self.accelerations[k],
+                                     self.positions[k + 1], self.velocities[k + 1], self.accelerations[k + 1], h),
+                quintic_coefficients(z, self._wb[k], self._wdb[k], self._phi1[k], self._phid1[k],
+                                     self._phidd1[k], h)))
+            self._coefficients[k] = c
+        return c
 
     @property
     def n(self) -> int:
@@ -148,12 +177,10 @@ class TcpTrajectory:
         if tt == self.times[-1]:
             return self._sample_state(self.n - 1)
         k = int(np.searchsorted(self.times, tt, side='right')) - 1
-        h = float(self.times[k + 1] - self.times[k])
         tau = tt - float(self.times[k])
-        p, v, a = quintic_hermite(self.positions[k], self.velocities[k], self.accelerations[k],
-                                  self.positions[k + 1], self.velocities[k + 1], self.accelerations[k + 1], h, tau)
-        phi, phid, phidd = quintic_hermite(z, self._wb[k], self._wdb[k], self._phi1[k], self._phid1[k],
-                                           self._phidd1[k], h, tau)
+        out = quintic_basis(tau) @ self._interval_coefficients(k)      # (3, 6): value, d/dt, d2/dt2
+        p, v, a = out[0, :3], out[1, :3], out[2, :3]
+        phi, phid, phidd = out[0, 3:], out[1, 3:], out[2, 3:]
         rot = self._rots[k] @ exp_so3(phi)
         jr = right_jacobian(phi)
         w_body = jr @ phid

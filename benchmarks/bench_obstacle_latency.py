@@ -1,0 +1,120 @@
+"""Latency across the processes: an obstacle appears next to the boom -> the first drive command that reacts.
+
+Run: .venv/bin/python benchmarks/bench_obstacle_latency.py [--trials N]
+
+Starts the drive, the proximity sensors and the controller (``boom launch --only drive,proximity,controller
+--no-record``, the shipped params files; no planner: the controller holds the boom at home) in a fresh ROS
+domain. Each trial publishes on /obstacles (latched, as the obstacle publisher does) a sphere 0.35 m from
+the surface of a sensor's link, alternately next to arm3 and arm4, and waits for the first
+/drive/command stamped after the publication whose acceleration differs from the hold's (|qdd| > 1e-3
+in some axis: the repulsion of paper eq. 4 acts); then it clears the obstacles and waits until the
+commands are back at rest. Latency = reception of that command here - the publication (both this
+process's clock); the command's own stamp (the controller's step time) is reported too. p50 and p99
+over the trials. Goal: p99 <= 8 ms.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import random
+import subprocess
+import sys
+import time
+
+import numpy as np
+from benchutil import machine_line, report
+
+THRESHOLD = 1e-3          # [per s^2] |qdd| above the hold's
+GAP = 0.35                # [m] sphere surface to link surface
+RADIUS = 0.3              # [m] sphere radius
+
+
+def main(argv=None) -> dict:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument('--trials', type=int, default=60)
+    a = ap.parse_args(argv)
+    print(machine_line())
+    os.environ['ROS_DOMAIN_ID'] = str(random.randint(100, 200))
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    import rclpy
+    from boom_core.robot.kinematics import Kinematics
+    from boom_core.robot.model import load_model
+    from boom_core.world.obstacles import Pose, Sphere
+    from boom_ros.joint_msgs import command_from_bytes
+    from boom_ros.node_utils import LATCHED_QOS
+    from boom_ros.obstacle_msgs import obstacles_to_marker_array
+    from rclpy.experimental import EventsExecutor
+    from trajectory_msgs.msg import JointTrajectory
+    from visualization_msgs.msg import MarkerArray
+
+    model = load_model()
+    kin = Kinematics(model)
+    kin.update(model.q_home)
+    points = kin.sensor_points()
+    names = list(model.sensor_names)
+    sensors = [names.index('arm3_b'), names.index('arm4_b')]
+    radius = {s.name: float(model.link_radii[list(model.link_names).index(s.link)]) for s in model.sensors}
+    launch = subprocess.Popen([sys.executable, '-m', 'boom_tools.cli', 'launch', '--only',
+                               'drive,proximity,controller', '--no-record'],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    rclpy.init()
+    node = rclpy.create_node('bench_obstacle_latency')
+    pub = node.create_publisher(MarkerArray, '/obstacles', LATCHED_QOS)
+    got: list[tuple[float, float, float]] = []   # (receive time, stamp, max |qdd|)
+
+    def on_command(data: bytes) -> None:
+        s = command_from_bytes(data)
+        got.append((time.time(), s.stamp, float(np.max(np.abs(s.qdd)))))
+
+    node.create_subscription(JointTrajectory, '/drive/command', on_command, 100, raw=True)
+    ex = EventsExecutor()
+    ex.add_node(node)
+
+    def spin_until(cond, timeout: float) -> bool:
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.005)
+            if cond():
+                return True
+        return False
+
+    def at_rest() -> bool:
+        recent = [g for g in got if g[0] > time.time() - 0.3]
+        return len(recent) > 50 and max(g[2] for g in recent) < THRESHOLD
+
+    lat, lat_stamp, missed = [], [], 0
+    try:
+        if not spin_until(lambda: len(got) > 200 and at_rest(), 60.0):
+            raise RuntimeError('the controller does not command a resting boom')
+        for k in range(a.trials):
+            i = sensors[k % 2]
+            up = np.array([0.0, 0.0, 1.0])
+            centre = points[i] + up * (radius[names[i]] + GAP + RADIUS)
+            sphere = Sphere(id=1, pose=Pose.from_orientation(centre, [0, 0, 0, 1]), radius=RADIUS)
+            got.clear()
+            t_pub = time.time()
+            pub.publish(obstacles_to_marker_array([sphere], node.get_clock().now().to_msg()))
+            if spin_until(lambda t=t_pub: any(g[1] >= t and g[2] > THRESHOLD for g in got), 1.0):
+                first = next(g for g in got if g[1] >= t_pub and g[2] > THRESHOLD)
+                lat.append(first[0] - t_pub)
+                lat_stamp.append(first[1] - t_pub)
+            else:
+                missed += 1
+            pub.publish(obstacles_to_marker_array([], node.get_clock().now().to_msg()))
+            got.clear()
+            spin_until(at_rest, 20.0)
+    finally:
+        ex.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+        launch.send_signal(2)
+        launch.wait(timeout=30)
+    print(f'{len(lat)} trials reacted, {missed} did not within 1 s')
+    r = report('obstacle published -> first reacting /drive/command received', np.array(lat))
+    report('obstacle published -> stamp of that command (controller step)', np.array(lat_stamp))
+    print(f'goal p99 <= 8 ms: p99 {r["p99"] / 1000:.2f} ms')
+    return r
+
+
+if __name__ == '__main__':
+    main(sys.argv[1:])

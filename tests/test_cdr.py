@@ -1,0 +1,68 @@
+"""The direct CDR codec of /joint_states and /drive/command against rclpy's own serializer."""
+import numpy as np
+import pytest
+from boom_core.robot.model import JOINT_NAMES
+from boom_ros import cdr
+from boom_ros.joint_msgs import (JointMsgError, command_bytes, command_from_bytes, command_to_msg,
+                                 joint_state_bytes, joint_state_from_bytes, joint_state_from_msg,
+                                 joint_state_to_msg)
+from rclpy.serialization import deserialize_message, serialize_message
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory
+
+RNG = np.random.default_rng(3)
+NAMES = cdr.encoded_names(JOINT_NAMES)
+
+
+def _arrays(k=3):
+    return [RNG.normal(size=12) for _ in range(k)]
+
+
+@pytest.mark.parametrize('stamp', [0.0, 12.345678901, 1797545043.999999999])
+def test_encoded_joint_states_and_commands_deserialize_with_rclpy_to_the_same_values(stamp):
+    q, qd, qdd = _arrays()
+    js = deserialize_message(joint_state_bytes(stamp, q, qd), JointState)
+    ref = joint_state_to_msg(stamp, q, qd)
+    assert js.header.stamp == ref.header.stamp and list(js.name) == list(JOINT_NAMES)
+    assert np.array_equal(js.position, q) and np.array_equal(js.velocity, qd) and len(js.effort) == 0
+    cmd = deserialize_message(command_bytes(stamp, q, qd, qdd), JointTrajectory)
+    ref = command_to_msg(stamp, q, qd, qdd)
+    assert cmd.header.stamp == ref.header.stamp and list(cmd.joint_names) == list(JOINT_NAMES)
+    (p,) = cmd.points
+    assert np.array_equal(p.positions, q) and np.array_equal(p.velocities, qd)
+    assert np.array_equal(p.accelerations, qdd) and (p.time_from_start.sec, p.time_from_start.nanosec) == (0, 0)
+
+
+def test_rclpy_serialized_messages_decode_directly_to_the_same_values():
+    q, qd, qdd = _arrays()
+    fast = cdr.decode_joint_state(serialize_message(joint_state_to_msg(3.25, q, qd)), NAMES, 12)
+    assert fast is not None and fast[0] == 3.25 and np.array_equal(fast[1], q) and np.array_equal(fast[2], qd)
+    fast = cdr.decode_command(serialize_message(command_to_msg(3.25, q, qd, qdd)), NAMES, 12)
+    assert fast is not None and np.array_equal(fast[3], qdd)
+
+
+def test_other_layouts_take_the_validating_path_with_the_same_result_or_error():
+    q, qd = _arrays(2)
+    msg = joint_state_to_msg(1.0, q, qd)
+    order = list(range(12))[::-1]
+    msg.name = [JOINT_NAMES[i] for i in order]            # reordered: the fast decoder declines
+    msg.position = [float(q[i]) for i in order]
+    msg.velocity = [float(qd[i]) for i in order]
+    data = serialize_message(msg)
+    assert cdr.decode_joint_state(data, NAMES, 12) is None
+    s = joint_state_from_bytes(data)
+    assert np.array_equal(s.q, joint_state_from_msg(msg).q) and np.array_equal(s.q, q)
+    msg = joint_state_to_msg(1.0, q, qd)
+    msg.position[4] = float('nan')
+    data = serialize_message(msg)
+    assert cdr.decode_joint_state(data, NAMES, 12) is None
+    with pytest.raises(JointMsgError, match=r'position\[s5\]'):
+        joint_state_from_bytes(data)
+    cmd = command_to_msg(1.0, q, qd, qd)
+    cmd.points[0].velocities = []                          # optional: zeros, through the validating path
+    data = serialize_message(cmd)
+    assert cdr.decode_command(data, NAMES, 12) is None
+    assert not command_from_bytes(data).qd.any()
+    with pytest.raises(JointMsgError):
+        command_bytes(1.0, q, np.full(12, np.inf), qd)
+    assert cdr.decode_command(b'\x00\x01\x00\x00\x01', NAMES, 12) is None    # truncated

@@ -66,3 +66,14 @@ def test_other_layouts_take_the_validating_path_with_the_same_result_or_error():
     with pytest.raises(JointMsgError):
         command_bytes(1.0, q, np.full(12, np.inf), qd)
     assert cdr.decode_command(b'\x00\x01\x00\x00\x01', NAMES, 12) is None    # truncated
+
+
+def test_effort_round_trips_in_commands_and_joint_states():
+    q, qd, qdd, effort = _arrays(4)
+    s = command_from_bytes(command_bytes(2.0, q, qd, qdd, effort=effort))
+    assert np.array_equal(s.effort, effort)
+    ref = deserialize_message(command_bytes(2.0, q, qd, qdd, effort=effort), JointTrajectory)
+    assert np.array_equal(ref.points[0].effort, effort)
+    assert command_from_bytes(command_bytes(2.0, q, qd, qdd)).effort is None
+    js = deserialize_message(joint_state_bytes(2.0, q, qd, effort=effort), JointState)
+    assert np.array_equal(js.effort, effort)

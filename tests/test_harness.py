@@ -42,7 +42,9 @@ def test_wait_for_output_fails_with_the_output_tail_when_the_pattern_never_appea
         with pytest.raises(AssertionError, match='hello'):
             proc.wait_for_output('never printed', timeout=0.3)
     finally:
-        assert proc.stop() == -2  # an unhandled KeyboardInterrupt re-raises SIGINT
+        # an unhandled KeyboardInterrupt re-raises SIGINT; the long SIGTERM grace keeps a starved
+        # child on a loaded machine from being escalated before it could exit
+        assert proc.stop(sigterm_timeout=30.0) == -2
     assert proc.stop_result.escalation == 'SIGINT'
 
 

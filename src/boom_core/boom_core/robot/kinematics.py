@@ -28,7 +28,7 @@ import numpy as np
 import pinocchio as pin
 
 from boom_core.robot.linkage import transmission, transmission_lists
-from boom_core.robot.model import JOINT_NAMES, LINKAGE_NAMES, BoomModel
+from boom_core.robot.model import JOINT_NAMES, LINKAGE_NAMES, BoomModel, capsule_inertia
 
 _WORLD_ALIGNED = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 #: name of the TCP operational frame in the pinocchio model
@@ -42,17 +42,9 @@ def _joint_model(kind: str, axis: np.ndarray):
 
 
 def _capsule_inertia(mass: float, p0: np.ndarray, p1: np.ndarray, radius: float) -> pin.Inertia:
-    """Solid cylinder of ``mass`` [kg] along the segment p0-p1 with ``radius`` [m]."""
-    axis = p1 - p0
-    length = float(np.linalg.norm(axis))
-    along = mass * radius ** 2 / 2.0
-    across = mass * (3.0 * radius ** 2 + length ** 2) / 12.0
-    if length > 1e-9:
-        u = axis / length
-        inertia = across * np.eye(3) + (along - across) * np.outer(u, u)
-    else:
-        inertia = along * np.eye(3)
-    return pin.Inertia(mass, 0.5 * (p0 + p1), inertia)
+    """Solid cylinder of ``mass`` [kg] along the segment p0-p1 with ``radius`` [m] (:func:`capsule_inertia`)."""
+    com, inertia = capsule_inertia(mass, p0, p1, radius)
+    return pin.Inertia(mass, com, inertia)
 
 
 def build_pinocchio_model(model: BoomModel) -> pin.Model:

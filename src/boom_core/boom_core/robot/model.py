@@ -134,6 +134,27 @@ class BoomModel:
         return bool(np.all(q >= self.q_min - tol) and np.all(q <= self.q_max + tol))
 
 
+def capsule_inertia(mass: float, p0: np.ndarray, p1: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
+    """Centre of mass (3,) [m] and inertia (3, 3) [kg m^2] about it of a solid cylinder of ``mass`` [kg]
+    along the segment p0-p1 with ``radius`` [m] (the link inertia of a capsule, axes of the link frame).
+
+    With length :math:`l` and unit axis :math:`u`: :math:`I = I_\\perp E + (I_\\parallel - I_\\perp) u u^T`,
+    :math:`I_\\parallel = m r^2 / 2`, :math:`I_\\perp = m (3 r^2 + l^2) / 12`; a point mass of
+    radius r (:math:`I = m r^2/2 \\, E`) when p0 = p1.
+    """
+    p0, p1 = np.asarray(p0, dtype=float), np.asarray(p1, dtype=float)
+    axis = p1 - p0
+    length = float(np.linalg.norm(axis))
+    along = mass * radius ** 2 / 2.0
+    across = mass * (3.0 * radius ** 2 + length ** 2) / 12.0
+    if length > 1e-9:
+        u = axis / length
+        inertia = across * np.eye(3) + (along - across) * np.outer(u, u)
+    else:
+        inertia = along * np.eye(3)
+    return 0.5 * (p0 + p1), inertia
+
+
 def _frozen(values: Any) -> np.ndarray:
     arr = np.array(values, dtype=float)
     arr.setflags(write=False)

@@ -5,7 +5,7 @@ PYTHON  ?= python3
 VENV    ?= .venv
 VPY     := $(VENV)/bin/python
 PKGS    := boom_core boom_ros boom_planner_node boom_controller_node proximity_sensor_sim \
-           hydraulic_drive_sim boom_teleop boom_tools
+           hydraulic_drive_sim boom_teleop boom_tools boom_bringup
 SOURCES := $(shell find src config -type f -not -path '*/__pycache__/*' -not -path '*.egg-info*' \
                        -not -path '*/build/*' 2>/dev/null)
 export AMENT_PREFIX_PATH := $(abspath $(VENV))

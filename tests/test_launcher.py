@@ -1,4 +1,5 @@
-"""``boom launch``: config parsing, graph up and recorded, SIGINT -> all down with 0, a killed node -> non-zero."""
+"""``boom launch``: the launch file's graph up and recorded, SIGINT -> all down with 0, a killed required
+node -> non-zero, a killed respawning node comes back with the same command."""
 import os
 import re
 import signal
@@ -6,11 +7,14 @@ import sys
 
 import pytest
 import yaml
+from boom_tools.launch_file import ParamFile, read_launch_file
 from boom_tools.launcher import (
     LaunchConfigError,
-    load_launch_config,
+    check_files,
+    default_launch_file,
     node_command,
-    scenario_path,
+    recorder_declarations,
+    scenario_arguments,
     select_nodes,
 )
 from boom_tools.process import mapped_shm_segments, remove_shm_segments
@@ -22,36 +26,54 @@ from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 from sensor_msgs.msg import Joy
 from std_msgs.msg import String
 
+GRAPH = {('boom_planner_node', 'planner_node'), ('boom_controller_node', 'controller_node'),
+         ('proximity_sensor_sim', 'proximity_node'), ('hydraulic_drive_sim', 'drive_node'),
+         ('boom_teleop', 'obstacle_publisher'), ('boom_teleop', 'joy_teleop'),
+         ('boom_bringup', 'robot_description')}
 
-def test_the_repository_launch_file_lists_the_whole_graph_and_selection_checks_names():
-    cfg = load_launch_config()
-    assert {(n.package, n.executable) for n in cfg.nodes} >= {
-        ('boom_planner_node', 'planner_node'), ('boom_controller_node', 'controller_node'),
-        ('proximity_sensor_sim', 'proximity_node'), ('hydraulic_drive_sim', 'drive_node'),
-        ('boom_teleop', 'obstacle_publisher'), ('boom_teleop', 'joy_teleop')}
-    assert [n.name for n in select_nodes(cfg.nodes, only=['joy', 'obstacles'])] == ['obstacles', 'joy']
-    assert 'joy' not in [n.name for n in select_nodes(cfg.nodes, exclude=['joy'])]
+
+def test_the_installed_launch_file_starts_the_whole_graph_and_selection_checks_names():
+    nodes = read_launch_file(default_launch_file()).evaluate(scenario_arguments('teleop_demo'))
+    assert {(n.package, n.executable) for n in nodes} == GRAPH        # view:=false by default
+    assert [n.label for n in select_nodes(nodes, only=['joy', 'obstacles'])] == ['obstacles', 'joy']
+    assert 'joy' not in [n.label for n in select_nodes(nodes, exclude=['joy'])]
     with pytest.raises(LaunchConfigError, match='nope'):
-        select_nodes(cfg.nodes, only=['nope'])
-    with pytest.raises(LaunchConfigError, match='no file'):
-        scenario_path(cfg.config_dir, 'does_not_exist')
-    joy = select_nodes(cfg.nodes, only=['joy'])[0]
-    cmd = node_command(joy, cfg.config_dir, scenario_path(cfg.config_dir, 'teleop_demo'))
-    assert cmd[cmd.index('--params-file') + 1].endswith('boom_teleop.yaml')
-    assert any(a.startswith('timeline_file:=') and a.endswith('teleop_demo.yaml') for a in cmd)
-    assert [str(t) for t in joy.publishes] == ['/joy:sensor_msgs/msg/Joy:10']
-    declared = {t.name: t for n in cfg.nodes for t in n.publishes}
-    assert declared['/boom_controller/status'].qos == 'latched' and '/obstacles' not in declared
+        select_nodes(nodes, only=['nope'])
+    joy = select_nodes(nodes, only=['joy'])[0]
+    cmd = node_command(joy)
+    assert cmd[cmd.index('--params-file') + 1].endswith('share/boom_teleop/config/boom_teleop.yaml')
+    assert any(a.startswith('timeline_file:=') and a.endswith('scenarios/teleop_demo.yaml') for a in cmd)
+    assert cmd[cmd.index('-r') + 1] == '__node:=joy_teleop'
+    check_files(nodes, {})
+    with pytest.raises(LaunchConfigError, match=r"scenario 'does_not_exist': no file .*does_not_exist.yaml"):
+        check_files(read_launch_file(default_launch_file()).evaluate(scenario_arguments('does_not_exist')),
+                    {'scenario': 'does_not_exist'})
+    required = {n.label for n in nodes if n.required}
+    assert required == {'drive', 'controller', 'planner', 'obstacles'}
+    assert {n.label for n in nodes if n.respawn} == {'proximity', 'description'}
 
 
-def test_launch_file_publishes_entries_are_checked(tmp_path):
+def test_view_argument_adds_the_foxglove_relay():
+    nodes = read_launch_file(default_launch_file()).evaluate({'view': 'true'})
+    assert ('boom_tools', 'boom_view') in {(n.package, n.executable) for n in nodes}
+
+
+def test_recorder_config_declares_the_topics_of_the_launched_nodes():
+    declared = recorder_declarations()
+    nodes = read_launch_file(default_launch_file()).evaluate()
+    assert set(declared) <= {n.name for n in nodes}
+    by_topic = {t.name: t for specs in declared.values() for t in specs}
+    assert [str(t) for t in declared['joy_teleop']] == ['/joy:sensor_msgs/msg/Joy:10']
+    assert by_topic['/boom_controller/status'].qos == 'latched' and '/obstacles' not in by_topic
+
+
+def test_recorder_config_entries_are_checked(tmp_path):
     for bad, why in (('/joy', 'NAME:TYPE'), ('/joy:sensor_msgs/Joy', 'pkg/msg/Name'),
                      ('/joy:sensor_msgs/msg/Joy:volatile', 'latched'), ('joy:sensor_msgs/msg/Joy', 'absolute')):
-        f = tmp_path / 'launch.yaml'
-        f.write_text(yaml.safe_dump({'nodes': [{'name': 'joy', 'package': 'boom_teleop',
-                                                'executable': 'joy_teleop', 'publishes': [bad]}]}))
-        with pytest.raises(LaunchConfigError, match=rf'nodes\[0\]\.publishes: .*{why}'):
-            load_launch_config(f)
+        f = tmp_path / 'rec.yaml'
+        f.write_text(yaml.safe_dump({'boom_recorder': {'ros__parameters': {'publishes': {'joy_teleop': [bad]}}}}))
+        with pytest.raises(LaunchConfigError, match=rf'publishes\.joy_teleop: .*{why}'):
+            recorder_declarations(f)
 
 
 def _launch(*args) -> NodeProcess:
@@ -100,22 +122,24 @@ def test_launched_graph_is_connected_recorded_and_sigint_stops_every_node_with_e
 
 @pytest.mark.graph
 def test_a_recorded_launch_holds_the_first_messages_of_the_declared_topics(ros_node, tmp_path):  # noqa: F811
-    """The launcher's recorder subscribes to the ``publishes`` topics of the launch file before any node
-    starts: a publisher that appears afterwards and publishes at once, without waiting for a match, is
+    """The launcher's recorder subscribes to the ``publishes`` topics the recorder config declares for the
+    launched nodes before any node starts: a publisher that appears afterwards and publishes at once, without
+    waiting for a match, is
     recorded from its first message (the graph poll subscribed only after discovering a publisher, and
     lost what it sent before: the first ~0.25 s of /joy in a ``--only joy`` launch, more under load).
     Here the publisher is the test node (it must not exist before the recorder); /joy of the launched
-    node is declared as in config/launch.yaml and recorded with its publisher's QoS (not the declared one)."""
-    cfg = load_launch_config()
-    joy = select_nodes(cfg.nodes, only=['joy'])[0]
-    launch_file = tmp_path / 'launch.yaml'
-    launch_file.write_text(yaml.safe_dump({'nodes': [{
-        'name': 'joy', 'package': joy.package, 'executable': joy.executable, 'required': False,
-        'params': [str(cfg.config_dir / f) for f in joy.params],
-        'publishes': ['/joy:sensor_msgs/msg/Joy', '/t_launch_first:std_msgs/msg/String']}]}))
+    node is declared as in config/boom_recorder.yaml and recorded with its publisher's QoS (not the declared one)."""
+    joy = select_nodes(read_launch_file(default_launch_file()).evaluate(), only=['joy'])[0]
+    launch_file = tmp_path / 'first.launch.yaml'
+    launch_file.write_text(yaml.safe_dump({'launch': [{'node': {
+        'pkg': joy.package, 'exec': joy.executable, 'name': 'joy_teleop', 'exec_name': 'joy',
+        'param': [{'from': p.path} for p in joy.params if isinstance(p, ParamFile)]}}]}))
+    rec = tmp_path / 'rec.yaml'   # the recorder config: the launched node publishes /joy and /t_launch_first
+    rec.write_text(yaml.safe_dump({'boom_recorder': {'ros__parameters': {'publishes': {'joy_teleop': [
+        '/joy:sensor_msgs/msg/Joy', '/t_launch_first:std_msgs/msg/String']}}}}))
     bag = tmp_path / 'first.mcap'
     proc = NodeProcess(cmd=[sys.executable, '-m', 'boom_tools.cli', 'launch', '--launch-file', str(launch_file),
-                            '--sigterm-timeout', '2', '-o', str(bag)]).start()
+                            '--sigterm-timeout', '2', '--recorder-config', str(rec), '-o', str(bag)]).start()
     ros_node.wait_for_subscribers('/t_launch_first', 1)  # the recorder's; no publisher exists yet
     pub = ros_node.publisher('/t_launch_first', String, 100)  # deep enough for the burst (keep last)
     for i in range(20):
@@ -151,3 +175,41 @@ def test_a_killed_required_node_brings_the_graph_down_with_a_nonzero_exit_code(r
     assert re.search(r'obstacles: removed [1-9]\d* stale shared-memory files', proc.output), proc.output
     assert private and not any(os.path.exists(s) for s in private)
     assert not _alive(pids['joy'])
+
+
+@pytest.mark.graph
+def test_a_killed_respawning_node_comes_back_with_the_same_command_until_its_retries_are_used(
+        ros_node, tmp_path):  # noqa: F811
+    """respawn: 'true' with respawn_max_retries 1: the first SIGKILL is followed by a new process with the
+    same command line after respawn_delay; the second is not (the graph goes on: the node is not required);
+    the launch still exits 0 for the node that stayed up and names the dead one."""
+    joy = select_nodes(read_launch_file(default_launch_file()).evaluate(), only=['joy'])[0]
+    launch_file = tmp_path / 'respawn.launch.yaml'
+    launch_file.write_text(yaml.safe_dump({'launch': [
+        {'node': {'pkg': joy.package, 'exec': joy.executable, 'name': 'joy_teleop', 'exec_name': 'joy',
+                  'respawn': 'true', 'respawn_delay': 0.5, 'respawn_max_retries': 1,
+                  'param': [{'from': p.path} for p in joy.params if isinstance(p, ParamFile)]}},
+        {'node': {'pkg': joy.package, 'exec': joy.executable, 'name': 'joy_other', 'exec_name': 'other',
+                  'param': [{'from': p.path} for p in joy.params if isinstance(p, ParamFile)]}}]}))
+    proc = NodeProcess(cmd=[sys.executable, '-m', 'boom_tools.cli', 'launch', '--launch-file', str(launch_file),
+                            '--no-record', '--sigterm-timeout', '2']).start()
+    first = proc.wait_for_output(r'started joy \(pid (\d+)\): (.*)$')
+    ros_node.wait_for_nodes(['joy_teleop', 'joy_other'])
+    proc.wait_for_output(r'joy: tracking \d+ shared-memory segments')
+    os.kill(int(first.group(1)), signal.SIGKILL)
+    again = proc.wait_for_output(r'respawned \(start 2\) joy \(pid (\d+)\): (.*)$', timeout=15.0)
+    assert again.group(2) == first.group(2) and again.group(1) != first.group(1)
+    out = proc.output
+    assert -1 < out.find('joy exited with code -9') < out.find('joy: respawning in 0.5 s') < out.find('respawned')
+    ros_node.wait_for_nodes(['joy_teleop'])
+    proc.wait_for_output(r'joy: tracking \d+ shared-memory segments', start=again.end())
+    os.kill(int(again.group(1)), signal.SIGKILL)
+    proc.wait_for_output(r'joy exited with code -9', start=again.end())
+    assert proc.running and _alive(_pid_of(proc, 'other'))
+    assert proc.stop() == 1, proc.tail()           # the last joy process died with -9
+    assert 'respawned (start 3)' not in proc.output
+    assert re.search(r'joy exit code -9', proc.output)
+
+
+def _pid_of(proc, label: str) -> int:
+    return int(proc.wait_for_output(rf'started {label} \(pid (\d+)\)').group(1))

@@ -1,7 +1,10 @@
-"""ament_python package boom_planner_node."""
+"""ament_python package boom_planner_node (installs its params file into share/boom_planner_node/config)."""
+import os
+
 from setuptools import setup
 
 PACKAGE = 'boom_planner_node'
+CONFIG = os.path.join('..', '..', 'config')
 
 setup(
     name=PACKAGE,
@@ -10,6 +13,7 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
         ('share/' + PACKAGE, ['package.xml']),
+        ('share/' + PACKAGE + '/config', [os.path.join(CONFIG, f) for f in ('boom_planner.yaml',)]),
     ],
     install_requires=['setuptools'],
     zip_safe=True,

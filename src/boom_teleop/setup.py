@@ -1,7 +1,10 @@
-"""ament_python package boom_teleop."""
+"""ament_python package boom_teleop (installs its params file into share/boom_teleop/config)."""
+import os
+
 from setuptools import setup
 
 PACKAGE = 'boom_teleop'
+CONFIG = os.path.join('..', '..', 'config')
 
 setup(
     name=PACKAGE,
@@ -10,6 +13,7 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
         ('share/' + PACKAGE, ['package.xml']),
+        ('share/' + PACKAGE + '/config', [os.path.join(CONFIG, f) for f in ('boom_teleop.yaml',)]),
     ],
     install_requires=['setuptools'],
     zip_safe=True,

@@ -16,5 +16,6 @@ setup(
     license='Apache-2.0',
     entry_points={'console_scripts': [
         'boom = boom_tools.cli:main',
+        'boom_view = boom_tools.view:main',
     ]},
 )

@@ -1,7 +1,10 @@
-"""ament_python package proximity_sensor_sim."""
+"""ament_python package proximity_sensor_sim (installs its params file into share/proximity_sensor_sim/config)."""
+import os
+
 from setuptools import setup
 
 PACKAGE = 'proximity_sensor_sim'
+CONFIG = os.path.join('..', '..', 'config')
 
 setup(
     name=PACKAGE,
@@ -10,6 +13,7 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
         ('share/' + PACKAGE, ['package.xml']),
+        ('share/' + PACKAGE + '/config', [os.path.join(CONFIG, f) for f in ('proximity_sensor_sim.yaml',)]),
     ],
     install_requires=['setuptools'],
     zip_safe=True,

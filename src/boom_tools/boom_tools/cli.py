@@ -1,13 +1,19 @@
-"""``boom``: the project's command line (launch, run, record, salvage, replay, report, demo).
+"""``boom``: the project's command line (launch, run, record, salvage, replay, report, view, urdf, demo).
 
 Stand-ins for ``ros2 launch``, ``ros2 run`` and ``ros2 bag`` built on rclpy,
-ament_index_python and mcap; see docs/tools.md.
+ament_index_python and mcap, and a Foxglove bridge; see docs/tools.md.
+
+``boom`` knows its own prefix: when ``AMENT_PREFIX_PATH`` is unset and the
+interpreter's prefix (the venv of ``make install``) holds the ament index of
+boom_tools, it uses that prefix, so ``.venv/bin/boom ...`` works without
+extra environment; otherwise it says in one sentence what to set.
 """
 from __future__ import annotations
 
 import argparse
 import importlib
 import os
+import pathlib
 import signal
 import sys
 import threading
@@ -21,16 +27,20 @@ def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog='boom', description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest='command', required=True)
 
-    la = sub.add_parser('launch', help='start the node graph (config/launch.yaml) and record it')
-    la.add_argument('--scenario', help='config/scenarios/<NAME>.yaml (or a path)')
+    la = sub.add_parser('launch', help='start the node graph of a ROS 2 launch file (boom_bringup boom.launch.yaml) '
+                                       'and record it')
+    la.add_argument('arguments', nargs='*', metavar='NAME:=VALUE', help='launch arguments, as for ros2 launch')
+    la.add_argument('--scenario', help='scenario name (config/scenarios/<NAME>.yaml) or a YAML path')
+    la.add_argument('--view', action='store_true', help='also start the Foxglove relay (boom view, view:=true)')
     la.add_argument('--no-record', action='store_true', help='do not record an MCAP file')
     la.add_argument('-o', '--output', help='bag path (default bags/<scenario>_<timestamp>.mcap)')
-    la.add_argument('--only', type=_csv, default=[], help='comma-separated node names to start')
-    la.add_argument('--exclude', type=_csv, default=[], help='comma-separated node names to skip')
+    la.add_argument('--only', type=_csv, default=[], help='comma-separated node names (exec_name) to start')
+    la.add_argument('--exclude', type=_csv, default=[], help='comma-separated node names (exec_name) to skip')
     la.add_argument('--duration', type=float, help='stop everything after S seconds')
-    la.add_argument('--launch-file', help='launch file (default config/launch.yaml)')
+    la.add_argument('--launch-file', help='launch file (default share/boom_bringup/launch/boom.launch.yaml)')
     la.add_argument('--sigterm-timeout', type=float, default=5.0,
                     help='s between SIGINT and SIGTERM (SIGKILL after as long again)')
+    la.add_argument('--recorder-config', help="the recorder's topic declarations (default config/boom_recorder.yaml)")
 
     ru = sub.add_parser('run', help='run an executable of a package (ament index)')
     ru.add_argument('package')
@@ -64,7 +74,11 @@ def _parser() -> argparse.ArgumentParser:
     rp.add_argument('--wait-for-subscribers', type=int, default=0, metavar='N',
                     help='wait (<= 10 s) until every topic has N subscribers before starting')
 
-    for name, helptext in (('report', 'analyse a recording'), ('demo', 'run the demo scenario')):
+    ur = sub.add_parser('urdf', help='print the URDF generated from config/boom.yaml')
+    ur.add_argument('-o', '--output', help='write it to this file instead')
+    ur.add_argument('--robot-file', help='robot description YAML (default config/boom.yaml)')
+
+    for name, helptext in PASS_THROUGH.items():
         sp = sub.add_parser(name, help=helptext, add_help=False)
         sp.add_argument('args', nargs=argparse.REMAINDER)
     return p
@@ -78,10 +92,11 @@ def _wait_for_signal(duration: float | None) -> None:
 
 
 def cmd_launch(a) -> int:
-    from boom_tools.launcher import LaunchConfigError, launch
+    from boom_tools.launcher import LaunchConfigError, launch, main_arguments
     try:
         return launch(a.scenario, a.only, a.exclude, a.duration, not a.no_record, a.output,
-                      a.launch_file, a.sigterm_timeout)
+                      a.launch_file, a.sigterm_timeout, main_arguments(a.arguments), a.view,
+                      a.recorder_config)
     except (LaunchConfigError, LookupError) as exc:
         print(f'boom launch: {exc}', file=sys.stderr)
         return 2
@@ -145,20 +160,56 @@ def cmd_replay(a) -> int:
     return 0
 
 
+def cmd_urdf(a) -> int:
+    from boom_core.robot.model import ModelError, load_model
+    from boom_core.robot.urdf import urdf_from_model
+    try:
+        text = urdf_from_model(load_model(a.robot_file))
+    except ModelError as exc:
+        print(f'boom urdf: {exc}', file=sys.stderr)
+        return 2
+    if a.output:
+        pathlib.Path(a.output).write_text(text, encoding='utf-8')
+    else:
+        sys.stdout.write(text)
+    return 0
+
+
 def _lazy(module: str):
     def run(a) -> int:
         return importlib.import_module(module).main(a.args)
     return run
 
 
+#: subcommands whose module parses its own arguments (everything after the name is passed, -h too)
+PASS_THROUGH = {'report': 'analyse a recording; --foxglove writes a Foxglove-ready copy',
+                'view': 'live 3-D view: Foxglove WebSocket relay of the graph (port 8765)',
+                'demo': 'run the demo scenario'}
 COMMANDS = {'launch': cmd_launch, 'run': cmd_run, 'record': cmd_record, 'salvage': cmd_salvage,
-            'replay': cmd_replay, 'report': _lazy('boom_tools.report'), 'demo': _lazy('boom_tools.demo')}
+            'replay': cmd_replay, 'urdf': cmd_urdf, **{k: _lazy(f'boom_tools.{k}') for k in PASS_THROUGH}}
+
+
+def ros_environment_problem(environ=os.environ, prefix: str = sys.prefix) -> str:
+    """Set ``AMENT_PREFIX_PATH`` to the interpreter's prefix when it is unset and that prefix holds the
+    ament index of boom_tools (a ``make install`` venv); '' when the environment is usable, else the
+    one sentence that says what to do."""
+    if environ.get('AMENT_PREFIX_PATH'):
+        return ''
+    if (pathlib.Path(prefix) / 'share' / 'ament_index' / 'resource_index' / 'packages' / 'boom_tools').is_file():
+        environ['AMENT_PREFIX_PATH'] = prefix
+        return ''
+    return (f'boom: AMENT_PREFIX_PATH is not set and {prefix} holds no ament index of boom_tools; '
+            'run `source install/setup.bash` of a colcon workspace, or use .venv/bin/boom after `make install`')
 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``boom`` console script; returns the exit code."""
     argv = sys.argv[1:] if argv is None else argv
-    if argv and argv[0] in ('report', 'demo'):  # pass everything through, including -h
+    problem = ros_environment_problem()
+    if problem:
+        print(problem, file=sys.stderr)
+        return 2
+    if argv and argv[0] in PASS_THROUGH:  # pass everything through, including -h
         return importlib.import_module(f'boom_tools.{argv[0]}').main(argv[1:])
     a = _parser().parse_args(argv)
     return COMMANDS[a.command](a)

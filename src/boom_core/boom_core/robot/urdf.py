@@ -47,6 +47,23 @@ def urdf_joint_names(model: BoomModel) -> tuple[str, ...]:
     return tuple(urdf_joint_name(j.coordinate) for j in model.chain)
 
 
+def urdf_joint_state(model: BoomModel, q: np.ndarray, qd: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """URDF joint positions and velocities (chain order, :func:`urdf_joint_names`) of the state (q, qd).
+
+    .. math:: \\theta = g(q), \\qquad \\dot\\theta = T(q)\\,\\dot q
+
+    with :math:`\\theta_i = \\gamma_i(s_i) - c_i`, :math:`T_{ii} = d\\theta_i/ds_i` for s1..s5 and the
+    identity elsewhere; q, qd (12,) in eq. 1 order [m | rad, m/s | rad/s]; qd None = zero.
+    """
+    q = np.asarray(q, dtype=float)
+    qd = np.zeros_like(q) if qd is None else np.asarray(qd, dtype=float)
+    theta, d1, _ = transmission(model.linkages, q[:5])
+    pos, vel = q.copy(), qd.copy()
+    pos[:5], vel[:5] = theta, d1 * qd[:5]
+    order = [JOINT_NAMES.index(j.coordinate) for j in model.chain]
+    return pos[order], vel[order]
+
+
 def joint_limits(model: BoomModel, joint: ChainJoint) -> tuple[float, float, float]:
     """(lower, upper, velocity) of the URDF joint of ``joint`` [rad or m, rad/s or m/s].
 

@@ -21,7 +21,11 @@ launch:
 - arg:
     name: view
     default: 'false'
-    description: also start the Foxglove WebSocket relay (boom view, port 8765)
+    description: also start the Foxglove WebSocket relay (boom view)
+- arg:
+    name: view_port
+    default: '8765'
+    description: TCP port of the Foxglove WebSocket relay (0 picks a free one)
 - node:
     pkg: hydraulic_drive_sim
     exec: drive_node
@@ -93,5 +97,6 @@ launch:
     exec: boom_view
     name: boom_view
     exec_name: view
+    args: --port $(var view_port)
     respawn: 'true'
     respawn_delay: 1.0

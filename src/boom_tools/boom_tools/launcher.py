@@ -53,6 +53,8 @@ from boom_tools.topics import TopicSpec, parse_topic
 LaunchConfigError = LaunchFileError  # the launcher's errors are the launch file's
 #: the recorder's config in the config directory (boom_core.robot.model.default_config_dir)
 RECORDER_CONFIG = 'boom_recorder.yaml'
+#: (package, executable) of the Foxglove relay that --view adds (the launch file's `view` argument)
+VIEW_EXECUTABLE = ('boom_tools', 'boom_view')
 
 
 def default_launch_file() -> pathlib.Path:
@@ -290,7 +292,10 @@ def launch(scenario: str | None = None, only: Sequence[str] = (), exclude: Seque
         values.update(scenario_arguments(scenario))
     if view:
         values['view'] = 'true'
-    nodes = select_nodes(description.evaluate(values), only, exclude)
+    evaluated = description.evaluate(values)
+    if view and only:   # --view starts the relay whatever --only selects
+        only = [*only, *(n.label for n in evaluated if (n.package, n.executable) == VIEW_EXECUTABLE)]
+    nodes = select_nodes(evaluated, only, exclude)
     check_files(nodes, values)
     launcher = Launcher(nodes, duration, sigterm_timeout)
     for sig in (signal.SIGINT, signal.SIGTERM):

@@ -314,8 +314,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--scenario', default=None, help='scenario name or path (default: from the file name)')
     parser.add_argument('-o', '--output', default=None, help='PNG path (default: <file>.png)')
     parser.add_argument('--json', default=None, help='also write the summary as JSON here')
+    parser.add_argument('--foxglove', default=None, metavar='OUT.mcap',
+                        help='only write a Foxglove-ready copy (frames, scene, metrics added; boom_tools.foxglove_export)')
     args = parser.parse_args(argv)
     path = pathlib.Path(args.file)
+    if args.foxglove:
+        from boom_tools.foxglove_export import export
+        added = export(path, args.foxglove)
+        print(f'Foxglove-ready copy: {args.foxglove} (added {added}); open it in Foxglove with foxglove/boom_layout.json')
+        return 0
     name = args.scenario or scenario_from_file_name(path)
     model = load_model()
     scenario = load_scenario(name, model)

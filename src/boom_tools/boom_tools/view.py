@@ -1,0 +1,278 @@
+"""``boom view``: a live 3-D view of the graph in Foxglove (a Foxglove WebSocket server relaying the graph).
+
+A foxglove-sdk WebSocket server (``ws://HOST:PORT``, default 127.0.0.1:8765; in Foxglove
+"Open connection" -> "Foxglove WebSocket") on which
+
+* every topic of the ROS graph is advertised with its ``ros2msg`` schema (the installed
+  ``.msg`` text with its dependencies, :func:`boom_tools.msgdefs.message_definition`) and
+  ``cdr`` encoding, and relayed byte for byte (the serialized message as DDS delivered it);
+* ``/boom_view/tf`` (``foxglove.FrameTransforms``): every URDF link in its parent from the
+  forward kinematics of the latest /joint_states, at ``--rate`` Hz;
+* ``/boom_view/scene`` (``foxglove.SceneUpdate``, 5 Hz): link capsules, hydraulic cylinders,
+  obstacles (/obstacles), the elastic band (/planner/band), the sensor distance vectors
+  (/proximity) and the executed TCP path (:class:`boom_tools.scene.SceneBuilder`);
+* ``/boom_view/metrics`` (JSON, 10 Hz): TCP tracking error against /boom_controller/setpoint and
+  the whole-boom clearance, for plots.
+
+Lazy, as foxglove_bridge: a ROS topic is subscribed only while a Foxglove client subscribes to
+its channel (or to a derived channel that needs it), so with no client the relay only watches
+the graph. The last message of a transient-local (latched) topic is sent again to every client
+that subscribes later. The relay's /obstacles subscription waits until /obstacles has as many
+other subscribers as obstacle_publisher's ``wait_for_subscribers`` (boom_teleop.yaml), so the
+relay never starts the scenario's obstacle timeline early.
+"""
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+
+import foxglove
+import yaml
+from boom_core.robot.model import default_config_dir, load_model
+from foxglove.messages import FrameTransforms, SceneUpdate
+
+from boom_tools.msgdefs import MessageDefinitionError, message_class, message_definition
+from boom_tools.qos import adapted_subscription_qos
+from boom_tools.scene import INPUTS, SceneBuilder, frame_transforms
+
+TF_TOPIC = '/boom_view/tf'
+SCENE_TOPIC = '/boom_view/scene'
+METRICS_TOPIC = '/boom_view/metrics'
+DERIVED_TOPICS = (TF_TOPIC, SCENE_TOPIC, METRICS_TOPIC)
+SCENE_PERIOD = 0.2   # s
+METRICS_PERIOD = 0.1  # s
+BOOM_PERIOD = 1.0    # s, the link capsules are sent again (late clients)
+RECONCILE_PERIOD = 0.2  # s, subscriptions follow the clients' subscriptions
+GRAPH_PERIOD = 0.5   # s, new topics are advertised
+
+
+def foxglove_channel(topic: str, schema_name: str, encoding: str, schema_encoding: str, schema_data: bytes,
+                     context: foxglove.Context) -> foxglove.Channel:
+    """A foxglove channel of ``topic`` in ``context``."""
+    schema = foxglove.Schema(name=schema_name, encoding=schema_encoding, data=schema_data)
+    return foxglove.Channel(topic, schema=schema, message_encoding=encoding, context=context)
+
+
+def obstacle_wait_for_subscribers() -> int:
+    """obstacle_publisher's ``wait_for_subscribers`` from config/boom_teleop.yaml (0 when not set)."""
+    try:
+        doc = yaml.safe_load((default_config_dir() / 'boom_teleop.yaml').read_text(encoding='utf-8')) or {}
+    except (OSError, yaml.YAMLError):
+        return 0
+    return int(((doc.get('obstacle_publisher') or {}).get('ros__parameters') or {}).get('wait_for_subscribers', 0))
+
+
+@dataclass
+class _Topic:
+    """A relayed graph topic: its channel, subscription, latest and latched messages."""
+
+    name: str
+    type_name: str
+    channel: foxglove.Channel
+    latched: bool = False
+    sub: object = None
+    last: bytes | None = None        # last message (latched topics: sent again to new clients)
+    latest: tuple | None = None      # (bytes, t_ns) for the derived channels
+    fresh: bool = False
+    resend: bool = False
+    deferred_until: int = 0          # subscribe only when the topic has this many other subscribers
+    errors: list = field(default_factory=list)
+
+
+class Relay:
+    """The relay: an rclpy node in a private context and a foxglove WebSocket server."""
+
+    def __init__(self, host: str = '127.0.0.1', port: int = 8765, rate: float = 30.0, name: str = 'boom_view'):
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+        self.model = load_model()
+        self.builder = SceneBuilder(self.model)
+        self.rate = rate
+        self.fctx = foxglove.Context()
+        self.server = foxglove.start_server(name=name, host=host, port=port, server_listener=self,
+                                            context=self.fctx)
+        self.port = self.server.port
+        self.topics: dict[str, _Topic] = {}
+        self.lock = threading.Lock()
+        tf_schema, scene_schema = FrameTransforms.get_schema(), SceneUpdate.get_schema()
+        self.tf = foxglove_channel(TF_TOPIC, tf_schema.name, 'protobuf', tf_schema.encoding, tf_schema.data, self.fctx)
+        self.scene = foxglove_channel(SCENE_TOPIC, scene_schema.name, 'protobuf', scene_schema.encoding,
+                                      scene_schema.data, self.fctx)
+        self.metrics = foxglove.Channel(METRICS_TOPIC, schema={
+            'type': 'object', 'title': 'boom_view.Metrics', 'properties': {
+                'tracking_error_m': {'type': ['number', 'null']}, 'min_clearance_m': {'type': ['number', 'null']},
+                'tcp': {'type': 'array', 'items': {'type': 'number'}}}}, context=self.fctx)
+        self._boom_due = True
+        self._next = {'scene': 0.0, 'metrics': 0.0, 'boom': 0.0}
+        self._obstacle_wait = obstacle_wait_for_subscribers()
+        self.ros_context = Context()
+        rclpy.init(context=self.ros_context, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+        self.node = rclpy.create_node(name, context=self.ros_context, enable_rosout=False,
+                                      start_parameter_services=False)
+        self.executor = SingleThreadedExecutor(context=self.ros_context)
+        self.executor.add_node(self.node)
+        self.node.create_timer(GRAPH_PERIOD, self._poll_graph)
+        self.node.create_timer(RECONCILE_PERIOD, self._reconcile)
+        self.node.create_timer(1.0 / rate, self._derive)
+        self.stop_event = threading.Event()
+        self._poll_graph()
+        self.thread = threading.Thread(target=self._spin, name='boom-view-spin', daemon=True)
+        self.thread.start()
+
+    # -------------------------------------------------------------- foxglove ServerListener
+    def on_subscribe(self, client, channel) -> None:
+        """A client subscribed: latched topics and the boom capsules are sent again."""
+        with self.lock:
+            t = self.topics.get(channel.topic)
+            if t is not None:
+                t.resend = True
+            if channel.topic == SCENE_TOPIC:
+                self._boom_due = True
+
+    def on_unsubscribe(self, client, channel) -> None:  # noqa: D401 - protocol method
+        """Nothing to do: the next reconcile drops unneeded subscriptions."""
+
+    # -------------------------------------------------------------- graph
+    def _spin(self) -> None:
+        while not self.stop_event.is_set() and self.ros_context.ok():
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def _poll_graph(self) -> None:
+        from rclpy.qos import DurabilityPolicy
+        for name, types in self.node.get_topic_names_and_types():
+            if name in self.topics or not types:
+                continue
+            infos = self.node.get_publishers_info_by_topic(name)
+            if not infos:
+                continue
+            type_name = types[0]
+            try:
+                definition = message_definition(type_name)
+                message_class(type_name)
+            except MessageDefinitionError as exc:
+                self.node.get_logger().warning(f'{name} [{type_name}] not relayed: {exc}')
+                self.topics[name] = None  # never retried
+                continue
+            channel = foxglove_channel(name, type_name, 'cdr', 'ros2msg', definition.encode('utf-8'), self.fctx)
+            latched = all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
+            self.topics[name] = _Topic(name, type_name, channel, latched,
+                                       deferred_until=self._obstacle_wait if name == '/obstacles' else 0)
+
+    def _wanted(self, t: _Topic, derived: bool) -> bool:
+        if not (t.channel.has_sinks() or (derived and t.name in INPUTS)):
+            return False
+        if t.deferred_until and t.sub is None:
+            others = len(self.node.get_subscriptions_info_by_topic(t.name))
+            return others >= t.deferred_until
+        return True
+
+    def _reconcile(self) -> None:
+        """Subscribe to what clients want, unsubscribe from the rest, send latched messages again."""
+        derived = any(c.has_sinks() for c in (self.tf, self.scene, self.metrics))
+        for t in [t for t in self.topics.values() if t is not None]:
+            want = self._wanted(t, derived)
+            if want and t.sub is None:
+                infos = self.node.get_publishers_info_by_topic(t.name)
+                t.sub = self.node.create_subscription(message_class(t.type_name), t.name, self._callback(t),
+                                                      adapted_subscription_qos([i.qos_profile for i in infos]),
+                                                      raw=True)
+            elif not want and t.sub is not None:
+                self.node.destroy_subscription(t.sub)
+                t.sub, t.latest, t.last = None, None, None
+            with self.lock:
+                resend, t.resend = t.resend, False
+            if resend and t.latched and t.last is not None:
+                t.channel.log(t.last, log_time=time.time_ns())
+
+    def _callback(self, t: _Topic):
+        channel = t.channel
+
+        def on_message(data: bytes, info: dict) -> None:
+            now = info.get('received_timestamp') or time.time_ns()
+            channel.log(data, log_time=now)
+            if t.latched:
+                t.last = data
+            t.latest, t.fresh = (data, now), True
+        return on_message
+
+    # -------------------------------------------------------------- derived channels
+    def _decode(self, name: str):
+        t = self.topics.get(name)
+        if t is None or t.latest is None or not t.fresh:
+            return None
+        from rclpy.serialization import deserialize_message
+        t.fresh = False
+        return deserialize_message(t.latest[0], message_class(t.type_name)), t.latest[1]
+
+    def _derive(self) -> None:
+        """FK frames of the latest /joint_states; at their periods the scene and the metrics."""
+        if not any(c.has_sinks() for c in (self.tf, self.scene, self.metrics)):
+            return
+        now = time.time_ns()
+        for name in INPUTS:
+            got = self._decode(name)
+            if got is None:
+                continue
+            frames = self.builder.take(name, got[0])
+            if frames is not None:
+                self.tf.log(frame_transforms(frames, self.builder.stamp_ns).encode(), log_time=now)
+        mono = time.monotonic()
+        if self.builder.q is not None and mono >= self._next['metrics'] and self.metrics.has_sinks():
+            self._next['metrics'] = mono + METRICS_PERIOD
+            self.metrics.log(self.builder.metrics(), log_time=now)
+        if mono >= self._next['scene'] and self.scene.has_sinks():
+            self._next['scene'] = mono + SCENE_PERIOD
+            with_boom = self._boom_due or mono >= self._next['boom']
+            if with_boom:
+                self._boom_due, self._next['boom'] = False, mono + BOOM_PERIOD
+            if self.builder.q is not None:
+                self.builder.set_configuration(self.builder.q)      # the kinematics of the latest q
+            self.scene.log(self.builder.update(now, with_boom=with_boom).encode(), log_time=now)
+
+    def close(self) -> None:
+        """Stop the spin thread, the node and the server."""
+        import rclpy
+        self.stop_event.set()
+        self.thread.join(timeout=5.0)
+        self.executor.shutdown(timeout_sec=1.0)
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.ros_context)
+        self.server.stop()
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``boom view`` / ``ros2 run boom_tools boom_view``: run the relay until SIGINT / SIGTERM."""
+    from rclpy.utilities import remove_ros_args
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = argparse.ArgumentParser(prog='boom view', description=__doc__.splitlines()[0])
+    parser.add_argument('--host', default='127.0.0.1', help='address to listen on [127.0.0.1]; 0.0.0.0 for all')
+    parser.add_argument('--port', type=int, default=8765, help='WebSocket port [8765]; 0 picks a free one')
+    parser.add_argument('--rate', type=float, default=30.0, help='rate of the link frames [Hz]')
+    parser.add_argument('--duration', type=float, default=None, help='stop after S seconds')
+    args = parser.parse_args(remove_ros_args(['boom_view', *argv])[1:])
+    if not 0.1 <= args.rate <= 1000.0:
+        parser.error(f'--rate {args.rate}: expected 0.1..1000 Hz')
+    done = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: done.set())
+    try:
+        relay = Relay(args.host, args.port, args.rate)
+    except RuntimeError as exc:     # foxglove: address in use
+        print(f'boom view: cannot listen on {args.host}:{args.port}: {exc}', file=sys.stderr)
+        return 1
+    print(f'boom view: Foxglove WebSocket on ws://{args.host}:{relay.port} (Foxglove: Open connection -> '
+          f'Foxglove WebSocket); layout: foxglove/boom_layout.json', flush=True)
+    try:
+        done.wait(args.duration)
+    finally:
+        relay.close()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -7,8 +7,11 @@
 #       /obstacles is left to discovery on purpose: it is latched (the recorder still gets its current
 #       set) and obstacle_publisher starts its timeline when /obstacles has wait_for_subscribers
 #       listeners (boom_teleop.yaml), which an early recorder subscription would count.
+#   exclude: topics never recorded. /robot_joint_states is derived from /joint_states for viewers; a
+#       recorder subscription would make robot_description compute it during every run.
 boom_recorder:
   ros__parameters:
+    exclude: [/rosout, /parameter_events, /robot_joint_states]
     publishes:
       hydraulic_drive_sim:
         - /joint_states:sensor_msgs/msg/JointState

@@ -14,6 +14,7 @@ from boom_tools.launcher import (
     default_launch_file,
     node_command,
     recorder_declarations,
+    recorder_exclude,
     scenario_arguments,
     select_nodes,
 )
@@ -65,6 +66,7 @@ def test_recorder_config_declares_the_topics_of_the_launched_nodes():
     by_topic = {t.name: t for specs in declared.values() for t in specs}
     assert [str(t) for t in declared['joy_teleop']] == ['/joy:sensor_msgs/msg/Joy:10']
     assert by_topic['/boom_controller/status'].qos == 'latched' and '/obstacles' not in by_topic
+    assert {'/rosout', '/parameter_events', '/robot_joint_states'} <= set(recorder_exclude())
 
 
 def test_recorder_config_entries_are_checked(tmp_path):

@@ -6,7 +6,11 @@
   <description>Pure-Python core of the boom motion-control stack: model, kinematics, redundancy resolution, obstacles, elastic band, splines, time law, orientation, hydraulics, lockstep simulation. No ROS imports.</description>
   <maintainer email="boom-stack@example.org">boom stack maintainers</maintainer>
   <license>Apache-2.0</license>
-
+  <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>pinocchio</exec_depend>
   <test_depend>python3-pytest</test_depend>
   <export>
     <build_type>ament_python</build_type>

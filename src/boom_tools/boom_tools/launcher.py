@@ -67,14 +67,29 @@ def default_launch_file() -> pathlib.Path:
                               f'{os.environ.get("AMENT_PREFIX_PATH", "")!r}): pass --launch-file') from exc
 
 
-def recorder_declarations(path: str | os.PathLike | None = None) -> dict[str, tuple[TopicSpec, ...]]:
-    """``publishes`` of the recorder config: node name -> the topics it publishes (:class:`TopicSpec`)."""
+def _recorder_params(path: str | os.PathLike | None) -> tuple[pathlib.Path, dict]:
     path = pathlib.Path(path) if path else default_config_dir() / RECORDER_CONFIG
     try:
         doc = yaml.safe_load(path.read_text(encoding='utf-8')) or {}
     except (OSError, yaml.YAMLError) as exc:
         raise LaunchFileError(f'recorder config {path}: {exc}') from exc
-    section = ((doc.get('boom_recorder') or {}).get('ros__parameters') or {}).get('publishes') or {}
+    return path, (doc.get('boom_recorder') or {}).get('ros__parameters') or {}
+
+
+def recorder_exclude(path: str | os.PathLike | None = None) -> tuple[str, ...]:
+    """``exclude`` of the recorder config: topics never recorded."""
+    path, params = _recorder_params(path)
+    exclude = params.get('exclude', [])
+    if not isinstance(exclude, list) or not all(isinstance(t, str) and t.startswith('/') for t in exclude):
+        raise LaunchFileError(f'{path}: boom_recorder.ros__parameters.exclude: expected a list of topic names, '
+                              f'got {exclude!r}')
+    return tuple(exclude)
+
+
+def recorder_declarations(path: str | os.PathLike | None = None) -> dict[str, tuple[TopicSpec, ...]]:
+    """``publishes`` of the recorder config: node name -> the topics it publishes (:class:`TopicSpec`)."""
+    path, params = _recorder_params(path)
+    section = params.get('publishes') or {}
     if not isinstance(section, dict):
         raise LaunchFileError(f'{path}: boom_recorder.ros__parameters.publishes: expected a mapping node -> list')
     out = {}
@@ -306,7 +321,8 @@ def launch(scenario: str | None = None, only: Sequence[str] = (), exclude: Seque
         declared = recorder_declarations(recorder_config)
         name = values.get('scenario') or next((a.default for a in description.arguments if a.name == 'scenario'), '')
         path = bag or str(default_bag_path(name or ''))
-        recorder = Recorder(path, expected=[t for n in nodes for t in declared.get(n.name, ())]).start()
+        recorder = Recorder(path, exclude=recorder_exclude(recorder_config),
+                            expected=[t for n in nodes for t in declared.get(n.name, ())]).start()
         launcher.log(f'recording to {path}')
     codes = {}
     try:

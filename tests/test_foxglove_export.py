@@ -104,7 +104,7 @@ def test_the_copy_has_scene_metrics_and_every_topic_of_the_layout(copy):
     ids = set()
     for _, m in scene:
         ids |= {e.id for e in cls.FromString(m.data).entities}
-    assert {'obstacles', 'band', 'tcp_path', 'distances', 'cylinders', 'boom/arm1'} <= ids
+    assert {'obstacles', 'band', 'tcp_path/0', 'distances', 'cylinders', 'boom/arm1'} <= ids
     metrics = [json.loads(m.data) for _, c, m in msgs if c.topic == '/boom_view/metrics']
     clearance = [x['min_clearance_m'] for x in metrics if x['min_clearance_m'] is not None]
     assert clearance and min(clearance) > 0.0

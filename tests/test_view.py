@@ -169,4 +169,4 @@ def test_a_websocket_client_sees_every_topic_decodes_joint_states_and_gets_frame
     assert checked >= 20
     scene_cls = _protobuf_class(scene_schema, 'foxglove.SceneUpdate')
     ids = {e.id for _, data in client.messages['/boom_view/scene'] for e in scene_cls.FromString(data).entities}
-    assert {f'boom/{link}' for link in model.link_names} | {'tcp_path', 'cylinders'} <= ids
+    assert {f'boom/{link}' for link in model.link_names} | {'tcp_path/0', 'cylinders'} <= ids

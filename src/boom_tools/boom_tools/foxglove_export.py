@@ -97,7 +97,7 @@ def export(src: str | os.PathLike, dst: str | os.PathLike, model=None, rate: flo
                 if with_boom:
                     next_boom = t + int(BOOM_PERIOD * 1e9)
                 builder.set_configuration(builder.q)
-                writer.add_message(scene_ch, t, builder.update(t, with_boom=with_boom).encode(), t)
+                writer.add_message(scene_ch, t, builder.update(t, with_boom=with_boom, full_path=with_boom).encode(), t)
                 added[SCENE_TOPIC] += 1
         writer.finish()
     return added

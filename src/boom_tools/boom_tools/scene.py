@@ -48,7 +48,6 @@ from foxglove.messages import (
     Timestamp,
     Vector3,
 )
-from scipy.spatial.transform import Rotation
 
 #: graph topics the frames, the scene and the metrics are computed from
 INPUTS = ('/joint_states', '/obstacles', '/planner/band', '/proximity', '/boom_controller/setpoint')
@@ -58,8 +57,11 @@ PLANE_HALF_EXTENT = 30.0
 PLANE_THICKNESS = 0.05
 #: the TCP path keeps a point when the TCP moved farther than this from the last kept point [m]
 PATH_STEP = 0.01
-#: at most this many TCP path points are kept (the oldest go first)
-PATH_POINTS = 20000
+#: the TCP path is sent in chunks of this many points: a full chunk is an entity of its own that
+#: stays in the scene, only the growing last one is sent again (cost independent of the path length)
+PATH_CHUNK = 200
+#: iterations of the clearance search (bracket 0.618^k of the capsule length: 0.4 mm on 6 m)
+CLEARANCE_ITERATIONS = 20
 
 _BOOM = Color(r=0.95, g=0.65, b=0.1, a=1.0)
 _CYLINDER = Color(r=0.4, g=0.4, b=0.45, a=1.0)
@@ -93,10 +95,18 @@ def _pose(position, rot: np.ndarray | None = None) -> Pose:
 
 
 def _z_onto(direction: np.ndarray) -> np.ndarray:
-    """A rotation matrix taking local z onto the unit ``direction`` (a cylinder's axis)."""
+    """A rotation matrix taking local z onto the unit ``direction`` d (a cylinder's axis):
+    :math:`R = R_z(\\psi) R_y(\\vartheta)`, :math:`\\vartheta = \\arccos d_z`, :math:`\\psi = \\mathrm{atan2}(d_y, d_x)`."""
     d = np.asarray(direction, dtype=float)
-    pitch, yaw = np.arccos(np.clip(d[2], -1.0, 1.0)), np.arctan2(d[1], d[0])
-    return Rotation.from_euler('ZY', [yaw, pitch]).as_matrix()
+    ct, st = float(np.clip(d[2], -1.0, 1.0)), float(np.hypot(d[0], d[1]))
+    cp, sp = (d[0] / st, d[1] / st) if st > 1e-12 else (1.0, 0.0)
+    return np.array([[cp * ct, -sp, cp * st], [sp * ct, cp, sp * st], [-st, 0.0, ct]])
+
+
+def _x_onto(direction: np.ndarray) -> np.ndarray:
+    """A rotation matrix taking local x onto the unit ``direction`` (an arrow's axis): :func:`_z_onto`
+    followed by the cyclic permutation x -> z."""
+    return _z_onto(direction) @ np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]).T
 
 
 # ---------------------------------------------------------------------------------------------- frames
@@ -111,19 +121,21 @@ class LinkFrame:
     rotation: np.ndarray
 
 
-def link_frames(kin: Kinematics, q: np.ndarray) -> list[LinkFrame]:
+def link_frames(kin: Kinematics, q: np.ndarray, data: pin.Data | None = None) -> list[LinkFrame]:
     """Every URDF link relative to its parent at configuration ``q`` (12,) in eq. 1 order.
 
     With :math:`{}^{0}T_k` the world placement of link k (pinocchio FK of :math:`\\theta = g(q)`),
     link k in its parent: :math:`{}^{k-1}T_k = ({}^{0}T_{k-1})^{-1}\\,{}^{0}T_k` (pinocchio's
-    ``liMi``); the last frame is ``tcp`` in the TCP link at the fixed TCP offset.
+    ``liMi``); the last frame is ``tcp`` in the TCP link at the fixed TCP offset. Placements only
+    (``pin.forwardKinematics`` on ``data``, default ``kin.data``), no Jacobians.
     """
-    kin.update(q)
-    model, data = kin.model, kin.data
+    model = kin.model
+    data = kin.data if data is None else data
+    pin.forwardKinematics(kin.pin_model, data, kin.joint_angles(q))
     frames, parent = [], ROOT_LINK
     for k, joint in enumerate(model.chain):
         m = data.liMi[k + 1]
-        frames.append(LinkFrame(parent, joint.link, np.array(m.translation), np.array(m.rotation)))
+        frames.append(LinkFrame(parent, joint.link, m.translation.copy(), m.rotation.copy()))
         parent = joint.link
     frames.append(LinkFrame(model.tcp_link, TCP_LINK, np.array(model.tcp_offset), np.eye(3)))
     return frames
@@ -139,17 +151,18 @@ def frame_transforms(frames: Sequence[LinkFrame], t_ns: int) -> FrameTransforms:
 
 # ---------------------------------------------------------------------------------------------- scene
 
-def cylinder_pivots(kin: Kinematics) -> list[tuple[np.ndarray, np.ndarray]]:
+def cylinder_pivots(kin: Kinematics, data: pin.Data | None = None) -> list[tuple[np.ndarray, np.ndarray]]:
     """World end points (pivot on the preceding body, pivot on the driven link) of the cylinders s1..s5.
 
     The linkage of boom.yaml fixes only the triangle (a, b, gamma); for drawing, the pivot on the
     driven link lies at distance b along the link's x axis and the pivot on the preceding body at
     distance a at the angle :math:`-c` from the parent's x axis about the joint axis, so the
     angle between the pivot arms is :math:`\\gamma = \\theta + c` and the drawn cylinder has the
-    length :math:`L = \\sqrt{a^2 + b^2 - 2ab\\cos\\gamma}` of the model. At the configuration of the last
-    ``kin.update``.
+    length :math:`L = \\sqrt{a^2 + b^2 - 2ab\\cos\\gamma}` of the model. At the placements in ``data``
+    (default ``kin.data``: the configuration of the last ``kin.update``).
     """
-    model, data = kin.model, kin.data
+    model = kin.model
+    data = kin.data if data is None else data
     lk = model.linkages
     out = []
     for k, name in enumerate(LINKAGE_NAMES):
@@ -157,7 +170,7 @@ def cylinder_pivots(kin: Kinematics) -> list[tuple[np.ndarray, np.ndarray]]:
         joint = model.chain[j]
         child = data.oMi[j + 1]
         parent_rot = data.oMi[j].rotation                 # the joint frame at theta = 0 (no origin rotation)
-        arm_parent = Rotation.from_rotvec(-lk.offset[k] * np.asarray(joint.axis)).apply([1.0, 0.0, 0.0])
+        arm_parent = pin.exp3(-lk.offset[k] * np.asarray(joint.axis)) @ np.array([1.0, 0.0, 0.0])
         p_parent = child.translation + parent_rot @ (lk.pivot_a[k] * arm_parent)
         p_child = child.translation + child.rotation @ np.array([lk.pivot_b[k], 0.0, 0.0])
         out.append((p_parent, p_child))
@@ -216,7 +229,7 @@ def distance_entity(points: np.ndarray, vectors: np.ndarray, valid: np.ndarray, 
         if length < 1e-6:
             continue
         u = min(1.0, length / sensing_range)
-        rot = Rotation.align_vectors([v / length], [[1.0, 0.0, 0.0]])[0].as_matrix()
+        rot = _x_onto(v / length)
         head = min(0.15, 0.3 * length)
         arrows.append(ArrowPrimitive(pose=_pose(p, rot), shaft_length=length - head, shaft_diameter=0.03,
                                      head_length=head, head_diameter=0.08,
@@ -231,6 +244,7 @@ class SceneBuilder:
     def __init__(self, model: BoomModel):
         self.model = model
         self.kin = Kinematics(model)
+        self.data = self.kin.pin_model.createData()   # placements of the frames (the kin's data: metrics)
         self.path: list[np.ndarray] = []
         self.band: np.ndarray | None = None
         self.world: ObstacleSet | None = None
@@ -238,6 +252,7 @@ class SceneBuilder:
         self.setpoint: np.ndarray | None = None
         self.q: np.ndarray | None = None
         self.stamp_ns = 0                     # header stamp of the configuration q
+        self._path_sent = 0                   # path chunks before this one were sent complete
 
     def take(self, topic: str, msg) -> list[LinkFrame] | None:
         """Apply a decoded message of an input topic; the link frames when it set a new configuration.
@@ -270,9 +285,12 @@ class SceneBuilder:
             self.setpoint = np.array([p.x, p.y, p.z])
         return None
 
-    def metrics(self) -> dict | None:
-        """:func:`metrics` of the latest configuration (None before the first one)."""
-        return None if self.q is None else metrics(self.kin, self.q, self.setpoint, self.world)
+    def metrics(self, clearance: bool = True) -> dict | None:
+        """:func:`metrics` of the latest configuration (None before the first one); the clearance only
+        when ``clearance`` (it is the costly part)."""
+        if self.q is None:
+            return None
+        return metrics(self.kin, self.q, self.setpoint, self.world if clearance else None)
 
     def boom_entities(self, t_ns: int) -> list[SceneEntity]:
         """The link capsules, each in its link frame (frame_locked: it follows the FrameTransforms)."""
@@ -286,30 +304,42 @@ class SceneBuilder:
     def set_configuration(self, q: np.ndarray) -> list[LinkFrame]:
         """Take a new configuration: its link frames; the TCP joins the path when it moved > PATH_STEP."""
         self.q = np.asarray(q, dtype=float)
-        frames = link_frames(self.kin, self.q)
-        tcp = self.kin.tcp_position()
+        frames = link_frames(self.kin, self.q, self.data)
+        last = self.data.oMi[len(self.model.chain)]
+        tcp = last.rotation @ np.asarray(self.model.tcp_offset) + last.translation
         if not self.path or np.linalg.norm(tcp - self.path[-1]) > PATH_STEP:
             self.path.append(tcp)
-            del self.path[:-PATH_POINTS]
         return frames
+
+    def path_entities(self, t_ns: int, full: bool) -> list[SceneEntity]:
+        """The TCP path as entities ``tcp_path/<k>`` of PATH_CHUNK segments (consecutive chunks share their
+        end point); ``full``: every chunk, else the chunks completed since the last call and the growing one."""
+        n = len(self.path)
+        if n < 2:
+            return []
+        last = (n - 2) // PATH_CHUNK                 # chunk k spans the points k C .. (k + 1) C
+        first = 0 if full else min(self._path_sent, last)
+        self._path_sent = last                       # chunks before `last` are complete and sent
+        return [line_entity(f'tcp_path/{k}', np.array(self.path[k * PATH_CHUNK:(k + 1) * PATH_CHUNK + 1]),
+                            t_ns, _PATH, 3.0) for k in range(first, last + 1)]
 
     def cylinder_entity(self, t_ns: int) -> SceneEntity | None:
         """The hydraulic cylinders at the last configuration (call after :meth:`set_configuration`)."""
         if self.q is None:
             return None
         cylinders, spheres = [], []
-        for p0, p1 in cylinder_pivots(self.kin):
+        for p0, p1 in cylinder_pivots(self.kin, self.data):
             c, s = _capsule_primitives(p0, p1, 0.06, _CYLINDER)
             cylinders += c
             spheres += s
         return SceneEntity(timestamp=timestamp(t_ns), frame_id=ROOT_LINK, id='cylinders', cylinders=cylinders,
                            spheres=spheres)
 
-    def update(self, t_ns: int, with_boom: bool = False) -> SceneUpdate:
-        """A SceneUpdate of everything known: path, band, obstacles, distances, cylinders (+ capsules)."""
+    def update(self, t_ns: int, with_boom: bool = False, full_path: bool = True) -> SceneUpdate:
+        """A SceneUpdate of everything known: path (every chunk when ``full_path``, else the growing one),
+        band, obstacles, distances, cylinders, and the link capsules when ``with_boom``."""
         entities = self.boom_entities(t_ns) if with_boom else []
-        if self.path:
-            entities.append(line_entity('tcp_path', np.array(self.path), t_ns, _PATH, 3.0))
+        entities += self.path_entities(t_ns, full_path)
         if self.band is not None and len(self.band):
             entities.append(line_entity('band', self.band, t_ns, _BAND, 4.0))
         if self.world is not None:
@@ -334,5 +364,5 @@ def metrics(kin: Kinematics, q: np.ndarray, setpoint: np.ndarray | None, world: 
         out['tracking_error_m'] = float(np.linalg.norm(tcp - setpoint))
     if world is not None and len(world):
         seg, radii = kin.link_capsules()
-        out['min_clearance_m'] = float(capsule_clearance(seg, radii, world).minimum)
+        out['min_clearance_m'] = float(capsule_clearance(seg, radii, world, CLEARANCE_ITERATIONS).minimum)
     return out

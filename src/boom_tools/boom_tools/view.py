@@ -16,7 +16,10 @@ A foxglove-sdk WebSocket server (``ws://HOST:PORT``, default 127.0.0.1:8765; in 
 
 Lazy, as foxglove_bridge: a ROS topic is subscribed only while a Foxglove client subscribes to
 its channel (or to a derived channel that needs it), so with no client the relay only watches
-the graph. The last message of a transient-local (latched) topic is sent again to every client
+the graph. The inputs of the derived channels are not delivered message by message: their
+subscriptions (keep last 1) belong to a node that no executor spins, and the ``--rate`` timer
+takes the latest message of each, so a 250 Hz /joint_states costs Python work at 30 Hz only.
+The last message of a transient-local (latched) topic is sent again to every client
 that subscribes later. The relay's /obstacles subscription waits until /obstacles has as many
 other subscribers as obstacle_publisher's ``wait_for_subscribers`` (boom_teleop.yaml), so the
 relay never starts the scenario's obstacle timeline early.
@@ -44,7 +47,8 @@ SCENE_TOPIC = '/boom_view/scene'
 METRICS_TOPIC = '/boom_view/metrics'
 DERIVED_TOPICS = (TF_TOPIC, SCENE_TOPIC, METRICS_TOPIC)
 SCENE_PERIOD = 0.2   # s
-METRICS_PERIOD = 0.1  # s
+METRICS_PERIOD = 0.1  # s, tracking error
+CLEARANCE_PERIOD = 0.5  # s, whole-boom clearance (FCL-free golden-section search over every capsule pair)
 BOOM_PERIOD = 1.0    # s, the link capsules are sent again (late clients)
 RECONCILE_PERIOD = 0.2  # s, subscriptions follow the clients' subscriptions
 GRAPH_PERIOD = 0.5   # s, new topics are advertised
@@ -76,9 +80,8 @@ class _Topic:
     latched: bool = False
     sub: object = None
     last: bytes | None = None        # last message (latched topics: sent again to new clients)
-    latest: tuple | None = None      # (bytes, t_ns) for the derived channels
-    fresh: bool = False
     resend: bool = False
+    input_sub: object = None         # keep-last-1 subscription of the derived channels (polled)
     deferred_until: int = 0          # subscribe only when the topic has this many other subscribers
     errors: list = field(default_factory=list)
 
@@ -89,7 +92,7 @@ class Relay:
     def __init__(self, host: str = '127.0.0.1', port: int = 8765, rate: float = 30.0, name: str = 'boom_view'):
         import rclpy
         from rclpy.context import Context
-        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.experimental import EventsExecutor
         self.model = load_model()
         self.builder = SceneBuilder(self.model)
         self.rate = rate
@@ -108,13 +111,16 @@ class Relay:
                 'tracking_error_m': {'type': ['number', 'null']}, 'min_clearance_m': {'type': ['number', 'null']},
                 'tcp': {'type': 'array', 'items': {'type': 'number'}}}}, context=self.fctx)
         self._boom_due = True
-        self._next = {'scene': 0.0, 'metrics': 0.0, 'boom': 0.0}
+        self._next = {'scene': 0.0, 'metrics': 0.0, 'clearance': 0.0, 'boom': 0.0}
         self._obstacle_wait = obstacle_wait_for_subscribers()
         self.ros_context = Context()
         rclpy.init(context=self.ros_context, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
         self.node = rclpy.create_node(name, context=self.ros_context, enable_rosout=False,
                                       start_parameter_services=False)
-        self.executor = SingleThreadedExecutor(context=self.ros_context)
+        #: owns the derived channels' input subscriptions; never spun (the timer takes their messages)
+        self.input_node = rclpy.create_node(f'{name}_inputs', context=self.ros_context, enable_rosout=False,
+                                            start_parameter_services=False)
+        self.executor = EventsExecutor(context=self.ros_context)   # spun with a finite timeout (see _spin)
         self.executor.add_node(self.node)
         self.node.create_timer(GRAPH_PERIOD, self._poll_graph)
         self.node.create_timer(RECONCILE_PERIOD, self._reconcile)
@@ -163,27 +169,36 @@ class Relay:
             self.topics[name] = _Topic(name, type_name, channel, latched,
                                        deferred_until=self._obstacle_wait if name == '/obstacles' else 0)
 
-    def _wanted(self, t: _Topic, derived: bool) -> bool:
-        if not (t.channel.has_sinks() or (derived and t.name in INPUTS)):
+    def _deferred(self, t: _Topic) -> bool:
+        """/obstacles waits for the subscribers obstacle_publisher waits for (its timeline start)."""
+        if not t.deferred_until or t.sub is not None or t.input_sub is not None:
             return False
-        if t.deferred_until and t.sub is None:
-            others = len(self.node.get_subscriptions_info_by_topic(t.name))
-            return others >= t.deferred_until
-        return True
+        return len(self.node.get_subscriptions_info_by_topic(t.name)) < t.deferred_until
 
     def _reconcile(self) -> None:
         """Subscribe to what clients want, unsubscribe from the rest, send latched messages again."""
+        from rclpy.qos import HistoryPolicy
         derived = any(c.has_sinks() for c in (self.tf, self.scene, self.metrics))
         for t in [t for t in self.topics.values() if t is not None]:
-            want = self._wanted(t, derived)
-            if want and t.sub is None:
-                infos = self.node.get_publishers_info_by_topic(t.name)
-                t.sub = self.node.create_subscription(message_class(t.type_name), t.name, self._callback(t),
-                                                      adapted_subscription_qos([i.qos_profile for i in infos]),
+            relay, inputs = t.channel.has_sinks(), derived and t.name in INPUTS
+            if (relay and t.sub is None or inputs and t.input_sub is None) and self._deferred(t):
+                relay = inputs = False
+            qos = None
+            if (relay and t.sub is None) or (inputs and t.input_sub is None):
+                qos = adapted_subscription_qos([i.qos_profile for i in self.node.get_publishers_info_by_topic(t.name)])
+            if relay and t.sub is None:
+                t.sub = self.node.create_subscription(message_class(t.type_name), t.name, self._callback(t), qos,
                                                       raw=True)
-            elif not want and t.sub is not None:
+            elif not relay and t.sub is not None:
                 self.node.destroy_subscription(t.sub)
-                t.sub, t.latest, t.last = None, None, None
+                t.sub, t.last = None, None
+            if inputs and t.input_sub is None:
+                qos.history, qos.depth = HistoryPolicy.KEEP_LAST, 1
+                t.input_sub = self.input_node.create_subscription(message_class(t.type_name), t.name,
+                                                                  lambda _m: None, qos)
+            elif not inputs and t.input_sub is not None:
+                self.input_node.destroy_subscription(t.input_sub)
+                t.input_sub = None
             with self.lock:
                 resend, t.resend = t.resend, False
             if resend and t.latched and t.last is not None:
@@ -192,22 +207,23 @@ class Relay:
     def _callback(self, t: _Topic):
         channel = t.channel
 
-        def on_message(data: bytes, info: dict) -> None:
-            now = info.get('received_timestamp') or time.time_ns()
-            channel.log(data, log_time=now)
+        def on_message(data: bytes) -> None:     # EventsExecutor: no MessageInfo argument
+            channel.log(data, log_time=time.time_ns())
             if t.latched:
                 t.last = data
-            t.latest, t.fresh = (data, now), True
         return on_message
 
     # -------------------------------------------------------------- derived channels
-    def _decode(self, name: str):
+    def _take_latest(self, name: str):
+        """The newest message waiting on the input subscription of ``name`` (deserialized), or None."""
         t = self.topics.get(name)
-        if t is None or t.latest is None or not t.fresh:
+        if t is None or t.input_sub is None:
             return None
-        from rclpy.serialization import deserialize_message
-        t.fresh = False
-        return deserialize_message(t.latest[0], message_class(t.type_name)), t.latest[1]
+        latest = None
+        with t.input_sub.handle:
+            while (taken := t.input_sub.handle.take_message(t.input_sub.msg_type, False)) is not None:
+                latest = taken[0]
+        return latest
 
     def _derive(self) -> None:
         """FK frames of the latest /joint_states; at their periods the scene and the metrics."""
@@ -215,24 +231,28 @@ class Relay:
             return
         now = time.time_ns()
         for name in INPUTS:
-            got = self._decode(name)
-            if got is None:
+            msg = self._take_latest(name)
+            if msg is None:
                 continue
-            frames = self.builder.take(name, got[0])
+            frames = self.builder.take(name, msg)
             if frames is not None:
                 self.tf.log(frame_transforms(frames, self.builder.stamp_ns).encode(), log_time=now)
         mono = time.monotonic()
         if self.builder.q is not None and mono >= self._next['metrics'] and self.metrics.has_sinks():
             self._next['metrics'] = mono + METRICS_PERIOD
-            self.metrics.log(self.builder.metrics(), log_time=now)
+            clearance = mono >= self._next['clearance']
+            if clearance:
+                self._next['clearance'] = mono + CLEARANCE_PERIOD
+            self.metrics.log(self.builder.metrics(clearance), log_time=now)
         if mono >= self._next['scene'] and self.scene.has_sinks():
             self._next['scene'] = mono + SCENE_PERIOD
-            with_boom = self._boom_due or mono >= self._next['boom']
+            full, self._boom_due = self._boom_due, False          # a client subscribed: everything again
+            with_boom = full or mono >= self._next['boom']
             if with_boom:
-                self._boom_due, self._next['boom'] = False, mono + BOOM_PERIOD
+                self._next['boom'] = mono + BOOM_PERIOD
             if self.builder.q is not None:
                 self.builder.set_configuration(self.builder.q)      # the kinematics of the latest q
-            self.scene.log(self.builder.update(now, with_boom=with_boom).encode(), log_time=now)
+            self.scene.log(self.builder.update(now, with_boom=with_boom, full_path=full).encode(), log_time=now)
 
     def close(self) -> None:
         """Stop the spin thread, the node and the server."""
@@ -240,6 +260,7 @@ class Relay:
         self.stop_event.set()
         self.thread.join(timeout=5.0)
         self.executor.shutdown(timeout_sec=1.0)
+        self.input_node.destroy_node()
         self.node.destroy_node()
         rclpy.shutdown(context=self.ros_context)
         self.server.stop()

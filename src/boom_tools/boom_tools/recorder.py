@@ -147,7 +147,7 @@ class Recorder:
 
     ``expected`` declares publishers before they exist (:class:`TopicSpec`,
     one per publisher: topic, type, QoS; e.g. the ``publishes`` lists of
-    config/launch.yaml): :meth:`start` subscribes to their (selected) topics at
+    config/boom_recorder.yaml): :meth:`start` subscribes to their (selected) topics at
     once, with a QoS compatible with the declared profiles, so a recorder
     started before the nodes records their first messages. A topic's channel
     is registered when the poll first sees its publishers or its first message

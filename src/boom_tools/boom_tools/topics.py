@@ -1,7 +1,7 @@
 """Topics declared ahead of discovery, so the recorder can subscribe before their publishers exist.
 
 One text form, used by ``boom record`` arguments and by the ``publishes``
-lists of config/launch.yaml: ``NAME:TYPE[:QOS]``, e.g.
+lists of config/boom_recorder.yaml: ``NAME:TYPE[:QOS]``, e.g.
 ``/joint_states:sensor_msgs/msg/JointState`` or
 ``/planner/status:std_msgs/msg/String:latched``. ``QOS`` uses the words of
 docs/interfaces.md: a history depth (``10``, the default: reliable, volatile,

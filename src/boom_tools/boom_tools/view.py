@@ -52,6 +52,8 @@ CLEARANCE_PERIOD = 0.5  # s, whole-boom clearance (FCL-free golden-section searc
 BOOM_PERIOD = 1.0    # s, the link capsules are sent again (late clients)
 RECONCILE_PERIOD = 0.2  # s, subscriptions follow the clients' subscriptions
 GRAPH_PERIOD = 0.5   # s, new topics are advertised
+#: inputs needed only by the scene (taken at its period, not at the frame rate)
+SCENE_INPUTS = ('/obstacles', '/planner/band', '/proximity')
 
 
 def foxglove_channel(topic: str, schema_name: str, encoding: str, schema_encoding: str, schema_data: bytes,
@@ -229,15 +231,18 @@ class Relay:
         """FK frames of the latest /joint_states; at their periods the scene and the metrics."""
         if not any(c.has_sinks() for c in (self.tf, self.scene, self.metrics)):
             return
-        now = time.time_ns()
-        for name in INPUTS:
+        now, mono = time.time_ns(), time.monotonic()
+        scene_due = mono >= self._next['scene'] and self.scene.has_sinks()
+        clearance_due = mono >= self._next['clearance'] and self.metrics.has_sinks()
+        for name in INPUTS:          # the scene's inputs only when the scene (or the clearance) is due
+            if name in SCENE_INPUTS and not (scene_due or (clearance_due and name == '/obstacles')):
+                continue
             msg = self._take_latest(name)
             if msg is None:
                 continue
             frames = self.builder.take(name, msg)
             if frames is not None:
                 self.tf.log(frame_transforms(frames, self.builder.stamp_ns).encode(), log_time=now)
-        mono = time.monotonic()
         if self.builder.q is not None and mono >= self._next['metrics'] and self.metrics.has_sinks():
             self._next['metrics'] = mono + METRICS_PERIOD
             clearance = mono >= self._next['clearance']

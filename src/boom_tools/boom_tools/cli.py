@@ -189,10 +189,12 @@ COMMANDS = {'launch': cmd_launch, 'run': cmd_run, 'record': cmd_record, 'salvage
             'replay': cmd_replay, 'urdf': cmd_urdf, **{k: _lazy(f'boom_tools.{k}') for k in PASS_THROUGH}}
 
 
-def ros_environment_problem(environ=os.environ, prefix: str = sys.prefix) -> str:
+def ros_environment_problem(environ=None, prefix: str | None = None) -> str:
     """Set ``AMENT_PREFIX_PATH`` to the interpreter's prefix when it is unset and that prefix holds the
     ament index of boom_tools (a ``make install`` venv); '' when the environment is usable, else the
-    one sentence that says what to do."""
+    one sentence that says what to do (``environ``: default ``os.environ``; ``prefix``: ``sys.prefix``)."""
+    environ = os.environ if environ is None else environ
+    prefix = sys.prefix if prefix is None else prefix
     if environ.get('AMENT_PREFIX_PATH'):
         return ''
     if (pathlib.Path(prefix) / 'share' / 'ament_index' / 'resource_index' / 'packages' / 'boom_tools').is_file():

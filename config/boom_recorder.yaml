@@ -16,6 +16,7 @@ boom_recorder:
       hydraulic_drive_sim:
         - /joint_states:sensor_msgs/msg/JointState
         - /hydraulic_drive_sim/status:std_msgs/msg/String:latched
+        - /drive/pressures:std_msgs/msg/Float64MultiArray
         - /diagnostics:diagnostic_msgs/msg/DiagnosticArray
       proximity_sensor_sim:
         - /proximity:sensor_msgs/msg/PointCloud2

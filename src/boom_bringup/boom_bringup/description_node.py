@@ -8,7 +8,8 @@ joint state of its URDF joints on /robot_joint_states.
   :func:`boom_core.robot.urdf.urdf_joint_state`, at ``rate`` Hz with the source stamp, so that
   robot_state_publisher (``-r joint_states:=/robot_joint_states``) can draw the boom on a full
   ROS 2 install. /joint_states is subscribed only while /robot_joint_states has a subscriber
-  (checked every ``idle_check_period`` s), so the node costs nothing while nobody watches.
+  (checked every ``idle_check_period`` s; the publish timer exists only then), so the node costs
+  next to nothing while nobody watches.
 """
 from __future__ import annotations
 
@@ -42,10 +43,9 @@ class RobotDescription(Node):
         urdf = urdf_from_model(self.model)
         self.create_publisher(String, '/robot_description', LATCHED_QOS).publish(String(data=urdf))
         self.pub = self.create_publisher(JointState, '/robot_joint_states', 10)
-        self.sub = None
+        self.sub = self.timer = None
         self.latest: JointState | None = None
         self.create_timer(self.p['idle_check_period'], self._follow_subscribers)
-        self.create_timer(1.0 / self.p['rate'], self._publish)
         self.get_logger().info(f'/robot_description: URDF of {self.model.name} ({len(urdf)} characters, '
                                f'joints {", ".join(self.names)})')
 
@@ -54,9 +54,11 @@ class RobotDescription(Node):
         wanted = self.pub.get_subscription_count() > 0
         if wanted and self.sub is None:
             self.sub = self.create_subscription(JointState, '/joint_states', self._on_joint_states, 10)
+            self.timer = self.create_timer(1.0 / self.p['rate'], self._publish)
         elif not wanted and self.sub is not None:
             self.destroy_subscription(self.sub)
-            self.sub, self.latest = None, None
+            self.destroy_timer(self.timer)
+            self.sub, self.timer, self.latest = None, None, None
 
     def _on_joint_states(self, msg: JointState) -> None:
         self.latest = msg

@@ -1,7 +1,9 @@
 """``boom demo``: the main job - the whole node graph on a scenario, recorded and reported.
 
 1. ``boom launch --scenario NAME --duration D -o bags/NAME_<time>.mcap`` starts every
-   node as its own process and records every topic to MCAP;
+   node as its own process and records every topic to MCAP; once the task is finished (the planner
+   DONE or BLOCKED and the controller at rest at the end of its trajectory for a few seconds) the
+   graph is stopped, D (twice the scenario's duration) only bounds a run that never finishes;
 2. a monitor node in this process prints live progress once a second: time,
    planner phase, controller status, whole-boom clearance, TCP distance to the goal. It reuses what
    the nodes publish at low rates (the statuses, /obstacles, the measured joint positions ``q`` in the
@@ -71,9 +73,9 @@ class Monitor:
         self.q = None
         self.world = ObstacleSet()
         self.status = {'controller': '-', 'planner': '-'}
+        self._controller_since = time.monotonic()   # when the controller status took its current value
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, 10)
-        self.node.create_subscription(String, '/boom_controller/status',
-                                      lambda m: self.status.__setitem__('controller', m.data), 10)
+        self.node.create_subscription(String, '/boom_controller/status', self._on_controller_status, 10)
         self.node.create_subscription(String, '/planner/status',
                                       lambda m: self.status.__setitem__('planner', m.data), LATCHED_QOS)
         self.node.create_subscription(MarkerArray, '/obstacles', self._on_obstacles, LATCHED_QOS)
@@ -86,6 +88,19 @@ class Monitor:
     def _spin(self):
         while not self.stop.is_set() and self.ctx.ok():
             self.executor.spin_once(timeout_sec=0.1)
+
+    def _on_controller_status(self, msg):
+        if msg.data != self.status['controller']:
+            self.status['controller'] = msg.data
+            self._controller_since = time.monotonic()
+
+    def task_finished(self, settle: float) -> bool:
+        """The task is over: the planner reports DONE (it does once the controller has finished the
+        trajectory at the goal) or BLOCKED, and the controller has reported TRAJECTORY_DONE (at rest at
+        the end of the goal or stop trajectory) without interruption for ``settle`` s."""
+        return (self.status['planner'].startswith(('DONE', 'BLOCKED'))
+                and self.status['controller'] == 'TRAJECTORY_DONE'
+                and time.monotonic() - self._controller_since >= settle)
 
     def _on_diagnostics(self, msg):
         """The measured joint positions of the controller's diagnostics (``q``: 12 numbers, eq. 1 order)."""
@@ -125,8 +140,15 @@ class Monitor:
         rclpy.shutdown(context=self.ctx)
 
 
+#: s the controller must stay done before the demo stops the graph (the TCP settles at the goal)
+SETTLE = 3.0
+
+
 def run_graph(scenario_name: str, duration: float, bag: pathlib.Path) -> int:
-    """Launch the graph for ``duration`` seconds with live progress; returns the launch exit code."""
+    """Launch the graph with live progress until the task is finished (:meth:`Monitor.task_finished`),
+    then stop it as Ctrl-C would (SIGINT to the launcher); ``duration`` [s] bounds the run (a loaded
+    machine makes it longer than the motion: brakes on stale inputs stop the trajectory clock).
+    Returns the launch exit code."""
     from boom_core.world.scenario import load_scenario
     from boom_core.simulation.lockstep import goal_pose
     model = load_model()
@@ -142,6 +164,10 @@ def run_graph(scenario_name: str, duration: float, bag: pathlib.Path) -> int:
         while proc.poll() is None:
             time.sleep(1.0)
             print(monitor.line(time.monotonic() - t0), flush=True)
+            if monitor.task_finished(SETTLE):
+                print(f'task finished ({monitor.status["planner"]}); stopping the graph', flush=True)
+                proc.send_signal(2)
+                proc.wait(timeout=60)
     except KeyboardInterrupt:
         proc.send_signal(2)
         proc.wait(timeout=30)
@@ -177,7 +203,9 @@ def run_sim(scenario_name: str, out_dir: pathlib.Path) -> dict:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog='boom demo', description=__doc__.splitlines()[0])
     parser.add_argument('--scenario', default='paper', help='scenario name (config/scenarios) [paper]')
-    parser.add_argument('--duration', type=float, default=None, help='run time [s] (default: the scenario)')
+    parser.add_argument('--duration', type=float, default=None,
+                        help='longest run time [s]; the graph stops earlier once the task is finished '
+                             '(default: twice the scenario duration)')
     parser.add_argument('--output-dir', default='bags', help='where the MCAP, PNG and JSON go [bags]')
     parser.add_argument('--sim', action='store_true', help='also run the lockstep simulation first')
     parser.add_argument('--describe', action='store_true', help='only print the model and the home TCP pose')
@@ -198,7 +226,7 @@ def main(argv: list[str] | None = None) -> int:
         run_sim(scenario.name, out_dir)
     stamp = time.strftime('%Y%m%d_%H%M%S')
     bag = out_dir / f'{scenario.name}_{stamp}.mcap'
-    rc = run_graph(scenario.name, args.duration or scenario.duration, bag)
+    rc = run_graph(scenario.name, args.duration or 2.0 * scenario.duration, bag)
     print(f'launch exit code {rc}; recording {bag}', flush=True)
     if not bag.exists():
         print('no recording was written', file=sys.stderr)

@@ -59,3 +59,32 @@ def test_physically_impossible_joint_states_are_skipped_counted_and_the_rest_is_
     log = read_mcap(tmp_path / 'foreign.mcap', 'paper', model, skipped)
     assert skipped == {'/joint_states': 4}
     assert len(log.t_state) == 20 and np.max(np.abs(np.array(log.q))) < 10.0
+
+
+def test_the_run_ends_with_the_controllers_last_command_and_the_shutdown_is_left_out(tmp_path):
+    """Joint states recorded after the last /drive/command (the drive extrapolates, brakes and holds
+    while the graph shuts down) are not judged; the ones before it all are."""
+    import numpy as np
+    from boom_core.robot.model import load_model
+    from boom_ros.joint_msgs import command_to_msg, joint_state_bytes
+    from boom_tools.recorder import McapSink
+    from boom_tools.report import read_mcap
+    from rclpy.serialization import serialize_message
+
+    model = load_model()
+    sink = McapSink(tmp_path / 'shutdown.mcap')
+    js = sink.add_channel('/joint_states', 'sensor_msgs/msg/JointState')
+    cmd = sink.add_channel('/drive/command', 'trajectory_msgs/msg/JointTrajectory')
+    q, z = np.array(model.q_home), np.zeros(12)
+    for k in range(30):
+        t = 1.0 + 0.01 * k
+        moving = np.full(12, 0.01) if k >= 20 else z          # the brake after the last command
+        sink.write(js, joint_state_bytes(t, q, moving), int(t * 1e9), int(t * 1e9))
+        if k < 20:
+            data = serialize_message(command_to_msg(t, q, z, z))
+            sink.write(cmd, data, int((t + 0.002) * 1e9), int((t + 0.002) * 1e9))
+    sink.close()
+    log = read_mcap(tmp_path / 'shutdown.mcap', 'paper', model)
+    t, _, qd = log.arrays()
+    assert len(t) == 20 and t[-1] <= 1.0 + 0.01 * 19 + 1e-9
+    assert not np.any(qd)

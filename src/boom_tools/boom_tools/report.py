@@ -51,6 +51,10 @@ def read_mcap(path: str | pathlib.Path, scenario_name: str = '', model: BoomMode
               skipped: Counter | None = None) -> RunLog:
     """Decode a recording into a RunLog (times: header stamps / log times in seconds).
 
+    The run ends with the controller's last ``/drive/command``: the joint states after it are the
+    shutdown (the drive extrapolates the last command, then brakes and holds) and are not part of
+    the run (:meth:`RunLog.end_at`).
+
     A malformed message, or a physically impossible joint state (:mod:`boom_ros.plausibility`, judged
     on the log times against the last accepted state: a foreign publisher's values, a 1e6 m stroke)
     or a non-finite setpoint is skipped: counted per topic in ``skipped``, reported on stderr; the log
@@ -70,9 +74,14 @@ def read_mcap(path: str | pathlib.Path, scenario_name: str = '', model: BoomMode
     plausible = JointPlausibility.of(model or load_model())
     skipped = Counter() if skipped is None else skipped
     first_reason: dict[str, str] = {}
+    last_command = None
     with open(path, 'rb') as fh:
         reader = make_reader(fh)
-        for schema, channel, message in reader.iter_messages(topics=list(TOPICS), log_time_order=True):
+        for schema, channel, message in reader.iter_messages(topics=[*TOPICS, '/drive/command'],
+                                                             log_time_order=True):
+            if channel.topic == '/drive/command':
+                last_command = message.log_time * 1e-9      # only its time is needed
+                continue
             cls = classes.get(schema.name) or classes.setdefault(schema.name, _message_class(schema.name))
             msg = deserialize_message(message.data, cls)
             t_log = message.log_time * 1e-9
@@ -104,6 +113,8 @@ def read_mcap(path: str | pathlib.Path, scenario_name: str = '', model: BoomMode
             except ValueError as exc:  # a malformed or impossible message is skipped and counted, not fatal
                 skipped[topic] += 1
                 first_reason.setdefault(topic, f'at {t_log:.3f}: {exc}')
+    if last_command is not None:
+        log.end_at(last_command)
     for topic, n in skipped.items():
         print(f'[report] skipped {n} {topic} message(s); first {first_reason.get(topic, "")}', file=sys.stderr)
     return log

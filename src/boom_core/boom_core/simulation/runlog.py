@@ -48,6 +48,15 @@ class RunLog:
         self.q.append(np.array(q, dtype=float))
         self.qd.append(np.array(qd, dtype=float))
 
+    def end_at(self, t: float) -> None:
+        """The run ends at ``t`` [s]: joint-state and drive samples after it are dropped (e.g. a
+        recording's shutdown, after the controller's last command)."""
+        keep = [i for i, ts in enumerate(self.t_state) if ts <= t]
+        self.t_state = [self.t_state[i] for i in keep]
+        self.q = [self.q[i] for i in keep]
+        self.qd = [self.qd[i] for i in keep]
+        self.drive = [d for d in self.drive if d[0] <= t]
+
     def add_drive(self, t: float, effort: np.ndarray, pressures: np.ndarray | None) -> None:
         """Append one sample of the actuator forces and chamber pressures."""
         self.drive.append((float(t), np.array(effort, dtype=float),

@@ -147,7 +147,11 @@ def test_a_recorded_launch_holds_the_first_messages_of_the_declared_topics(ros_n
     for i in range(20):
         pub.publish(String(data=f'm{i}'))
     ros_node.wait_for_publishers('/joy')
-    ros_node.collect('/joy', Joy, 3)
+    # 6 s of /joy (50 Hz): the recorder's participant discovers the new joy process on its own schedule,
+    # which was up to ~2 s after this test node did (a participant that misses a new one's initial
+    # announcements learns of it from the periodic ones); the recording must hold every /joy message
+    # from the first one it got on, contiguously
+    ros_node.collect('/joy', Joy, 300, timeout=30.0)
     assert proc.stop() == 0, proc.tail()
     assert re.search(r'recorded (\d+)/\1 messages', proc.output), proc.tail()
     with open(bag, 'rb') as f:

@@ -33,7 +33,7 @@ def main() -> dict:
     obs = mixed_scene(rng)
     obs.remove(max(obs.ids))
     obs.add(Sphere(id=1000, pose=Pose([10.0, 0.3, 6.0]), radius=1.0))  # on the straight path
-    params = BandParams(max_spacing=0.4, min_spacing=0.15)
+    params = BandParams.from_dict({'max_spacing': 0.4, 'min_spacing': 0.15})
     start, goal = np.array([0.0, 0.0, 6.0]), np.array([26.0, 0.0, 6.0])
     band = initial_band(np.linspace(start, goal, 2), params)
     nodes = np.linspace(start, goal, 100)

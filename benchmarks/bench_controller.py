@@ -25,7 +25,9 @@ import time
 
 import numpy as np
 from benchutil import machine_line, report, time_calls
-from boom_core.control.controller import Controller, TcpSetpoint, tcp_error
+from boom_core.control.controller import Controller
+from boom_core.control.task import tcp_error
+from boom_core.geometry.tcp_state import TcpState
 from boom_core.robot.kinematics import TCP_FRAME, Kinematics, build_pinocchio_model
 from boom_core.robot.model import load_model
 from boom_core.geometry.orientation import exp_so3
@@ -55,7 +57,7 @@ def controller_inputs(model, n=512):
     for i in range(n):
         t = i * DT
         w = 0.5
-        sp = TcpSetpoint(p0 + 0.3 * np.array([np.sin(w * t), 1 - np.cos(w * t), 0.0]),
+        sp = TcpState(t, p0 + 0.3 * np.array([np.sin(w * t), 1 - np.cos(w * t), 0.0]),
                          exp_so3(np.array([0.0, 0.0, 0.1 * np.sin(w * t)])) @ r0,
                          0.3 * w * np.array([np.cos(w * t), np.sin(w * t), 0.0]),
                          0.3 * w * w * np.array([-np.sin(w * t), np.cos(w * t), 0.0]),
@@ -64,7 +66,7 @@ def controller_inputs(model, n=512):
         kin.update(q)
         sensors = sphere_sensors(kin.sensor_points(), centre, 0.5)
         out.append((q, qd, sp, sensors))
-        res = ctrl.step(t, q, qd, sp, sensors, DT)
+        res = ctrl.step(q, qd, sp, sensors, DT)
         q, qd = res.q_cmd, res.qd_cmd
     return out
 
@@ -78,7 +80,7 @@ def bench_step(model) -> dict:
     def step():
         k = i[0] = (i[0] + 1) % len(inputs)
         q, qd, sp, sensors = inputs[k]
-        near.append(len(ctrl.step(k * DT, q, qd, sp, sensors, DT).info.get('near_sensors', ())))
+        near.append(len(ctrl.step(q, qd, sp, sensors, DT).info.get('near_sensors', ())))
 
     samples = time_calls(step, 5000)
     print(f'  sensors inside d0 per step: median {np.median(near):.0f} of {len(model.sensors)}')
@@ -101,7 +103,7 @@ def bench_bare_eq3(model) -> dict:
         kin.update(q, qd)
         jac, bias = kin.tcp_jacobian_and_bias()
         err = tcp_error(sp.p, sp.R, kin.tcp_position(), kin.tcp_rotation())
-        task = np.concatenate((sp.a, sp.omega_dot)) + kp * err + kd * (np.concatenate((sp.v, sp.omega)) - jac @ qd)
+        task = sp.twist_rate + kp * err + kd * (sp.twist - jac @ qd)
         qdd = kkt_factor(p_diag, jac, 0.2, 0.1, p_inv=p_inv).solve(p0, task - bias)[0]
         return q + qd * DT, qd + qdd * DT
 

@@ -63,7 +63,7 @@ def main(top: int = 30, steps: int = 3000) -> None:
         q, qd, sp, sensors = inputs[i % len(inputs)]
         _STAMPS.clear()
         t0 = time.perf_counter_ns()
-        ctrl.step(i * DT, q, qd, sp, sensors, DT)
+        ctrl.step(q, qd, sp, sensors, DT)
         total += time.perf_counter_ns() - t0
         for (_, a), (key, b) in zip(_STAMPS, _STAMPS[1:]):
             spent[key] += b - a

@@ -1,15 +1,9 @@
 # Parameters of the boom_teleop nodes (ROS params-file format).
+# Every parameter, its default and bounds: src/boom_core/boom_core/config/schemas/joy_teleop.yaml and
+# obstacle_publisher.yaml. List here only values that differ from the schema default, each with a
+# comment saying why.
 joy_teleop:
-  ros__parameters:
-    source: auto            # auto | joystick | keyboard | timeline
-    device: /dev/input/js0
-    rate: 50.0              # Hz
-    n_axes: 6
-    n_buttons: 8
-    deadman_button: 4       # -1 disables the deadman gate
+  ros__parameters: {}
 obstacle_publisher:
   ros__parameters:
-    rate: 2.0               # Hz, periodic republish (plus on every change)
-    timeline_rate: 20.0     # Hz, timeline sampling (moving obstacles are republished at it)
-    frame_id: world
-    wait_for_subscribers: 2 # start the timeline once the planner and the proximity sensors listen
+    wait_for_subscribers: 2  # why: in the launched graph, start the timeline once the planner and the proximity sensors listen

@@ -40,6 +40,22 @@ def kin(model):
     return Kinematics(model)
 
 
+@pytest.fixture
+def tiny_scenario(tmp_path, model):
+    """A short slew (beta1 +0.15 rad, s2 -0.1 m) from home as a scenario file; no obstacles (they come
+    from the topic). (path, q_start, q_goal)."""
+    import numpy as np
+    import yaml
+    q0 = np.array(model.q_home)
+    q1 = q0.copy()
+    q1[6] += 0.15
+    q1[1] -= 0.1
+    path = tmp_path / 'tiny.yaml'
+    path.write_text(yaml.safe_dump({'name': 'tiny', 'duration': 30.0, 'start': {'q': q0.tolist()},
+                                    'goal': {'q': q1.tolist()}, 'obstacles': []}))
+    return path, q0, q1
+
+
 @pytest.fixture(autouse=True, scope='module')
 def _no_process_outlives_its_module():
     """Processes a test module started and did not stop (e.g. a test failed first) are stopped

@@ -297,6 +297,7 @@ class TestNode:
         self._stop = threading.Event()
         self._lock = threading.Lock()
         self._publishers: dict[str, Any] = {}
+        self._clients: dict[str, Any] = {}
         self._thread = threading.Thread(target=self._spin, name='harness-spin', daemon=True)
         self._thread.start()
 
@@ -381,6 +382,55 @@ class TestNode:
             self._poll(f'{wait_for_subscribers} matched subscription(s) on {topic}',
                        pub.get_subscription_count, lambda c: c >= wait_for_subscribers, timeout)
         pub.publish(msg)
+
+    # -- parameters (what ``ros2 param`` does, through the node's parameter services) ----
+    def _call(self, srv_type, service: str, request, timeout: float):
+        with self._lock:
+            client = self._clients.get(service)
+            if client is None:
+                client = self._clients[service] = self.node.create_client(srv_type, service)
+        if not client.wait_for_service(timeout_sec=timeout):
+            raise AssertionError(f'{service}: no service within {timeout} s')
+        done = threading.Event()
+        future = client.call_async(request)
+        future.add_done_callback(lambda _f: done.set())
+        if not done.wait(timeout):
+            raise AssertionError(f'{service}: no response within {timeout} s')
+        return future.result()
+
+    def set_parameters(self, target: str, values: dict, timeout: float = DEFAULT_TIMEOUT) -> list:
+        """SetParameters on node ``target`` (e.g. '/boom_planner'), one result per value, in order."""
+        from rcl_interfaces.srv import SetParameters
+        from rclpy.parameter import Parameter
+        request = SetParameters.Request(parameters=[Parameter(k, value=v).to_parameter_msg()
+                                                    for k, v in values.items()])
+        return list(self._call(SetParameters, f'{target}/set_parameters', request, timeout).results)
+
+    def get_parameters(self, target: str, names: Iterable[str], timeout: float = DEFAULT_TIMEOUT) -> dict:
+        """GetParameters on node ``target``: ``{name: value}`` (plain Python, arrays as lists)."""
+        from rcl_interfaces.srv import GetParameters
+        from rclpy.parameter import parameter_value_to_python
+        names = list(names)
+        reply = self._call(GetParameters, f'{target}/get_parameters', GetParameters.Request(names=names), timeout)
+        out = {}
+        for name, value in zip(names, reply.values):
+            v = parameter_value_to_python(value)
+            out[name] = list(v) if not isinstance(v, (bool, int, float, str, type(None))) else v
+        return out
+
+    def list_parameters(self, target: str, timeout: float = DEFAULT_TIMEOUT) -> list[str]:
+        """ListParameters on node ``target``: every declared name."""
+        from rcl_interfaces.srv import ListParameters
+        reply = self._call(ListParameters, f'{target}/list_parameters', ListParameters.Request(), timeout)
+        return list(reply.result.names)
+
+    def describe_parameters(self, target: str, names: Iterable[str], timeout: float = DEFAULT_TIMEOUT) -> dict:
+        """DescribeParameters on node ``target``: ``{name: ParameterDescriptor}``."""
+        from rcl_interfaces.srv import DescribeParameters
+        names = list(names)
+        reply = self._call(DescribeParameters, f'{target}/describe_parameters',
+                           DescribeParameters.Request(names=names), timeout)
+        return dict(zip(names, reply.descriptors))
 
 
 @pytest.fixture

@@ -21,7 +21,7 @@ from boom_core.world.distances import pack_obstacles, point_distances
 from boom_core.world.obstacles import Box, Cylinder, ObstacleSet, Plane, Pose, Sphere
 from scipy.spatial.transform import Rotation
 
-PARAMS = BandParams()
+PARAMS = BandParams.from_dict({})
 
 
 def fd_gradient(fun, x, h=1e-6):
@@ -127,7 +127,7 @@ def test_initial_band_resamples_the_tcp_polyline_at_the_node_spacing():
                                           ('k_v', -1.0)])
 def test_invalid_parameters_are_rejected_naming_the_field(field, value):
     with pytest.raises(BandError, match=f'BandParams.{field}'):
-        BandParams(**{field: value})
+        BandParams.from_dict({field: value})
 
 
 def test_invalid_state_is_rejected():

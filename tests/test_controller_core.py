@@ -5,21 +5,15 @@ sphere distance, the model limits, scipy's rotation log (via boom_core.geometry.
 """
 import numpy as np
 import pytest
-from boom_core.control.controller import (
-    Controller,
-    ControllerConfigError,
-    ControllerParams,
-    ControlStatus,
-    TcpSetpoint,
-    no_obstacles,
-    obstacle_scale,
-    tcp_error,
-)
+from boom_core.control import Controller, ControllerConfigError, ControllerParams, ControlStatus
+from boom_core.control.task import tcp_error
+from boom_core.control.terms.obstacle_slowdown import obstacle_scale
+from boom_core.geometry.tcp_state import TcpState
 from boom_core.robot.kinematics import Kinematics
 from boom_core.robot.linkage import displacement
 from boom_core.robot.model import load_model
 from boom_core.geometry.orientation import exp_so3, log_so3
-from boom_core.world.proximity import ProximityFlag, SensorDistances
+from boom_core.world.proximity import ProximityFlag, SensorDistances, no_obstacles
 
 DT = 0.002
 
@@ -66,7 +60,7 @@ def test_params_from_dict_takes_defaults_and_validates_values():
     np.testing.assert_allclose(p.kp, [1, 2, 3, 4, 5, 6])
     assert p.repulsion_gain == 2.0 and p.kd.shape == (6,) and not p.kp.flags.writeable
     assert ControllerParams.from_dict(p.to_dict()).to_dict() == p.to_dict()
-    assert ControllerParams().to_dict() == ControllerParams.from_dict({}).to_dict()
+    assert ControllerParams.defaults().to_dict() == ControllerParams.from_dict({}).to_dict()
 
 
 @pytest.mark.parametrize('bad, field', [
@@ -109,7 +103,7 @@ def _closed_loop(ctrl, q, qd, setpoint_at, sensors_at, steps):
     outs = []
     for i in range(steps):
         t = i * DT
-        out = ctrl.step(t, q, qd, setpoint_at(t), sensors_at(q), DT)
+        out = ctrl.step(q, qd, setpoint_at(t), sensors_at(q), DT)
         outs.append(out)
         q, qd = out.q_cmd, out.qd_cmd
     return outs, q, qd
@@ -125,7 +119,7 @@ def test_tracking_error_decays_like_the_pd_error_dynamics(model, kin, free, kp, 
     kin.update(q)
     p0, r0 = kin.tcp_position(), kin.tcp_rotation()
     e0 = np.array([0.04, -0.02, 0.03, 0.01, -0.02, 0.015])
-    sp = TcpSetpoint.at_rest(p0 + e0[:3], exp_so3(e0[3:]) @ r0)
+    sp = TcpState.at_rest(p0 + e0[:3], exp_so3(e0[3:]) @ r0)
     w = np.sqrt(kp)
     zeta = kd / (2.0 * w)
 
@@ -138,7 +132,7 @@ def test_tracking_error_decays_like_the_pd_error_dynamics(model, kin, free, kp, 
     qq, qd = q, np.zeros(12)
     worst = 0.0
     for i in range(1500):
-        out = ctrl.step(i * DT, qq, qd, sp, free, DT)
+        out = ctrl.step(qq, qd, sp, free, DT)
         assert out.status is ControlStatus.OK and out.info['scale_limits'] == 1.0
         qq, qd = out.q_cmd, out.qd_cmd
         kin.update(qq)
@@ -164,12 +158,12 @@ def test_joint_limits_are_never_crossed_in_seeded_random_runs(model, kin, free):
         q[edge] = np.where(up, model.q_max[edge] - 0.02 * span[edge], model.q_min[edge] + 0.02 * span[edge])
         qd[edge] = np.where(up, 0.3, -0.3) * model.qd_max[edge]
         kin.update(q)
-        sp = TcpSetpoint.at_rest(kin.tcp_position() + rng.normal(size=3) * 5.0,
+        sp = TcpState.at_rest(kin.tcp_position() + rng.normal(size=3) * 5.0,
                                  exp_so3(rng.normal(size=3)) @ kin.tcp_rotation())
-        prev = ctrl.step(0.0, q, qd, sp, free, DT)
+        prev = ctrl.step(q, qd, sp, free, DT)
         statuses = set()
-        for i in range(1, 1200):
-            out = ctrl.step(i * DT, prev.q_cmd, prev.qd_cmd, sp, free, DT)
+        for _i in range(1, 1200):
+            out = ctrl.step(prev.q_cmd, prev.qd_cmd, sp, free, DT)
             assert_command_in_limits(model, out)
             assert np.all(np.abs(out.qd_cmd - prev.qd_cmd) <= model.qdd_max * DT * (1 + 1e-9))
             np.testing.assert_allclose(out.q_cmd, np.clip(prev.q_cmd + 0.5 * (prev.qd_cmd + out.qd_cmd) * DT,
@@ -182,16 +176,16 @@ def test_joint_limits_are_never_crossed_in_seeded_random_runs(model, kin, free):
 def test_reference_integration_follows_a_lagging_and_a_stalled_drive(model, kin, free):
     """Commands integrate from the previous command (smooth for a drive with lag); the drift
     correction keeps the reference within max_lead (+ one step) of the measured position."""
-    params = ControllerParams()
+    params = ControllerParams.defaults()
     ctrl = Controller(model, params)
     q = np.array(model.q_home)
     kin.update(q)
-    sp = TcpSetpoint.at_rest(kin.tcp_position() + np.array([0.3, 0.2, -0.2]), kin.tcp_rotation())
+    sp = TcpState.at_rest(kin.tcp_position() + np.array([0.3, 0.2, -0.2]), kin.tcp_rotation())
     qm, qdm = q.copy(), np.zeros(12)
     tau = 0.15                      # first-order position lag of the "drive"
     prev = None
     for i in range(1500):
-        out = ctrl.step(i * DT, qm, qdm, sp, free, DT)
+        out = ctrl.step(qm, qdm, sp, free, DT)
         assert_command_in_limits(model, out)
         assert np.all(np.abs(out.q_cmd - qm) <= params.max_lead + model.qd_max * DT + 1e-12)
         if prev is not None:
@@ -214,14 +208,14 @@ def _approach_run(model, kin, gain):
     link_r = np.array([radius[s.link] for s in model.sensors])
     q, qd = np.array(model.q_home), np.zeros(12)
     kin.update(q)
-    sp = TcpSetpoint.at_rest(kin.tcp_position(), kin.tcp_rotation())
+    sp = TcpState.at_rest(kin.tcp_position(), kin.tcp_rotation())
     start = kin.sensor_points()[7] + np.array([0.0, 0.0, 2.5])
     smallest, errs, statuses = np.inf, [], set()
     for i in range(5000):
         t = i * DT
         kin.update(q)
         sensors = sphere_sensors(kin.sensor_points(), start - np.array([0.0, 0.0, min(0.25 * t, 2.3)]), 0.5)
-        out = ctrl.step(t, q, qd, sp, sensors, DT)
+        out = ctrl.step(q, qd, sp, sensors, DT)
         q, qd = out.q_cmd, out.qd_cmd
         smallest = min(smallest, float(np.min(sensors.distance - link_r)))
         errs.append(out.info.get('pos_error', 0.0))
@@ -252,33 +246,38 @@ def test_without_repulsion_the_same_approach_ends_in_a_collision_halt(model, kin
 
 
 def test_moving_towards_an_obstacle_scales_the_task_down_but_moving_away_does_not(model, kin):
+    """arm3_b at a clearance halfway between stop_distance and slow_distance (the defaults), moving
+    straight towards the obstacle: the requested scale is the ramp (c - stop) / (slow - stop) = 0.5;
+    moving away: no slow-down. (Repulsion off: this close, eq. 4 alone would saturate the box.)"""
+    params = ControllerParams.from_dict({'repulsion_gain': 0.0})
+    clearance = 0.5 * (params.slow_distance + params.stop_distance)
     q = np.array(model.q_home)
     kin.update(q)
     pts, jacs = kin.sensor_points(), kin.sensor_jacobians()
     n = np.array([0.0, 0.0, 1.0])                  # obstacle below arm3_b
-    centre = pts[7] - n * (0.8 + 0.5 + 0.25)       # clearance 0.8 m
+    centre = pts[7] - n * (clearance + 0.5 + 0.25)  # sphere radius 0.5, link radius 0.25
     # a joint velocity that moves arm3_b straight down (towards) / up (away)
     v_down = np.linalg.lstsq(jacs[7], -0.1 * n, rcond=None)[0]
     for qd, approaching in ((v_down, True), (-v_down, False)):
-        ctrl = Controller(model)
+        ctrl = Controller(model, params)
         kin.update(q)
-        sp = TcpSetpoint.at_rest(kin.tcp_position(), kin.tcp_rotation())
-        out = ctrl.step(0.0, q, qd, sp, sphere_sensors(pts, centre, 0.5), DT)
+        sp = TcpState.at_rest(kin.tcp_position(), kin.tcp_rotation())
+        out = ctrl.step(q, qd, sp, sphere_sensors(pts, centre, 0.5), DT)
         if approaching:
             # the target scale is the ramp; the time scale moves towards it at scale_rate
             assert out.status is ControlStatus.DECELERATE_NEAR_OBSTACLE
-            assert out.info['scale_obstacle'] == pytest.approx((0.8 - 0.4) / (1.5 - 0.4), abs=0.02)
+            assert out.info['scale_obstacle'] == pytest.approx(0.5, abs=0.02)
             assert out.task_scale == pytest.approx(1.0 - ctrl.params.scale_rate * DT)
         else:
             assert out.task_scale == 1.0 and out.status is not ControlStatus.DECELERATE_NEAR_OBSTACLE
             assert out.info['scale_obstacle'] == 1.0
-        assert out.min_distance == pytest.approx(0.8, abs=0.05)
+        assert out.min_distance == pytest.approx(clearance, abs=0.02)
 
 
 def _line_from_home(model, kin, speed, acc=0.0):
     """A straight TCP line straight down from the home pose, starting at ``speed`` [m/s] and accelerating
     at ``acc`` [m/s^2]: (q at home, joint velocity that already moves the TCP at ``speed``, direction u,
-    reference(tau) as a TcpSetpoint)."""
+    reference(tau) as a TcpState)."""
     q = np.array(model.q_home)
     kin.update(q)
     p0, r0 = kin.tcp_position(), kin.tcp_rotation()
@@ -286,7 +285,7 @@ def _line_from_home(model, kin, speed, acc=0.0):
     qd = np.linalg.lstsq(kin.jacobian_tcp(), np.concatenate((u * speed, np.zeros(3))), rcond=None)[0]
 
     def reference(tau):
-        return TcpSetpoint(p0 + u * (speed * tau + 0.5 * acc * tau * tau), r0, u * (speed + acc * tau), u * acc,
+        return TcpState(tau, p0 + u * (speed * tau + 0.5 * acc * tau * tau), r0, u * (speed + acc * tau), u * acc,
                            np.zeros(3), np.zeros(3))
 
     return q, qd, u, reference
@@ -303,13 +302,14 @@ def test_the_tcp_tracks_the_time_scaled_reference_while_the_scale_changes(model,
     with the s' v term removed 15 mm)."""
     q, qd, u, reference = _line_from_home(model, kin, 0.1, 0.02)
     centre = kin.sensor_points()[7] + u * (1.1 + 0.5 + 0.25)     # clearance 1.1 m below arm3_b
-    ctrl = Controller(model)
+    # a slow-down zone reaching 1.5 m (stop at 0.4 m), so that the scale changes over seconds
+    ctrl = Controller(model, ControllerParams.from_dict({'slow_distance': 1.5, 'stop_distance': 0.4}))
     tau = 0.0
     scales, errors = [], []
     for i in range(4000):
         kin.update(q)
         sensors = sphere_sensors(kin.sensor_points(), centre - u * max(0.0, (i - 3000) * DT * 0.3), 0.5)
-        out = ctrl.step(i * DT, q, qd, reference(tau), sensors, DT)
+        out = ctrl.step(q, qd, reference(tau), sensors, DT)
         assert out.status is not ControlStatus.HALT_FOR_COLLISION
         tau += out.task_scale * DT
         q, qd = out.q_cmd, out.qd_cmd
@@ -334,7 +334,7 @@ def test_a_brief_stale_input_barely_moves_the_time_scale_and_a_long_brake_ramps_
     tau, outs, errors = 0.0, [], []
     stale = {200} | set(range(1000, 1750))
     for i in range(4000):
-        out = ctrl.step(i * DT, q, qd, reference(tau), None if i in stale else free, DT)
+        out = ctrl.step(q, qd, reference(tau), None if i in stale else free, DT)
         assert out.status is (ControlStatus.STALE_INPUT if i in stale else ControlStatus.OK)
         tau += out.task_scale * DT
         q, qd = out.q_cmd, out.qd_cmd
@@ -356,7 +356,7 @@ def test_penetration_halts_and_brakes(model, free):
     hit.flags[3] = int(ProximityFlag.PENETRATION)
     hit.distance[3] = -0.05
     hit.vector[3] = [0.0, 0.0, 0.05]
-    out = ctrl.step(0.0, q, qd, sp, hit, DT)
+    out = ctrl.step(q, qd, sp, hit, DT)
     assert out.status is ControlStatus.HALT_FOR_COLLISION and out.task_scale == 0.0
     assert np.all(np.abs(out.qd_cmd) < np.abs(qd))
     assert_command_in_limits(model, out)
@@ -370,9 +370,9 @@ def test_near_singular_configuration_decelerates_with_finite_bounded_acceleratio
     q = stretched_boom(model, 1.5)
     kin.update(q)
     assert np.linalg.svd(kin.jacobian_tcp(), compute_uv=False)[-1] < 0.06
-    sp = TcpSetpoint.at_rest(kin.tcp_position() + np.array([0.0, 0.3, 0.0]), kin.tcp_rotation())
+    sp = TcpState.at_rest(kin.tcp_position() + np.array([0.0, 0.3, 0.0]), kin.tcp_rotation())
     ctrl = Controller(model)
-    out = ctrl.step(0.0, q, np.zeros(12), sp, free, DT)
+    out = ctrl.step(q, np.zeros(12), sp, free, DT)
     assert out.status is ControlStatus.DECELERATE_NEAR_SINGULARITY
     assert 0.0 < out.task_scale < 1.0 and out.info['damping'] > 0.0
     assert_command_in_limits(model, out)
@@ -381,7 +381,7 @@ def test_near_singular_configuration_decelerates_with_finite_bounded_acceleratio
     q_sing = np.array([0.028, 0.53, 0.532, 0.455, 0.571, 0.58, 0.548, 0.0, 1.384, 0.0, 0.0, 3.011])
     kin.update(q_sing)
     assert np.linalg.svd(kin.jacobian_tcp(), compute_uv=False)[-1] < 1e-3
-    out = Controller(model).step(0.0, q_sing, np.zeros(12), TcpSetpoint.at_rest(
+    out = Controller(model).step(q_sing, np.zeros(12), TcpState.at_rest(
         kin.tcp_position() + 0.1, kin.tcp_rotation()), free, DT)
     assert out.status is ControlStatus.DECELERATE_NEAR_SINGULARITY
     assert_command_in_limits(model, out)
@@ -391,7 +391,7 @@ def test_controller_moves_away_from_the_singularity_when_asked(model, kin, free)
     """Setpoint: tool pitched back to beta3 = 0.8 (a regular pose): no lock at the singularity."""
     q = stretched_boom(model, 1.5)
     kin.update(stretched_boom(model, 0.8))
-    sp = TcpSetpoint.at_rest(kin.tcp_position(), kin.tcp_rotation())
+    sp = TcpState.at_rest(kin.tcp_position(), kin.tcp_rotation())
     ctrl = Controller(model)
     outs, _, _ = _closed_loop(ctrl, q, np.zeros(12), lambda t: sp, lambda q: free, 3000)
     assert outs[0].status is ControlStatus.DECELERATE_NEAR_SINGULARITY
@@ -405,13 +405,13 @@ def _bad_inputs(model, free):
     q, qd = np.array(model.q_home), np.zeros(12)
     kin = Kinematics(model)
     kin.update(q)
-    sp = TcpSetpoint.at_rest(kin.tcp_position(), kin.tcp_rotation())
+    sp = TcpState.at_rest(kin.tcp_position(), kin.tcp_rotation())
     nan_q = q.copy()
     nan_q[4] = np.nan
     bad_sensors = SensorDistances(free.distance.copy(), free.vector.copy(), free.obstacle_id, free.flags)
     bad_sensors.distance[2] = np.inf
-    reflect = TcpSetpoint.at_rest(sp.p, sp.R @ np.diag([1.0, 1.0, -1.0]))
-    nan_sp = TcpSetpoint(sp.p, sp.R, np.array([0.0, np.nan, 0.0]), sp.a, sp.omega, sp.omega_dot)
+    reflect = TcpState.at_rest(sp.p, sp.R @ np.diag([1.0, 1.0, -1.0]))
+    nan_sp = TcpState(0.0, sp.p, sp.R, np.array([0.0, np.nan, 0.0]), sp.a, sp.omega, sp.omega_dot)
     short = SensorDistances(free.distance[:5], free.vector[:5], free.obstacle_id[:5], free.flags[:5])
     return {
         'nan joint position': (nan_q, qd, sp, free, DT),
@@ -433,25 +433,25 @@ def test_invalid_input_gives_invalid_status_and_a_finite_in_limit_hold(model, fr
     q, qd, sp, sensors, dt = _bad_inputs(model, free)[case]
     ctrl = Controller(model)
     moving = 0.5 * model.qd_max
-    first = ctrl.step(0.0, model.q_home, moving, None, free, DT)    # establishes a moving reference
-    out = ctrl.step(DT, q, qd, sp, sensors, dt)
+    first = ctrl.step(model.q_home, moving, None, free, DT)    # establishes a moving reference
+    out = ctrl.step(q, qd, sp, sensors, dt)
     assert out.status is ControlStatus.INVALID_INPUT
     assert_command_in_limits(model, out)
     assert np.all(np.abs(out.qd_cmd) <= np.abs(first.qd_cmd) + 1e-12)      # braking, not accelerating
 
 
 def test_invalid_input_before_any_valid_state_still_returns_a_finite_command(model):
-    out = Controller(model).step(0.0, np.full(12, np.nan), np.zeros(12), None, None, DT)
-    assert out.status is ControlStatus.INVALID_INPUT and out.info['no_reference']
+    out = Controller(model).step(np.full(12, np.nan), np.zeros(12), None, None, DT)
+    assert out.status is ControlStatus.INVALID_INPUT and out.placeholder
     assert_command_in_limits(model, out)
 
 
 def test_missing_joint_state_or_sensors_is_stale_and_brakes_to_rest_within_limits(model, free):
     ctrl = Controller(model)
-    ctrl.step(0.0, model.q_home, 0.8 * model.qd_max, None, free, DT)
+    ctrl.step(model.q_home, 0.8 * model.qd_max, None, free, DT)
     prev = None
-    for i in range(1, 800):
-        out = ctrl.step(i * DT, None, None, None, free, DT)
+    for _i in range(1, 800):
+        out = ctrl.step(None, None, None, free, DT)
         assert out.status is ControlStatus.STALE_INPUT
         assert_command_in_limits(model, out)
         if prev is not None:
@@ -459,10 +459,10 @@ def test_missing_joint_state_or_sensors_is_stale_and_brakes_to_rest_within_limit
         prev = out
     np.testing.assert_allclose(out.qd_cmd, 0.0, atol=1e-12)
     # the slowest axis needs qd / qdd_max = 0.8 * 0.15 / 0.2 = 0.6 s < 1.6 s
-    out = ctrl.step(1.0, model.q_home, np.zeros(12), None, None, DT)
+    out = ctrl.step(model.q_home, np.zeros(12), None, None, DT)
     assert out.status is ControlStatus.STALE_INPUT
     lenient = Controller(model, ControllerParams.from_dict({'require_sensors': False}))
-    assert lenient.step(0.0, model.q_home, np.zeros(12), None, None, DT).status is ControlStatus.HOLD
+    assert lenient.step(model.q_home, np.zeros(12), None, None, DT).status is ControlStatus.HOLD
 
 
 def test_without_a_setpoint_the_controller_holds_the_tcp_pose_it_had(model, kin, free):
@@ -473,8 +473,8 @@ def test_without_a_setpoint_the_controller_holds_the_tcp_pose_it_had(model, kin,
     rng = np.random.default_rng(3)
     qd = rng.uniform(-0.1, 0.1, 12) * model.qd_max
     deviation = []
-    for i in range(2000):
-        out = ctrl.step(i * DT, q, qd, None, free, DT)
+    for _i in range(2000):
+        out = ctrl.step(q, qd, None, free, DT)
         assert out.status is ControlStatus.HOLD
         q, qd = out.q_cmd, out.qd_cmd
         kin.update(q)
@@ -491,21 +491,21 @@ def test_manual_twist_is_reached_and_limited_and_zero_twist_stops(model, kin, fr
     ctrl = Controller(model)
     q, qd = np.array(model.q_home), np.zeros(12)
     twist = np.array([0.1, -0.05, 0.02, 0.0, 0.0, 0.05])
-    for i in range(1500):
-        out = ctrl.step_velocity(i * DT, q, qd, twist, free, DT)
+    for _i in range(1500):
+        out = ctrl.step_velocity(q, qd, twist, free, DT)
         assert out.status is ControlStatus.OK
         q, qd = out.q_cmd, out.qd_cmd
     kin.update(q)
     np.testing.assert_allclose(kin.jacobian_tcp() @ qd, twist, atol=2e-3)
-    for i in range(1500):
-        out = ctrl.step_velocity(3.0 + i * DT, q, qd, np.array([5.0, 0, 0, 0, 0, 0]), free, DT)
+    for _i in range(1500):
+        out = ctrl.step_velocity(q, qd, np.array([5.0, 0, 0, 0, 0, 0]), free, DT)
         q, qd = out.q_cmd, out.qd_cmd
     kin.update(q)
     assert np.linalg.norm((kin.jacobian_tcp() @ qd)[:3]) == pytest.approx(model.tcp_limits['vel'], rel=0.02)
-    for i in range(1500):
-        out = ctrl.step_velocity(6.0 + i * DT, q, qd, np.zeros(6), free, DT)
+    for _i in range(1500):
+        out = ctrl.step_velocity(q, qd, np.zeros(6), free, DT)
         q, qd = out.q_cmd, out.qd_cmd
     kin.update(q)
     assert np.linalg.norm(kin.jacobian_tcp() @ qd) < 1e-3
-    bad = ctrl.step_velocity(9.0, q, qd, np.array([np.nan, 0, 0, 0, 0, 0]), free, DT)
+    bad = ctrl.step_velocity(q, qd, np.array([np.nan, 0, 0, 0, 0, 0]), free, DT)
     assert bad.status is ControlStatus.INVALID_INPUT

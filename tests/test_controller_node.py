@@ -5,7 +5,7 @@ import threading
 
 import numpy as np
 import pytest
-from boom_core.control.controller import no_obstacles
+from boom_core.world.proximity import no_obstacles
 from boom_core.robot.kinematics import Kinematics
 from boom_core.robot.model import JOINT_NAMES, load_model
 from boom_ros.joint_msgs import command_from_msg, joint_state_to_msg

@@ -9,7 +9,7 @@ import threading
 
 import numpy as np
 import pytest
-from boom_core.control.controller import no_obstacles
+from boom_core.world.proximity import no_obstacles
 from boom_core.robot.kinematics import Kinematics
 from boom_core.geometry.orientation import Geodesic
 from boom_core.planning.spline import BezierSpline

@@ -5,17 +5,15 @@ solve_kkt's own factorisation, and the SNS iteration forced past its first solve
 """
 import numpy as np
 import pytest
+from boom_core.control.limits import AccelerationBox, LimitBox, acceleration_bounds
 from boom_core.control.redundancy import (
-    AccelerationBox,
-    acceleration_bounds,
     kkt_factor,
-    limit_acceleration,
-    limit_gradient,
     solve_kkt,
     solve_saturated,
     weighted_sigma_min,
     weighting_diagonal,
 )
+from boom_core.control.terms.joint_limits import limit_acceleration, limit_gradient
 
 
 def test_sensor_queries_for_a_subset_equal_the_full_queries_indexed(model, kin):
@@ -59,7 +57,7 @@ def test_unsaturated_result_is_the_plain_kkt_solution_and_a_given_factorisation_
         kin.update(q, qd)
         jac, bias = kin.jacobian_tcp(), kin.bias_tcp()
         lo, hi = acceleration_bounds(q, qd, model.q_min, model.q_max, model.qd_max,
-                                     model.qdd_max * rng.uniform(0.05, 1.0), 0.002)
+                                     model.qdd_max * rng.uniform(0.05, 1.0), 0.002, 0.9)
         task, p = rng.normal(size=6) * 0.3, rng.normal(size=12) * 0.1
         a = solve_saturated(pd, jac, p, task, bias, lo, hi, 0.2, 0.1)
         b = solve_saturated(pd, jac, p, task, bias, lo, hi, 0.2, 0.1, factor=kkt_factor(pd, jac, 0.2, 0.1))
@@ -122,24 +120,24 @@ def test_the_box_far_from_the_limits_equals_the_full_braking_computation(model):
 
 
 def test_the_controllers_interior_box_equals_the_general_box_and_implies_q_inside_the_limits(model):
-    """Controller._bounds at random references (positions over and beyond the range, speeds within the
+    """LimitBox.bounds at random references (positions over and beyond the range, speeds within the
     limits as the reference always is) against acceleration_bounds; an interior reference has every
     axis more than max_lead inside its limits, so the measured q (within max_lead) is inside too."""
-    from boom_core.control.controller import Controller
+    from boom_core.control.params import ControllerParams
+    params = ControllerParams.defaults()
     rng = np.random.default_rng(18)
-    ctrl = Controller(model)
+    box = LimitBox(model, params.brake_fraction, params.max_lead)
     span, kinds = model.q_max - model.q_min, set()
     for _ in range(400):
         q = model.q_min + rng.choice([rng.uniform(0.2, 0.8, 12), rng.uniform(-0.02, 1.02, 12)]) * span
         qd = rng.uniform(-1.0, 1.0, 12) * model.qd_max
-        ctrl._dt = float(rng.choice([0.001, 0.002, 0.01]))
-        ctrl._ref = np.concatenate((q, qd))
-        lo, hi, interior = ctrl._bounds()
+        dt = float(rng.choice([0.001, 0.002, 0.01]))
+        lo, hi, interior = box.bounds(np.concatenate((q, qd)), dt)
         ref_lo, ref_hi = acceleration_bounds(q, qd, model.q_min, model.q_max, model.qd_max, model.qdd_max,
-                                             ctrl._dt, ctrl.params.brake_fraction)
+                                             dt, params.brake_fraction)
         np.testing.assert_array_equal(lo, ref_lo)            # the same arithmetic: bit-exact
         np.testing.assert_array_equal(hi, ref_hi)
         if interior:
-            assert np.all(np.minimum(model.q_max - q, q - model.q_min) > ctrl.params.max_lead)
+            assert np.all(np.minimum(model.q_max - q, q - model.q_min) > params.max_lead)
         kinds.add(interior)
     assert kinds == {True, False}

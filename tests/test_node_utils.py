@@ -1,20 +1,33 @@
-"""Parameter tables: bounds and types are enforced at start-up and on every later change."""
+"""boom_ros.node_utils.declare_parameters: a schema's parameters declared on a node, checked at start
+and refused before anything changes on a later set (in-process node; the node processes are tested
+through the SetParameters service in tests/test_parameters.py)."""
 import math
 
 import pytest
 import rclpy
+from boom_core.config.schema import parse_schema
+from boom_ros.node_utils import ConfigError, declare_parameters
 from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from boom_ros.node_utils import ConfigError, Param, declare_parameters
-
-TABLE = (
-    Param('rate', 100.0, 'loop rate', 'Hz', lo=1.0, hi=1000.0),
-    Param('count', 3, 'how many', lo=1, hi=10),
-    Param('mode', 'fast', 'mode', choices=('fast', 'slow')),
-    Param('flag', False, 'a switch'),
-)
+SCHEMA = parse_schema({
+    'utils_test': {
+        'rate': {'type': 'double', 'default_value': 100.0, 'unit': 'Hz', 'description': 'loop rate',
+                 'validation': {'bounds<>': [1.0, 1000.0]}},
+        'count': {'type': 'int', 'default_value': 3, 'description': 'how many', 'validation': {'bounds<>': [1, 10]}},
+        'mode': {'type': 'string', 'default_value': 'fast', 'description': 'mode',
+                 'validation': {'one_of<>': [['fast', 'slow']]}},
+        'flag': {'type': 'bool', 'default_value': False, 'description': 'a switch'},
+        'gains': {'type': 'double_array', 'default_value': [1.0, 2.0], 'description': 'two gains',
+                  'validation': {'fixed_size<>': [2], 'element_bounds<>': [0.0, 5.0]}},
+        'low': {'type': 'double', 'default_value': 0.2, 'unit': 'm', 'description': 'lower distance'},
+        'high': {'type': 'double', 'default_value': 1.0, 'unit': 'm', 'description': 'upper distance'},
+        'fixed': {'type': 'int', 'default_value': 7, 'description': 'set at start only', 'read_only': True},
+    },
+    'cross_checks': [{'rule': 'low < high', 'description': 'low lies below high'}],
+})
+DEFAULTS = SCHEMA.defaults()
 
 
 @pytest.fixture
@@ -25,7 +38,7 @@ def make_node():
     def factory(*overrides):
         args = ['--ros-args'] + [x for o in overrides for x in ('-p', o)]
         rclpy.init(context=ctx, args=args) if not ctx.ok() else None
-        node = Node(f'utils_test_{len(nodes)}', context=ctx, cli_args=args)
+        node = Node('utils_test', context=ctx, cli_args=args)
         nodes.append(node)
         return node
 
@@ -36,44 +49,93 @@ def make_node():
         rclpy.shutdown(context=ctx)
 
 
-def test_defaults_are_declared_with_units_in_the_description(make_node):
+def _ros(node, name):
+    value = node.get_parameter(name).value
+    return list(value) if not isinstance(value, (int, float, str, bool)) else value
+
+
+def test_the_schema_defaults_are_declared_with_units_and_bounds_in_the_descriptor(make_node):
     node = make_node()
-    values = declare_parameters(node, TABLE)
-    assert values == {'rate': 100.0, 'count': 3, 'mode': 'fast', 'flag': False}
+    values = declare_parameters(node, SCHEMA)
+    assert values == DEFAULTS
+    assert {name: _ros(node, name) for name in DEFAULTS} == DEFAULTS
     desc = node.describe_parameter('rate')
-    assert '[Hz]' in desc.description
+    assert '[Hz]' in desc.description and 'in [1.0, 1000.0]' in desc.description
     assert desc.floating_point_range[0].from_value == 1.0 and desc.floating_point_range[0].to_value == 1000.0
+    assert node.describe_parameter('fixed').read_only
 
 
 @pytest.mark.parametrize('override, words', [
-    ('rate:=5000.0', ['rate']),
+    ('rate:=5000.0', ['rate', '5000']),
     ('count:=0', ['count']),
     ('mode:=medium', ['mode', 'medium']),
     ('rate:=.nan', ['rate']),
+    ('gains:=[1.0,2.0,3.0]', ['gains', '2 values']),
+    ('low:=2.0', ['low', 'high']),          # the cross check at start
 ])
-def test_bad_startup_value_is_a_config_error_naming_the_parameter(make_node, override, words):
+def test_a_bad_startup_value_is_a_config_error_naming_the_parameter(make_node, override, words):
     node = make_node(override)
     with pytest.raises(ConfigError) as err:
-        declare_parameters(node, TABLE)
+        declare_parameters(node, SCHEMA)
     for w in words:
         assert w in str(err.value)
 
 
-def test_integer_given_for_a_float_parameter_is_accepted(make_node):
-    node = make_node('rate:=200')
-    assert declare_parameters(node, TABLE)['rate'] == 200.0
+def test_an_integer_given_for_a_double_is_accepted_as_a_float(make_node):
+    node = make_node('rate:=200', 'gains:=[1,3]')
+    values = declare_parameters(node, SCHEMA)
+    assert values['rate'] == 200.0 and isinstance(values['rate'], float)
+    assert values['gains'] == [1.0, 3.0]
 
 
-def test_later_changes_are_checked_and_reported(make_node):
+def test_a_refused_change_leaves_the_ros_parameter_and_the_values_unchanged(make_node):
     node = make_node()
-    seen = {}
-    values = declare_parameters(node, TABLE, on_change=seen.update)
-    bad = node.set_parameters([Parameter('mode', value='medium')])[0]
-    assert not bad.successful and 'medium' in bad.reason
-    good = node.set_parameters([Parameter('rate', value=250.0)])[0]
-    assert good.successful and values['rate'] == 250.0 and seen == {'rate': 250.0}
-    out_of_range = node.set_parameters([Parameter('rate', value=math.inf)])[0]
-    assert not out_of_range.successful and values['rate'] == 250.0
+    seen = []
+    values = declare_parameters(node, SCHEMA, on_change=seen.append)
+    for name, value, words in (('mode', 'medium', ['medium']), ('rate', math.inf, ['rate']),
+                               ('gains', [1.0, 9.0], ['gains[1]', '9.0']), ('low', 1.5, ['low', 'high']),
+                               ('count', 2.5, [])):
+        result = node.set_parameters([Parameter(name, value=value)])[0]
+        assert not result.successful and all(w in result.reason for w in words), result.reason
+        assert values[name] == DEFAULTS[name] and _ros(node, name) == DEFAULTS[name]
+    assert seen == []
+
+
+def test_an_accepted_change_is_applied_after_it_is_set_and_cross_checks_see_it(make_node):
+    node = make_node()
+    seen = []
+    values = declare_parameters(node, SCHEMA, on_change=seen.append)
+    good = node.set_parameters([Parameter('high', value=3.0)])[0]
+    assert good.successful and values['high'] == 3.0 and _ros(node, 'high') == 3.0 and seen == [{'high': 3.0}]
+    # low = 2.0 is valid only because high was raised first; then lowering high below it is refused
+    assert node.set_parameters([Parameter('low', value=2.0)])[0].successful
+    bad = node.set_parameters([Parameter('high', value=1.5)])[0]
+    assert not bad.successful and 'low' in bad.reason
+    assert (values['low'], values['high']) == (2.0, 3.0) == (_ros(node, 'low'), _ros(node, 'high'))
+    assert seen == [{'high': 3.0}, {'low': 2.0}]
+
+
+def test_the_node_check_runs_before_anything_is_applied(make_node):
+    node = make_node()
+    calls = []
+
+    def check(candidate, changed):
+        calls.append((dict(changed), candidate['count']))
+        return 'count 4 is unlucky' if changed.get('count') == 4 else None
+
+    values = declare_parameters(node, SCHEMA, check=check)
+    refused = node.set_parameters([Parameter('count', value=4)])[0]
+    assert not refused.successful and refused.reason == 'count 4 is unlucky'
+    assert values['count'] == 3 and _ros(node, 'count') == 3
+    assert node.set_parameters([Parameter('count', value=5)])[0].successful and values['count'] == 5
+    assert calls == [({'count': 4}, 4), ({'count': 5}, 5)]
+
+
+def test_a_read_only_parameter_is_refused_by_rclpy(make_node):
+    node = make_node()
+    values = declare_parameters(node, SCHEMA)
+    result = node.set_parameters([Parameter('fixed', value=8)])[0]
+    assert not result.successful and values['fixed'] == 7 and _ros(node, 'fixed') == 7
 
 
 def test_fixed_rate_loop_keeps_its_period_skips_missed_deadlines_and_reports_a_refused_priority(monkeypatch):

@@ -67,7 +67,7 @@ def test_boom_core_imports_no_ros():
 
 
 #: boom_core's subpackages, lowest first: a module may import only from its own or a lower layer
-CORE_LAYERS = ('geometry', 'robot', 'world', 'planning', 'control', 'plant', 'simulation')
+CORE_LAYERS = ('config', 'geometry', 'robot', 'world', 'planning', 'control', 'plant', 'simulation')
 
 
 def _core_imports(path: pathlib.Path):

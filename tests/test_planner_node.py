@@ -4,7 +4,7 @@ import pathlib
 
 import numpy as np
 import pytest
-import yaml
+from boom_core.config.schema import node_values
 from boom_core.world.distances import point_distances
 from boom_core.robot.kinematics import forward_tcp
 from boom_core.world.obstacles import ObstacleSet, Pose, Sphere
@@ -25,16 +25,9 @@ LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability
 
 
 @pytest.fixture
-def scenario(tmp_path, model):
+def scenario(tiny_scenario):
     """A short slew (beta1 +0.15 rad, s2 -0.1 m) from home; obstacles come from the topic."""
-    q0 = np.array(model.q_home)
-    q1 = q0.copy()
-    q1[6] += 0.15
-    q1[1] -= 0.1
-    path = tmp_path / 'tiny.yaml'
-    path.write_text(yaml.safe_dump({'name': 'tiny', 'duration': 30.0, 'start': {'q': q0.tolist()},
-                                    'goal': {'q': q1.tolist()}, 'obstacles': []}))
-    return path, q0, q1
+    return tiny_scenario
 
 
 def _publish_obstacles(node, obstacles):
@@ -75,7 +68,7 @@ def test_planner_publishes_and_replans_continuously_then_exits_cleanly(launch_no
     ahead = first.state_at(first.t0 + 0.6 * first.duration).p
     obstacles.move(3, Pose(ahead + [0.0, 0.0, 0.1]))
     _publish_obstacles(ros_node, obstacles)
-    margin = yaml.safe_load(PARAMS_FILE.read_text())['boom_planner']['ros__parameters']['safety_margin']
+    margin = node_values('boom_planner', PARAMS_FILE)['safety_margin']
 
     def avoided(items):
         last = trajectory_from_msg(items[-1].msg)

@@ -10,6 +10,7 @@ import time
 
 import numpy as np
 import pytest
+from boom_core.config.schema import node_values
 from boom_core.robot.kinematics import Kinematics
 from boom_core.world.obstacles import ObstacleSet, Pose, Sphere
 from boom_core.world.proximity import SensorDistances
@@ -33,9 +34,10 @@ from visualization_msgs.msg import Marker, MarkerArray
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 PARAMS_FILE = ROOT / 'config' / 'proximity_sensor_sim.yaml'
 MODULE = 'proximity_sensor_sim.proximity_node'
-RANGE = 2.0        # [m] sensing_range of the params file
-TIMEOUT = 0.1      # [s] joint_state_timeout of the params file
-RATE = 100.0       # [Hz] rate of the params file
+_VALUES = node_values('proximity_sensor_sim', PARAMS_FILE)   # as the node runs with its params file
+RANGE = _VALUES['sensing_range']            # [m]
+TIMEOUT = _VALUES['joint_state_timeout']    # [s]
+RATE = _VALUES['rate']                      # [Hz]
 JS_PERIOD = 0.02   # [s] test-side joint state period
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -68,7 +70,7 @@ def _truth(rng, ns=16, sensing_range=RANGE):
 def test_noise_has_the_configured_std_and_keeps_the_vector_on_its_line():
     rng = np.random.default_rng(3)
     truth = _truth(rng)
-    faults = SensorFaults(FaultConfig(noise_std=0.02), seed=42)
+    faults = SensorFaults(FaultConfig(noise_std=0.02, dropout_probability=0.0), seed=42)
     errs = []
     for _ in range(400):
         sd = faults.apply(truth, RANGE)
@@ -87,8 +89,9 @@ def test_noise_has_the_configured_std_and_keeps_the_vector_on_its_line():
 
 def test_noise_sequence_is_fixed_by_the_seed():
     truth = _truth(np.random.default_rng(0))
-    a = [SensorFaults(FaultConfig(noise_std=0.05), seed=9).apply(truth, RANGE).distance for _ in range(2)]
-    b = SensorFaults(FaultConfig(noise_std=0.05), seed=10).apply(truth, RANGE).distance
+    noise = FaultConfig(noise_std=0.05, dropout_probability=0.0)
+    a = [SensorFaults(noise, seed=9).apply(truth, RANGE).distance for _ in range(2)]
+    b = SensorFaults(noise, seed=10).apply(truth, RANGE).distance
     np.testing.assert_array_equal(a[0], a[1])
     assert not np.array_equal(a[0], b)
 
@@ -111,7 +114,7 @@ def test_noise_beyond_the_range_or_below_zero_changes_the_flags():
 def test_dropout_rate_matches_the_probability_and_reports_no_obstacle():
     truth = _truth(np.random.default_rng(5))
     p = 0.3
-    faults = SensorFaults(FaultConfig(dropout_probability=p), seed=1)
+    faults = SensorFaults(FaultConfig(noise_std=0.0, dropout_probability=p), seed=1)
     seen = truth.flags == 0
     lost = 0
     trials = 500
@@ -128,14 +131,14 @@ def test_dropout_rate_matches_the_probability_and_reports_no_obstacle():
 def test_frozen_sensors_repeat_their_first_reading_until_released():
     rng = np.random.default_rng(8)
     first, second = _truth(rng), _truth(rng)
-    faults = SensorFaults(FaultConfig(frozen=(4, 7)))
+    faults = SensorFaults(FaultConfig(0.0, 0.0, frozen=(4, 7)), seed=0)
     faults.apply(first, RANGE)
     out = faults.apply(second, RANGE)
     for i in range(16):
         src = first if i in (4, 7) else second
         assert out.distance[i] == src.distance[i] and out.flags[i] == src.flags[i]
         np.testing.assert_array_equal(out.vector[i], src.vector[i])
-    faults.configure(FaultConfig(frozen=(7,)))
+    faults.configure(FaultConfig(0.0, 0.0, frozen=(7,)))
     out = faults.apply(second, RANGE)
     assert out.distance[4] == second.distance[4] and out.distance[7] == first.distance[7]
 
@@ -156,7 +159,7 @@ def test_sensor_list_accepts_names_and_indices_and_rejects_unknown(model):
     with pytest.raises(FaultConfigError, match='index 16 outside 0..15'):
         parse_sensor_list('16', names)
     with pytest.raises(FaultConfigError, match='dropout_probability'):
-        FaultConfig(dropout_probability=1.5)
+        FaultConfig(noise_std=0.0, dropout_probability=1.5)
 
 
 # -- node as a process ----------------------------------------------------------

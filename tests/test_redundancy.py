@@ -1,4 +1,4 @@
-"""boom_core.control.redundancy: eq. 3 KKT solve, p terms (limits, damping, eq. 4 repulsion), joint-limit box, SNS.
+"""boom_core.control: eq. 3 KKT solve, p terms (limits, damping, eq. 4 repulsion), joint-limit box, SNS.
 
 Oracles: numpy lstsq / scipy dense KKT solves, finite differences of the potentials,
 scipy.optimize.linprog for the feasibility of the saturated task, a discrete braking simulation.
@@ -6,21 +6,17 @@ scipy.optimize.linprog for the feasibility of the saturated task, a discrete bra
 import numpy as np
 import pytest
 import scipy.linalg
+from boom_core.control.limits import acceleration_bounds
 from boom_core.control.redundancy import (
-    acceleration_bounds,
-    damping_acceleration,
-    khatib_potential,
-    limit_acceleration,
-    limit_gradient,
-    limit_potential,
-    repulsion_kappa,
-    repulsion_term,
     singular_damping,
     solve_kkt,
     solve_saturated,
     weighted_sigma_min,
     weighting_diagonal,
 )
+from boom_core.control.terms.damping import damping_acceleration
+from boom_core.control.terms.joint_limits import limit_acceleration, limit_gradient, limit_potential
+from boom_core.control.terms.repulsion import khatib_potential, repulsion_kappa, repulsion_term
 from scipy.optimize import linprog
 
 
@@ -230,7 +226,7 @@ def test_acceleration_bounds_keep_velocity_acceleration_and_a_braking_path_insid
 
 def test_acceleration_bounds_drive_an_axis_beyond_its_limit_back(model):
     q = model.q_max + 0.01
-    _, hi = acceleration_bounds(q, np.zeros(12), model.q_min, model.q_max, model.qd_max, model.qdd_max, 0.002)
+    _, hi = acceleration_bounds(q, np.zeros(12), model.q_min, model.q_max, model.qd_max, model.qdd_max, 0.002, 0.9)
     assert np.all(hi < 0.0)
 
 
@@ -261,7 +257,7 @@ def test_saturated_solution_stays_in_the_box_and_scales_the_task_close_to_the_fe
     ratios = []
     for _ in range(60):
         q, qd, jac, bias = _random_case(rng, model, kin)
-        lo, hi = acceleration_bounds(q, qd, model.q_min, model.q_max, model.qd_max, model.qdd_max, 0.002)
+        lo, hi = acceleration_bounds(q, qd, model.q_min, model.q_max, model.qd_max, model.qdd_max, 0.002, 0.9)
         task = rng.normal(size=6) * rng.choice([0.1, 1.0, 5.0])
         p = pd * damping_acceleration(qd, 2.0)
         sol = solve_saturated(pd, jac, p, task, bias, lo, hi)

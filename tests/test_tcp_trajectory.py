@@ -40,7 +40,8 @@ def test_quintic_hermite_meets_its_six_end_conditions():
 def test_sample_is_exact_at_sample_times():
     _, _, _, traj = _plan()
     for k in [0, 1, 7, traj.n // 2, traj.n - 1]:
-        p, rot, v, a, w, wd = traj.sample(traj.t0 + traj.times[k])
+        st = traj.state_at(traj.t0 + traj.times[k])
+        p, rot, v, a, w, wd = st.p, st.R, st.v, st.a, st.omega, st.omega_dot
         np.testing.assert_allclose(p, traj.positions[k], atol=1e-12)
         np.testing.assert_allclose(Rotation.from_matrix(rot).as_quat(canonical=True),
                                    Rotation.from_quat(traj.quaternions[k]).as_quat(canonical=True), atol=1e-12)
@@ -211,7 +212,7 @@ def test_follower_executes_a_late_first_trajectory_from_its_start():
     follower = PlanFollower()
     follower.push(traj, now=5.0)           # received 3 s after its start time
     assert follower.clock == traj.t0
-    np.testing.assert_allclose(follower.sample()[0], traj.positions[0])
+    np.testing.assert_allclose(follower.sample().p, traj.positions[0])
 
 
 def test_follower_switches_at_the_new_t0_on_its_own_clock_continuously():
@@ -228,8 +229,9 @@ def test_follower_switches_at_the_new_t0_on_its_own_clock_continuously():
         follower.advance(0.002)
     assert follower.active is new
     # the switch is seamless: the new plan continues the old one at the follower's clock
-    for a, b in zip(follower.sample(), traj.sample(follower.clock)):
-        np.testing.assert_allclose(a, b, atol=1e-6)
+    a, b = follower.sample(), traj.state_at(follower.clock)
+    for name in ('p', 'R', 'v', 'a', 'omega', 'omega_dot'):
+        np.testing.assert_allclose(getattr(a, name), getattr(b, name), atol=1e-6)
 
 
 def test_a_newer_trajectory_supersedes_queued_ones_that_start_later():

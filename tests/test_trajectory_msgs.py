@@ -78,8 +78,9 @@ def test_tcp_trajectory_round_trips_and_samples_identically(rng):
     np.testing.assert_array_equal(back.positions, traj.positions)
     np.testing.assert_array_equal(back.quaternions, traj.quaternions)
     t_mid = traj.t0 + 0.5 * (traj.times[1] + traj.times[2])
-    for got, want in zip(back.sample(t_mid), traj.sample(t_mid)):
-        np.testing.assert_allclose(got, want, rtol=0, atol=1e-9)
+    got, want = back.state_at(t_mid), traj.state_at(t_mid)
+    for name in ('p', 'R', 'v', 'a', 'omega', 'omega_dot'):
+        np.testing.assert_allclose(getattr(got, name), getattr(want, name), rtol=0, atol=1e-9)
 
 
 def test_trajectory_must_start_at_its_stamp(rng):

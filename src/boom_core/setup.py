@@ -5,7 +5,7 @@ import os
 from setuptools import setup
 
 PACKAGE = 'boom_core'
-SUBPACKAGES = ('geometry', 'robot', 'world', 'planning', 'control', 'plant', 'simulation')
+SUBPACKAGES = ('config', 'geometry', 'robot', 'world', 'planning', 'control', 'control.terms', 'plant', 'simulation')
 HERE = os.path.dirname(os.path.abspath(__file__))
 CONFIG = os.path.relpath(os.path.join(HERE, '..', '..', 'config'), HERE)
 
@@ -18,6 +18,7 @@ setup(
     name=PACKAGE,
     version='0.1.0',
     packages=[PACKAGE] + [f'{PACKAGE}.{sub}' for sub in SUBPACKAGES],
+    package_data={PACKAGE + '.config': ['schemas/*.yaml']},
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
         ('share/' + PACKAGE, ['package.xml']),

@@ -54,15 +54,11 @@ import threading
 import time
 
 import numpy as np
-from boom_core.control.controller import (
-    PARAM_SPECS,
-    Controller,
-    ControllerConfigError,
-    ControllerParams,
-    ControlStatus,
-    TcpSetpoint,
-)
+from boom_core.control.controller import Controller
 from boom_core.control.inverse_dynamics import InverseDynamics
+from boom_core.control.params import ControllerConfigError, ControllerParams
+from boom_core.control.status import ControlStatus
+from boom_core.geometry.tcp_state import TcpState
 from boom_core.robot.model import ModelError, load_model
 from boom_core.geometry.orientation import matrix_to_quat
 from boom_core.planning.tcp_trajectory import PlanFollower
@@ -73,13 +69,10 @@ from boom_ros.node_utils import (
     ConfigError,
     FixedRateLoop,
     LatestInput,
-    Param,
     declare_parameters,
     diagnostic_array,
-    payload_from_params,
-    payload_params,
     input_node,
-    rt_priority_param,
+    payload_from_params,
     run_node,
 )
 from boom_ros.plausibility import JointPlausibility
@@ -87,7 +80,6 @@ from boom_ros.proximity_msgs import ProximityMsgError, proximity_from_msg
 from boom_ros.trajectory_msgs import TrajectoryMsgError, trajectory_from_msg
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
-from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from rclpy.serialization import deserialize_message
@@ -102,48 +94,13 @@ NODE_NAME = 'boom_controller'
 LOG_THROTTLE = 1.0  # [s] between repeated warnings of one kind
 _STALE_FLAG = int(ProximityFlag.STALE_STATE)
 
-NODE_PARAMS = (
-    Param('robot_file', '', 'robot description YAML (empty: config/boom.yaml)', read_only=True),
-    Param('rate', 500.0, 'control loop rate (timer)', 'Hz', lo=10.0, hi=2000.0, read_only=True),
-    Param('joint_state_timeout', 0.1, '/joint_states older than this are missing (STALE_INPUT)', 's',
-          lo=0.001, hi=10.0),
-    Param('proximity_timeout', 0.1, '/proximity older than this is missing (STALE_INPUT)', 's',
-          lo=0.001, hi=10.0),
-    Param('joy_timeout', 0.5, '/joy older than this ends manual mode', 's', lo=0.01, hi=10.0),
-    Param('deadman_button', 4, 'Joy button that must be held for manual mode (-1: none)', lo=-1, hi=63),
-    Param('joy_axes', [1, 0, 4, -1, -1, 3], 'Joy axis per twist component [vx vy vz wx wy wz] (-1: unused)'),
-    Param('joy_linear_scale', 0.2, 'TCP speed at full joystick deflection', 'm/s', lo=0.0, hi=5.0),
-    Param('joy_angular_scale', 0.2, 'TCP angular speed at full joystick deflection', 'rad/s', lo=0.0, hi=5.0),
-    Param('viz_rate', 10.0, 'rate of /visualization and the status republish', 'Hz', lo=0.1, hi=100.0),
-    Param('setpoint_rate', 50.0, 'rate of /boom_controller/setpoint (rounded to a divisor of rate)', 'Hz',
-          lo=1.0, hi=1000.0),
-    Param('diagnostics_period', 1.0, 'period of /diagnostics', 's', lo=0.05, hi=60.0),
-    rt_priority_param(),
-)
+#: the control law's parameters among the node's (boom_core/config/schemas/boom_controller.yaml)
+CONTROL_PARAMS = frozenset(ControllerParams.names())
 
 
-#: the inverse dynamics below the IK (Fig. 9) and its payload estimate (settable at run time)
-DYNAMICS_PARAMS = (
-    Param('inverse_dynamics', True, 'send the feedforward actuator forces of the inverse dynamics (effort)'),
-    *payload_params('payload estimate at the tool'),
-)
-
-
-def controller_param_table() -> tuple[Param, ...]:
-    """One ROS parameter per :data:`boom_core.control.controller.PARAM_SPECS` row (same name, units, bounds)."""
-    rows = []
-    for s in PARAM_SPECS:
-        default = [float(v) for v in s.default] if s.length else s.default
-        lo = hi = None
-        if not s.length and not isinstance(s.default, bool):
-            lo, hi = s.lo, s.hi
-        text = s.description + (f' ({s.length} values)' if s.length else '')
-        rows.append(Param(s.name, default, text, s.units, lo=lo, hi=hi))
-    return tuple(rows)
-
-
-def _controller_values(values: dict) -> dict:
-    return {s.name: values[s.name] for s in PARAM_SPECS}
+def control_params(values: dict) -> ControllerParams:
+    """The :class:`ControllerParams` of the node's parameter values."""
+    return ControllerParams.from_dict({k: values[k] for k in CONTROL_PARAMS})
 
 
 class ControllerNode(Node):
@@ -151,18 +108,14 @@ class ControllerNode(Node):
 
     def __init__(self):
         super().__init__(NODE_NAME)
-        self.p = declare_parameters(self, NODE_PARAMS)
-        self.cp = declare_parameters(self, controller_param_table())
+        self.p = declare_parameters(self, NODE_NAME, on_change=self._on_params)
         try:
             self.model = load_model(self.p['robot_file'] or None)
-            params = ControllerParams.from_dict(_controller_values(self.cp))
+            params = control_params(self.p)
         except (ModelError, ControllerConfigError) as exc:
             raise ConfigError(str(exc)) from exc
-        self._check_joy_axes(self.p['joy_axes'])
-        self.add_on_set_parameters_callback(self._on_set_parameters)
         self.ctrl = Controller(self.model, params)
-        self.dyn_p = declare_parameters(self, DYNAMICS_PARAMS, self._on_dynamics)
-        self.inverse = InverseDynamics(self.model, payload_from_params(self.dyn_p, self.model))
+        self.inverse = InverseDynamics(self.model, payload_from_params(self.p, self.model))
         self.period = 1.0 / self.p['rate']
         self.ns = len(self.model.sensors)
 
@@ -170,7 +123,7 @@ class ControllerNode(Node):
         self.prox = None                    # (receive time, ProximityReading | 'invalid')
         self.joy = None                     # (receive time, twist | None)
         self.follower = PlanFollower()      # trajectories and the trajectory clock
-        self.setpoint = None                # TcpSetpoint of the last step
+        self.setpoint = None                # TcpState of the last step
         self._setpoint_every = max(1, round(self.p['rate'] / self.p['setpoint_rate']))
         self._ticks_since_setpoint = self._setpoint_every
         self.last_tick = None
@@ -208,42 +161,17 @@ class ControllerNode(Node):
         self.get_logger().info(f'controller running at {self.p["rate"]:.0f} Hz, {self.ns} sensors')
 
     # ------------------------------------------------------------ parameters
-    @staticmethod
-    def _check_joy_axes(axes) -> str | None:
-        ok = isinstance(axes, (list, tuple)) and len(axes) == 6 and all(
-            isinstance(a, int) and not isinstance(a, bool) and a >= -1 for a in axes)
-        if not ok:
-            raise ConfigError(f'joy_axes: expected 6 integers >= -1, got {axes!r}')
-
-    def _on_set_parameters(self, params) -> SetParametersResult:
-        """Whole-set validation of controller parameters (arrays included); applied when accepted."""
-        changed = {p.name: p.value for p in params}
-        if 'joy_axes' in changed:
-            try:
-                self._check_joy_axes(list(changed['joy_axes']))
-            except ConfigError as exc:
-                return SetParametersResult(successful=False, reason=str(exc))
-        names = {s.name for s in PARAM_SPECS}
-        if not names & set(changed):
-            return SetParametersResult(successful=True)
-        merged = {**_controller_values(self.cp),
-                  **{k: (list(v) if isinstance(v, (list, tuple)) or hasattr(v, 'tolist') else v)
-                     for k, v in changed.items() if k in names}}
-        try:
-            new = ControllerParams.from_dict(merged)
-        except ControllerConfigError as exc:
-            return SetParametersResult(successful=False, reason=str(exc))
+    def _on_params(self, changed: dict) -> None:
+        """An accepted change (checked before it was set, node_utils.declare_parameters): the control
+        law's parameters and the payload estimate (inverse dynamics) take effect at the next step;
+        the node's own parameters are read where they are used."""
         with self._lock:
-            self.ctrl.set_params(new)
-        return SetParametersResult(successful=True)
+            if changed.keys() & CONTROL_PARAMS:
+                self.ctrl.set_params(control_params(self.p))
+            if {'payload_mass', 'payload_com'} & changed.keys():
+                self.inverse.set_payload(payload_from_params(self.p, self.model))
 
     # ------------------------------------------------------------ inputs
-    def _on_dynamics(self, _changed: dict) -> None:
-        """The payload estimate changed (the inverse dynamics uses it from the next step)."""
-        try:
-            self.inverse.set_payload(payload_from_params(self.dyn_p, self.model))
-        except ConfigError as exc:
-            self.get_logger().warn(f'payload estimate not changed: {exc}')
 
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
@@ -339,13 +267,12 @@ class ControllerNode(Node):
         clock = self.follower.clock         # the trajectory time this step samples
         if twist is not None:
             self.follower.clear()
-            out = self.ctrl.step_velocity(now, q, qd, twist, sensors, dt)
+            out = self.ctrl.step_velocity(q, qd, twist, sensors, dt)
         else:
-            sample = self.follower.sample()
-            if sample is not None:
-                self.setpoint = TcpSetpoint.from_sample(sample)
+            self.setpoint = self.follower.sample()
+            if self.setpoint is not None:
                 done = self.follower.done
-            out = self.ctrl.step(now, q, qd, self.setpoint, sensors, dt)
+            out = self.ctrl.step(q, qd, self.setpoint, sensors, dt)
             self.follower.advance(out.task_scale * dt)
         status = out.status
         if done and status is ControlStatus.OK:
@@ -357,8 +284,8 @@ class ControllerNode(Node):
             self.pub_progress.publish(progress_msg(now, clock, status.value))
         self.counts['steps'] += 1
         self.last_out = out
-        if not out.info.get('no_reference'):
-            effort = self.inverse.effort(out.q_cmd, out.qd_cmd, out.qdd_cmd) if self.dyn_p['inverse_dynamics'] else None
+        if not out.placeholder:
+            effort = self.inverse.effort(out.q_cmd, out.qd_cmd, out.qdd_cmd) if self.p['inverse_dynamics'] else None
             self.pub_cmd.publish(command_bytes(now, out.q_cmd, out.qd_cmd, out.qdd_cmd, effort=effort))  # serialized
         if status is not self.status:
             self.status = status
@@ -398,7 +325,7 @@ class ControllerNode(Node):
         self.pub_diag.publish(diagnostic_array(self, level, status, values))
 
 
-def setpoint_msg(t: float, sp: TcpSetpoint) -> PoseStamped:
+def setpoint_msg(t: float, sp: TcpState) -> PoseStamped:
     """The setpoint pose as a PoseStamped in "world", stamped ``t`` [s]."""
     msg = PoseStamped()
     msg.header.frame_id = 'world'

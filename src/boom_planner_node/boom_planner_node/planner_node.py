@@ -51,7 +51,6 @@ from boom_ros.joint_msgs import JointMsgError, joint_state_from_msg, stamp_to_se
 from boom_ros.node_utils import (
     LATCHED_QOS,
     ConfigError,
-    Param,
     declare_parameters,
     diagnostic_array,
     run_node,
@@ -74,52 +73,8 @@ _NOT_READY = ('STALE_INPUT', 'INVALID_INPUT')
 #: largest age [s] by which a /<controller>/progress message is extrapolated (it comes at 50 Hz)
 PROGRESS_EXTRAPOLATION = 0.1
 
-NODE_PARAMS = (
-    Param('robot_file', '', 'robot description YAML (empty: config/boom.yaml)', read_only=True),
-    Param('scenario', '', 'scenario name (config/scenarios) or YAML path giving start and goal (empty: '
-          '/planner/goal + /joint_states)', read_only=True),
-    Param('rate', 20.0, 'band relaxation / replanning rate', 'Hz', lo=1.0, hi=200.0, read_only=True),
-    Param('joint_line_nodes', 50, 'samples of the joint-space straight line (global path)', lo=2, hi=2000),
-    Param('wait_for_obstacles', True, 'plan only after the first /obstacles message'),
-    Param('wait_for_controller', 'boom_controller', 'plan only once this node subscribes /tcp/trajectory and '
-          'reports on /<name>/status a state other than STALE_INPUT / INVALID_INPUT, so that it follows the '
-          'first trajectory from its start (empty: do not wait)'),
-    Param('diagnostics_period', 1.0, 'period of /diagnostics', 's', lo=0.05, hi=60.0, read_only=True),
-)
-
-
-def planner_params_table(defaults: PlannerParams) -> tuple[Param, ...]:
-    """Parameter rows of :class:`PlannerParams` (defaults from the model's TCP limits)."""
-    d = defaults
-    return (
-        Param('c_int', d.c_int, 'band tension constant (eq. 5)', 'N', lo=1e-6, hi=1e6),
-        Param('c_ext', d.c_ext, 'band repulsion constant (eq. 7)', 'N/m', lo=1e-6, hi=1e6),
-        Param('d0', d.d0, 'influence distance of static obstacles (eq. 7)', 'm', lo=1e-3, hi=100.0),
-        Param('k_v', d.k_v, 'moving-obstacle gain: d0_eff = d0 + k_v |v| (sec. 4)', 's', lo=0.0, hi=100.0),
-        Param('alpha', d.alpha, 'band step gain (eq. 10)', 'm/N', lo=1e-6, hi=10.0),
-        Param('max_step', d.max_step, 'largest node step per iteration', 'm', lo=1e-4, hi=10.0),
-        Param('min_spacing', d.min_spacing, 'smallest band node spacing', 'm', lo=1e-3, hi=100.0),
-        Param('max_spacing', d.max_spacing, 'largest band node spacing (>= 2 min_spacing)', 'm', lo=2e-3, hi=200.0),
-        Param('tolerance', d.tolerance, 'band converged when max |f| is below', 'N', lo=1e-9, hi=1e3),
-        Param('iterations_per_update', d.iterations_per_update, 'band iterations per timer tick', lo=1, hi=10000),
-        Param('patience_updates', d.patience_updates, 'ticks before an unconverged band counts as settled '
-              'or blocked', lo=1, hi=100000),
-        Param('spline_kind', d.spline_kind, 'spline through (interpolating) or near (approximating) the '
-              'band nodes', choices=('interpolating', 'approximating')),
-        Param('vel', d.vel, 'TCP speed limit', 'm/s', lo=1e-4, hi=100.0),
-        Param('acc', d.acc, 'TCP acceleration limit (norm)', 'm/s^2', lo=1e-4, hi=100.0),
-        Param('ang_vel', d.ang_vel, 'TCP angular speed limit', 'rad/s', lo=1e-4, hi=100.0),
-        Param('ang_acc', d.ang_acc, 'TCP angular acceleration limit', 'rad/s^2', lo=1e-4, hi=100.0),
-        Param('sample_dt', d.sample_dt, 'trajectory sample period', 's', lo=1e-3, hi=10.0),
-        Param('replan_tolerance', d.replan_tolerance, 'band deviation that triggers a new trajectory', 'm',
-              lo=1e-4, hi=100.0),
-        Param('safety_margin', d.safety_margin, 'smallest admissible TCP clearance (< d0)', 'm', lo=1e-4, hi=100.0),
-        Param('lead_time', d.lead_time, 'a new trajectory starts this long after the tick', 's', lo=0.0, hi=10.0),
-        Param('conflict_horizon', d.conflict_horizon, 'stop at once when the active trajectory meets a '
-              'conflict within this time', 's', lo=1e-3, hi=1000.0),
-        Param('orientation_blend_time', d.orientation_blend_time, 'a replanned trajectory bends its orientation '
-              'during this time so that its angular velocity starts at the current one', 's', lo=1e-3, hi=100.0),
-    )
+#: the planner's own parameters among the node's (boom_core/config/schemas/boom_planner.yaml)
+PLANNER_PARAMS = PlannerParams.names()
 
 
 def pose_from_msg(msg: PoseStamped) -> Pose:
@@ -143,17 +98,11 @@ class PlannerNode(Node):
 
     def __init__(self):
         super().__init__(NODE_NAME)
-        self.p = declare_parameters(self, NODE_PARAMS)
+        self.p = declare_parameters(self, NODE_NAME, on_change=self._on_param_change)
         try:
             self.model = load_model(self.p['robot_file'] or None)
-        except ModelError as exc:
-            raise ConfigError(str(exc)) from exc
-        values = declare_parameters(self, planner_params_table(PlannerParams.from_dict({}, self.model)),
-                                    self._on_param_change)
-        self.planner_values = values
-        try:
-            self.planner = Planner(self.model, PlannerParams.from_dict(values, self.model))
-        except PlannerError as exc:
+            self.planner = Planner(self.model, self._planner_params())
+        except (ModelError, PlannerError) as exc:
             raise ConfigError(str(exc)) from exc
         self.obstacles = ObstacleSet()
         self._obstacles_time: float | None = None
@@ -210,15 +159,15 @@ class PlannerNode(Node):
         else:
             self.goal_pose = Pose.from_orientation(sc.goal_position, sc.goal_orientation)
 
+    def _planner_params(self) -> PlannerParams:
+        """The :class:`PlannerParams` of the current parameter values (TCP limits 0: the robot's)."""
+        return PlannerParams.from_dict({k: self.p[k] for k in PLANNER_PARAMS}, self.model)
+
     def _on_param_change(self, changed: dict) -> None:
-        values = {**self.planner_values, **changed}
-        try:
-            PlannerParams.from_dict(values, self.model)
-        except PlannerError as exc:   # combination check (e.g. margin < d0): keep the old values
-            self.get_logger().error(f'parameter change not applied: {exc}')
-            return
-        self.planner_values = values                          # takes effect at the next task
-        self.get_logger().info(f'planner parameters changed: {changed} (applied to the next task)')
+        """An accepted change (every check, e.g. safety_margin < d0, ran before it was set): the
+        planner's parameters take effect at the next task, the node's where they are read."""
+        if changed.keys() & set(PLANNER_PARAMS):
+            self.get_logger().info(f'planner parameters changed: {changed} (applied to the next task)')
 
     # -- inputs ----------------------------------------------------------
     def _on_obstacles(self, msg: MarkerArray) -> None:
@@ -320,7 +269,7 @@ class PlannerNode(Node):
                                                      self.p['joint_line_nodes'])
             else:
                 nodes = np.vstack([self.start_pose.position, self.goal_pose.position])
-            self.planner = Planner(self.model, PlannerParams.from_dict(self.planner_values, self.model))
+            self.planner = Planner(self.model, self._planner_params())
             self.planner.set_task(self.start_pose, self.goal_pose, nodes)
         except PlannerError as exc:
             self._status_text(f'PLANNING: task refused: {exc}')

@@ -1,24 +1,26 @@
-"""Node plumbing shared by every boom node: parameter tables, diagnostics, ``main``.
+"""Node plumbing shared by every boom node: parameter declaration, diagnostics, ``main``.
 
-Every node declares its parameters from one table of :class:`Param` rows
-(type, default, description with units, bounds, read-only) so that
-``ros2 param describe`` tells the user what a value means and a bad value is
-refused with the reason. ``run_node`` is the Jazzy-style ``main`` body:
-SIGINT exits 0, a configuration error exits 1 with one clear message.
+Every node declares its parameters from its schema (``boom_core/config/schemas/<node>.yaml``,
+:mod:`boom_core.config.schema`: type, default, description with units, bounds, read-only, cross
+checks) with :func:`declare_parameters`, so that ``ros2 param describe`` tells the user what a value
+means and a bad value or combination is refused with the reason before anything changes.
+``run_node`` is the Jazzy-style ``main`` body: SIGINT exits 0, a configuration error exits 1 with
+one clear message.
 """
 from __future__ import annotations
 
+import array
 import math
 import os
 import signal
 import sys
 import threading
 import time
-from dataclasses import dataclass
 from typing import Any
 from collections.abc import Callable, Sequence
 
 import rclpy
+from boom_core.config.schema import NodeSchema, ParamError, ParamSpec, load_schema
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
@@ -36,111 +38,88 @@ class ConfigError(ValueError):
     """A node's configuration (parameters, files) is invalid; the node exits 1."""
 
 
-@dataclass(frozen=True)
-class Param:
-    """One row of a node's parameter table.
+def descriptor(spec: ParamSpec) -> ParameterDescriptor:
+    """The ROS descriptor of one schema parameter: the description with unit and bounds
+    (:meth:`ParamSpec.summary`), read-only, numeric ranges of scalars.
 
-    ``lo``/``hi`` bound numbers (inclusive); ``choices`` restricts strings.
+    Doubles and double arrays are dynamically typed (``rate: 200`` or ``kp: [4, 4, ...]`` in a
+    params file is accepted and converted), and so is an array whose default is empty (its type
+    cannot be inferred); the schema check refuses every value of another type.
     """
-
-    name: str
-    default: Any
-    description: str
-    units: str = ''
-    lo: float | None = None
-    hi: float | None = None
-    read_only: bool = False
-    choices: tuple[str, ...] = ()
-
-    def descriptor(self) -> ParameterDescriptor:
-        """The ROS descriptor, with units in the description and numeric bounds."""
-        text = self.description + (f' [{self.units}]' if self.units else '')
-        if self.choices:
-            text += ' (one of: ' + ', '.join(self.choices) + ')'
-        # float parameters accept integers too ("rate: 200" in a params file);
-        # the bounds are then enforced by check() rather than by rclpy
-        d = ParameterDescriptor(description=text, read_only=self.read_only,
-                                dynamic_typing=isinstance(self.default, float))
-        if isinstance(self.default, bool):
-            return d
-        if isinstance(self.default, int) and (self.lo is not None or self.hi is not None):
-            d.integer_range = [IntegerRange(from_value=int(self.lo if self.lo is not None else -2**31),
-                                            to_value=int(self.hi if self.hi is not None else 2**31 - 1),
-                                            step=0)]
-        elif isinstance(self.default, float) and (self.lo is not None or self.hi is not None):
-            d.floating_point_range = [FloatingPointRange(
-                from_value=float(self.lo if self.lo is not None else -math.inf),
-                to_value=float(self.hi if self.hi is not None else math.inf), step=0.0)]
+    d = ParameterDescriptor(description=spec.summary(), read_only=spec.read_only,
+                            dynamic_typing=spec.element_type == 'double' or (spec.is_array and not spec.default))
+    if spec.is_array or spec.type not in ('int', 'double') or (spec.lo is None and spec.hi is None):
         return d
-
-    def check(self, value: Any) -> str | None:
-        """Return the reason ``value`` is refused, or None when it is valid."""
-        if isinstance(self.default, bool):
-            return None if isinstance(value, bool) else f'{self.name}: expected a bool, got {value!r}'
-        if isinstance(self.default, (int, float)):
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                return f'{self.name}: expected a number, got {value!r}'
-            if not math.isfinite(float(value)):
-                return f'{self.name}: must be finite, got {value!r}'
-            if self.lo is not None and value < self.lo:
-                return f'{self.name}: {value!r} is below the minimum {self.lo!r} {self.units}'.rstrip()
-            if self.hi is not None and value > self.hi:
-                return f'{self.name}: {value!r} is above the maximum {self.hi!r} {self.units}'.rstrip()
-        if self.choices and value not in self.choices:
-            return f'{self.name}: {value!r} is not one of {list(self.choices)}'
-        return None
+    if spec.type == 'int':
+        d.integer_range = [IntegerRange(from_value=int(spec.lo if spec.lo is not None else -2**31),
+                                        to_value=int(spec.hi if spec.hi is not None else 2**31 - 1), step=0)]
+    else:
+        d.floating_point_range = [FloatingPointRange(from_value=float(spec.lo if spec.lo is not None else -math.inf),
+                                                     to_value=float(spec.hi if spec.hi is not None else math.inf),
+                                                     step=0.0)]
+    return d
 
 
-def declare_parameters(node: Node, table: Sequence[Param],
+def _value(value: Any) -> Any:
+    """A ROS parameter value as plain Python (arrays as lists)."""
+    return list(value) if isinstance(value, (array.array, tuple)) else value
+
+
+def declare_parameters(node: Node, schema: str | NodeSchema,
+                       check: Callable[[dict, dict], str | None] | None = None,
                        on_change: Callable[[dict], None] | None = None) -> dict:
-    """Declare every row of ``table`` on ``node`` and return ``{name: value}``.
+    """Declare every parameter of the node's schema (:mod:`boom_core.config.schema`) on ``node`` and
+    return the live ``{name: value}`` (kept equal to the ROS parameters).
 
-    Values given at start-up (params file, ``--ros-args -p``) are checked too:
-    an invalid one raises :class:`ConfigError`. Later ``set_parameters`` calls
-    are refused with the reason; accepted changes are passed to ``on_change``.
+    * start: the declared values (schema defaults, params file, ``--ros-args -p``) are checked
+      against the schema, each one and the cross checks: an invalid one raises :class:`ConfigError`;
+    * every later change (``set_parameters``, the SetParameters service) is checked *before anything
+      is applied*, in the on-set callback: the value's own checks (type, size, bounds, choices), the
+      schema's cross checks on the resulting set, then ``check(candidate, changed)`` (node rules the
+      schema cannot express, e.g. names of the robot's sensors; returns the reason to refuse or
+      None). A refusal returns ``successful=False`` with the reason, and neither the ROS parameter
+      nor the returned values change;
+    * an accepted change is applied after rclpy has set it (post-set callback): the values are
+      updated, then ``on_change(changed)`` runs (it must not fail: everything was checked).
     """
-    rows = {p.name: p for p in table}
-    values = {}
-    for p in table:
+    schema = load_schema(schema) if isinstance(schema, str) else schema
+    declared = {}
+    for spec in schema.params.values():
         try:
-            value = node.declare_parameter(p.name, p.default, p.descriptor()).value
+            declared[spec.name] = _value(node.declare_parameter(spec.name, spec.default, descriptor(spec)).value)
         except (InvalidParameterValueException, InvalidParameterTypeException) as exc:
-            raise ConfigError(f'{p.name}: {exc}') from None
-        if isinstance(p.default, float) and isinstance(value, int) and not isinstance(value, bool):
-            value = float(value)
-        reason = p.check(value)
-        if reason:
-            raise ConfigError(reason)
-        values[p.name] = value
+            raise ConfigError(f'{spec.name}: {exc}') from None
+    try:
+        values = schema.resolve(declared, where=node.get_name())
+    except ParamError as exc:
+        raise ConfigError(str(exc)) from None
 
-    def _callback(params) -> SetParametersResult:
-        changed = {}
-        for prm in params:
-            row = rows.get(prm.name)
-            if row is None:
-                continue
-            reason = row.check(prm.value)
-            if reason:
-                return SetParametersResult(successful=False, reason=reason)
-            changed[prm.name] = float(prm.value) if isinstance(row.default, float) else prm.value
-        values.update(changed)
-        if on_change and changed:
-            on_change(changed)
+    def _changes(params) -> dict:
+        return {p.name: _value(p.value) for p in params if p.name in schema.params}
+
+    def _validate(params) -> SetParametersResult:
+        changed, reason = schema.check_change(values, _changes(params))
+        if reason is None and check is not None and changed:
+            reason = check({**values, **changed}, changed)
+        if reason:
+            return SetParametersResult(successful=False, reason=reason)
         return SetParametersResult(successful=True)
 
-    node.add_on_set_parameters_callback(_callback)
+    def _apply(params) -> None:
+        changed, _ = schema.check_change(values, _changes(params))
+        if changed:
+            values.update(changed)
+            if on_change is not None:
+                on_change(changed)
+
+    node.add_on_set_parameters_callback(_validate)
+    node.add_post_set_parameters_callback(_apply)
     return values
 
 
-def payload_params(what: str) -> tuple[Param, ...]:
-    """``payload_mass`` [kg] (negative: the robot description's payload) and ``payload_com`` [m] (TCP
-    link frame) parameter rows; ``what`` says whose payload (the drive's truth, the controller's estimate)."""
-    return (Param('payload_mass', -1.0, f'{what}; negative: the robot description\'s', 'kg', lo=-1.0, hi=5000.0),
-            Param('payload_com', [0.35, 0.0, 0.0], f'{what}: centre of mass in the TCP link frame (3 values)', 'm'))
-
-
 def payload_from_params(values: dict, model):
-    """The :class:`boom_core.robot.model.Payload` of the :func:`payload_params` values; ConfigError if invalid."""
+    """The :class:`boom_core.robot.model.Payload` of a node's ``payload_mass`` [kg] (negative: the robot
+    description's payload) and ``payload_com`` [m] (TCP link frame) values; ConfigError if invalid."""
     from boom_core.robot.model import ModelError, Payload
     if values['payload_mass'] < 0.0:
         return model.payload
@@ -168,13 +147,6 @@ def diagnostic_array(node: Node, level: str, message: str, values: dict | None =
 #: Python's GIL switch interval in a node with a :class:`FixedRateLoop` [s]: a thread that holds the GIL
 #: (an executor callback) hands it to the waiting loop within this (the default 5 ms is 2.5 periods at 500 Hz)
 LOOP_SWITCH_INTERVAL = 0.0005
-
-
-def rt_priority_param(default: int = 0) -> Param:
-    """The ``rt_priority`` row of a node with a :class:`FixedRateLoop` (same text everywhere)."""
-    return Param('rt_priority', default, 'SCHED_FIFO priority of the loop thread (1-99; 0: normal scheduling; '
-                 'refused by the OS without CAP_SYS_NICE / an rtprio limit: one warning, normal scheduling)',
-                 lo=0, hi=99, read_only=True)
 
 
 def set_fifo_priority(priority: int) -> str | None:

@@ -12,7 +12,7 @@ import sys
 import time
 
 import yaml
-from boom_ros.node_utils import ConfigError, Param, declare_parameters, run_node
+from boom_ros.node_utils import ConfigError, declare_parameters, run_node
 from rclpy.node import Node
 from sensor_msgs.msg import Joy
 
@@ -26,19 +26,7 @@ from boom_teleop.joystick import (
     parse_joy_timeline,
 )
 
-PARAMS = (
-    Param('source', 'auto', 'input source', choices=('auto', 'joystick', 'keyboard', 'timeline')),
-    Param('device', '/dev/input/js0', 'Linux joystick device (js_event protocol)'),
-    Param('timeline_file', '', 'YAML file with a joy_timeline list of {t, axes, buttons}'),
-    Param('rate', 50.0, 'publish rate of /joy', 'Hz', lo=1.0, hi=1000.0),
-    Param('n_axes', 6, 'number of axes published', lo=1, hi=32),
-    Param('n_buttons', 8, 'number of buttons published', lo=1, hi=64),
-    Param('deadman_button', 4, 'button index that must be held for non-zero axes (-1: no deadman)',
-          lo=-1, hi=63),
-    Param('wait_for_subscribers', 0, 'timeline: start the clock once /joy has this many subscribers',
-          lo=0, hi=100),
-    Param('exit_after_timeline', False, 'timeline: stop publishing (exit 0) after the last entry + 1 period'),
-)
+NODE_NAME = 'joy_teleop'
 
 
 def joy_message(state: JoyState, stamp, frame_id: str = 'joy') -> Joy:
@@ -68,8 +56,8 @@ class JoyTeleop(Node):
     """Samples the selected input source at ``rate`` and publishes /joy."""
 
     def __init__(self):
-        super().__init__('joy_teleop')
-        self.p = declare_parameters(self, PARAMS)
+        super().__init__(NODE_NAME)
+        self.p = declare_parameters(self, NODE_NAME)
         self.pub = self.create_publisher(Joy, '/joy', 10)
         self.source = self._open_source(self.p['source'])
         self.t0: float | None = None

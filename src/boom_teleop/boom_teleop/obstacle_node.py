@@ -18,7 +18,7 @@ import time
 
 from boom_core.world.obstacles import ObstacleError, ObstacleSet
 from boom_core.world.scenario import ScenarioError, load_obstacle_file, world_at
-from boom_ros.node_utils import LATCHED_QOS, ConfigError, Param, declare_parameters, run_node
+from boom_ros.node_utils import LATCHED_QOS, ConfigError, declare_parameters, run_node
 from boom_ros.obstacle_msgs import obstacles_to_marker_array
 from rclpy.node import Node
 from std_msgs.msg import String
@@ -27,15 +27,7 @@ from visualization_msgs.msg import MarkerArray
 from boom_teleop.obstacle_edit import apply_command, parse_command_text
 
 
-PARAMS = (
-    Param('scenario_file', '', 'scenario YAML with obstacles and obstacle_timeline (empty: none)'),
-    Param('rate', 2.0, 'periodic republish rate of /obstacles', 'Hz', lo=0.1, hi=100.0),
-    Param('timeline_rate', 20.0, 'timeline sampling rate (moving obstacles are republished at it)', 'Hz',
-          lo=1.0, hi=200.0),
-    Param('frame_id', 'world', 'frame of the markers'),
-    Param('wait_for_subscribers', 0, 'start the timeline once /obstacles has this many subscribers',
-          lo=0, hi=100),
-)
+NODE_NAME = 'obstacle_publisher'
 
 
 def load_scenario(path: str):
@@ -50,8 +42,8 @@ def load_scenario(path: str):
 
 class ObstaclePublisher(Node):
     def __init__(self):
-        super().__init__('obstacle_publisher')
-        self.p = declare_parameters(self, PARAMS)
+        super().__init__(NODE_NAME)
+        self.p = declare_parameters(self, NODE_NAME)
         self.base, self.timeline = load_scenario(self.p['scenario_file'])
         self.obstacles = self.base
         self.pub = self.create_publisher(MarkerArray, '/obstacles', LATCHED_QOS)

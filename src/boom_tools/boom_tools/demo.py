@@ -28,7 +28,8 @@ import time
 
 import numpy as np
 from boom_core.robot.kinematics import Kinematics
-from boom_core.robot.model import JOINT_NAMES, default_config_dir, load_model
+from boom_core.config.paths import default_config_dir
+from boom_core.robot.model import JOINT_NAMES, load_model
 from scipy.spatial.transform import Rotation
 
 

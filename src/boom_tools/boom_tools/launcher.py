@@ -33,7 +33,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import yaml
-from boom_core.robot.model import default_config_dir
+from boom_core.config.paths import default_config_dir
 
 from boom_tools.launch_file import (
     LaunchFileError,

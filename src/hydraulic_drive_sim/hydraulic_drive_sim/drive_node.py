@@ -42,7 +42,7 @@ import threading
 
 import numpy as np
 from boom_core.plant.base import CommandStatus, DriveCommand, PlantError, check_command
-from boom_core.plant.registry import PLANT_KINDS, make_plant
+from boom_core.plant.registry import make_plant
 from boom_core.robot.model import JOINT_NAMES, ModelError, load_model
 from boom_core.world.scenario import ScenarioError, load_scenario
 from boom_ros.joint_msgs import JointMsgError, command_from_bytes, joint_state_bytes
@@ -51,13 +51,10 @@ from boom_ros.node_utils import (
     ConfigError,
     FixedRateLoop,
     LatestInput,
-    Param,
     declare_parameters,
     diagnostic_array,
-    payload_from_params,
-    payload_params,
     input_node,
-    rt_priority_param,
+    payload_from_params,
     run_node,
 )
 from boom_ros.plausibility import JointPlausibility
@@ -70,39 +67,6 @@ from trajectory_msgs.msg import JointTrajectory
 
 NODE_NAME = 'hydraulic_drive_sim'
 LOG_THROTTLE = 1.0  # [s] between repeated warnings of one kind
-
-FILE_PARAMS = (
-    Param('robot_file', '', 'robot description YAML (empty: config/boom.yaml)', read_only=True),
-    Param('drives_file', '', 'drive parameters YAML (empty: config/drives.yaml)', read_only=True),
-    Param('plant', 'kinematic', 'plant model', read_only=True, choices=tuple(sorted(PLANT_KINDS))),
-)
-
-
-def runtime_params(q_home) -> tuple[Param, ...]:
-    """Parameter table; ``initial_positions`` defaults to the model's home."""
-    return (
-        Param('rate', 250.0, 'publish rate of /joint_states (integration runs at 1/integration_step)',
-              'Hz', lo=1.0, hi=1000.0, read_only=True),
-        Param('command_timeout', 0.1, 'hold when the last valid command is older than this (0 disables)',
-              's', lo=0.0, hi=10.0),
-        Param('initial_positions', [float(v) for v in q_home],
-              'initial q, 12 values in eq. 1 order (ignored when scenario_file is set)', 'm | rad',
-              read_only=True),
-        Param('scenario_file', '', 'scenario YAML (boom_core.world.scenario) whose start.q (12 values, '
-              'eq. 1 order) sets the initial configuration', read_only=True),
-        Param('diagnostics_period', 1.0, 'period of /diagnostics and of the status republish', 's',
-              lo=0.05, hi=60.0),
-        Param('max_catch_up', 0.1, 'largest time integrated in one tick; a later tick skips ahead',
-              's', lo=0.005, hi=10.0),
-        Param('extrapolation_horizon', 0.05, 'the last command (q, qd, qdd at its stamp) is extrapolated '
-              'for at most this long; past it the valves close (LATE: brake and hold)', 's', lo=0.0, hi=1.0),
-        rt_priority_param(),
-    )
-
-
-#: the payload the boom carries (the truth; settable at run time)
-PAYLOAD_PARAMS = payload_params('payload at the tool (truth)')
-
 
 def pressures_to_msg(pressures) -> Float64MultiArray:
     """Chamber pressures (12, 2) [Pa] as a ``Float64MultiArray``, dims ``actuator`` (12, eq. 1 order)
@@ -166,20 +130,20 @@ class DriveNode(Node):
 
     def __init__(self):
         super().__init__(NODE_NAME)
-        files = declare_parameters(self, FILE_PARAMS)
+        self.p = declare_parameters(self, NODE_NAME, on_change=self._on_params)
         try:
-            self.model = load_model(files['robot_file'] or None)
+            self.model = load_model(self.p['robot_file'] or None)
         except ModelError as exc:
             raise ConfigError(str(exc)) from exc
-        self.p = declare_parameters(self, runtime_params(self.model.q_home))
-        q0 = (scenario_initial_q(self.p['scenario_file'], self.model)
-              if self.p['scenario_file'] else self.p['initial_positions'])
+        if self.p['scenario_file']:
+            q0 = scenario_initial_q(self.p['scenario_file'], self.model)
+        else:                                   # empty: the robot's home
+            q0 = self.p['initial_positions'] or self.model.q_home
         try:
-            self.plant = make_plant(files['plant'], self.model, q0, files['drives_file'] or None)
+            self.plant = make_plant(self.p['plant'], self.model, q0, self.p['drives_file'] or None)
         except (ModelError, PlantError) as exc:  # DriveConfigError is a ModelError
             raise ConfigError(str(exc)) from exc
-        self.payload_p = declare_parameters(self, PAYLOAD_PARAMS, self._on_payload)
-        self.plant.set_payload(payload_from_params(self.payload_p, self.model))
+        self.plant.set_payload(payload_from_params(self.p, self.model))
         self.plant.reset(q0)
         self.state = self.plant.measure()
         self.t_anchor = self._now()          # node-clock time of state.t = 0 [s]
@@ -214,12 +178,11 @@ class DriveNode(Node):
             f'{1.0 / self.plant.dt:.0f} Hz, '
             f'publishing at {self.p["rate"]:.0f} Hz, command timeout {self.p["command_timeout"]} s')
 
-    def _on_payload(self, _changed: dict) -> None:
-        """A payload picked up or dropped (the truth changes; the boom keeps its state)."""
-        try:
-            self.plant.set_payload(payload_from_params(self.payload_p, self.model))
-        except ConfigError as exc:
-            self.get_logger().warn(f'payload not changed: {exc}')
+    def _on_params(self, changed: dict) -> None:
+        """An accepted change (checked before it was set): a payload picked up or dropped changes the
+        truth (the boom keeps its state); the other parameters are read where they are used."""
+        if {'payload_mass', 'payload_com'} & changed.keys():
+            self.plant.set_payload(payload_from_params(self.p, self.model))
 
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9

@@ -44,18 +44,15 @@ from boom_ros.node_utils import (
     ConfigError,
     FixedRateLoop,
     LatestInput,
-    Param,
     declare_parameters,
     diagnostic_array,
     input_node,
-    rt_priority_param,
     run_node,
 )
 from boom_ros.plausibility import JointPlausibility
 from boom_ros.obstacle_msgs import apply_marker_array
 from boom_ros.proximity_msgs import ProximityMsgError, proximity_to_msg
 from diagnostic_msgs.msg import DiagnosticArray
-from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from sensor_msgs.msg import JointState, PointCloud2
 from visualization_msgs.msg import MarkerArray
@@ -72,34 +69,12 @@ from proximity_sensor_sim.sensor_faults import (
 NODE_NAME = 'proximity_sensor_sim'
 LOG_THROTTLE = 1.0  # [s] between repeated warnings of one kind
 
-PARAMS = (
-    Param('robot_file', '', 'robot description YAML (empty: config/boom.yaml)', read_only=True),
-    Param('rate', 100.0, 'publish rate of /proximity', 'Hz', lo=1.0, hi=1000.0, read_only=True),
-    Param('sensing_range', 2.0, 'obstacles farther than this are reported as "no obstacle in range"',
-          'm', lo=0.01, hi=50.0),
-    Param('joint_state_timeout', 0.1, 'publish every sensor stale when the last /joint_states was '
-          'received longer ago than this (0 disables)', 's', lo=0.0, hi=10.0),
-    Param('visualization_rate', 10.0, 'publish rate of the /visualization markers (0 disables)', 'Hz',
-          lo=0.0, hi=100.0, read_only=True),
-    Param('diagnostics_rate', 1.0, 'publish rate of /diagnostics', 'Hz', lo=0.01, hi=100.0,
-          read_only=True),
-    Param('noise_std', 0.0, 'standard deviation of gaussian noise on measured distances', 'm',
-          lo=0.0, hi=1.0),
-    Param('dropout_probability', 0.0, 'probability per sensor and update of a dropout '
-          '(reported as no obstacle in range)', lo=0.0, hi=1.0),
-    Param('frozen_sensors', '', 'stuck sensors (names or indices, comma separated): they repeat '
-          'their first reading forever'),
-    Param('seed', 0, 'seed of the noise / dropout generator', lo=0, hi=2**31 - 1, read_only=True),
-    rt_priority_param(),
-)
-
-
 class ProximitySensorSim(Node):
     """See the module docstring."""
 
     def __init__(self):
         super().__init__(NODE_NAME)
-        self.p = declare_parameters(self, PARAMS, on_change=self._on_params)
+        self.p = declare_parameters(self, NODE_NAME, check=self._check_params, on_change=self._on_params)
         try:
             self.model = load_model(self.p['robot_file'] or None)
         except (OSError, ModelError) as exc:
@@ -110,7 +85,6 @@ class ProximitySensorSim(Node):
             self.faults = SensorFaults(self._fault_config(self.p), self.p['seed'])
         except FaultConfigError as exc:
             raise ConfigError(str(exc)) from exc
-        self.add_on_set_parameters_callback(self._check_sensor_list)
         self.world = ProximityWorld()
         self.obstacles = ObstacleSet()
         self.obstacle_rev = 0
@@ -148,22 +122,18 @@ class ProximitySensorSim(Node):
         frozen = parse_sensor_list(values['frozen_sensors'], self.model.sensor_names)
         return FaultConfig(values['noise_std'], values['dropout_probability'], frozen)
 
-    def _check_sensor_list(self, params) -> SetParametersResult:
-        """Refuse a run-time ``frozen_sensors`` naming an unknown sensor (runs before the table's check)."""
-        for prm in params:
-            if prm.name == 'frozen_sensors' and isinstance(prm.value, str):
-                try:
-                    parse_sensor_list(prm.value, self.model.sensor_names)
-                except FaultConfigError as exc:
-                    return SetParametersResult(successful=False, reason=str(exc))
-        return SetParametersResult(successful=True)
+    def _check_params(self, values: dict, changed: dict) -> str | None:
+        """The rule the schema cannot express: ``frozen_sensors`` names sensors of this robot (checked
+        before a change is applied; at start the fault configuration checks it)."""
+        try:
+            self._fault_config(values)
+        except FaultConfigError as exc:
+            return str(exc)
+        return None
 
     def _on_params(self, changed: dict) -> None:
         if {'noise_std', 'dropout_probability', 'frozen_sensors'} & changed.keys():
-            try:
-                self.faults.configure(self._fault_config(self.p))
-            except FaultConfigError as exc:
-                self.get_logger().error(f'fault options unchanged: {exc}')
+            self.faults.configure(self._fault_config(self.p))
 
     def _warn(self, kind: str, text: str) -> None:
         now = time.monotonic()

@@ -37,10 +37,11 @@ class FaultConfigError(ValueError):
 
 @dataclass(frozen=True)
 class FaultConfig:
-    """``noise_std`` [m] >= 0; ``dropout_probability`` in [0, 1]; ``frozen`` sensor indices."""
+    """``noise_std`` [m] >= 0; ``dropout_probability`` in [0, 1]; ``frozen`` sensor indices (the
+    node builds it from its parameters, whose defaults are in its schema)."""
 
-    noise_std: float = 0.0
-    dropout_probability: float = 0.0
+    noise_std: float
+    dropout_probability: float
     frozen: tuple[int, ...] = ()
 
     def __post_init__(self):
@@ -122,7 +123,7 @@ class SensorFaults:
     releases sensors no longer listed and holds newly listed ones at their next reading.
     """
 
-    def __init__(self, config: FaultConfig = FaultConfig(), seed: int = 0):
+    def __init__(self, config: FaultConfig, seed: int):
         self.rng = np.random.default_rng(seed)
         self.config = config
         self._held: dict[int, tuple[float, np.ndarray, int, int]] = {}

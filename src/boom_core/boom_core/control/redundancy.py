@@ -1,4 +1,4 @@
-"""Acceleration-level redundancy resolution (paper eq. 3) and its weighting terms P, p (sec. 2.1).
+"""Acceleration-level redundancy resolution (paper eq. 3): the weighting P, the KKT solve and SNS.
 
 Eq. 3 is the KKT system of the equality-constrained quadratic program
 
@@ -32,12 +32,11 @@ cylinders and the slew (0.2-0.3 m/s^2, rad/s^2) at a 25-400x higher weight than 
 micro axes (1-4 rad/s^2) and leaves the fine corrections to the fast micro
 manipulator. ``w`` (default 1) is the per-axis tuning factor.
 
-The vector p is assembled from desired joint accelerations :math:`a` as :math:`p = P a`
-(then the cost is :math:`\\tfrac12\\|\\ddot q - a\\|_P^2` + const: the nullspace motion is
-pulled towards a), plus eq. 4's repulsion, which is a generalised force added directly.
-Each term is its own function below. Joint limits (position with braking distance,
-velocity, acceleration) are enforced on the result by :func:`solve_saturated`, an
-active-set "saturation in the nullspace" (SNS) iteration with task scaling.
+The vector p is the sum of the nullspace terms of :mod:`boom_core.control.terms` (joint-limit
+potential, self-motion damping, eq. 4 repulsion; :class:`boom_core.control.terms.PTerms`).
+Joint limits (position with braking distance, velocity, acceleration) are the box of
+:mod:`boom_core.control.limits`, enforced on the result by :func:`solve_saturated`, an active-set
+"saturation in the nullspace" (SNS) iteration with task scaling.
 """
 from __future__ import annotations
 
@@ -182,192 +181,6 @@ def solve_kkt(p_diag: np.ndarray, jac: np.ndarray, p: np.ndarray, rhs: np.ndarra
     qdd, lam = fac.solve(p, rhs)
     residual = float(np.abs(jac @ qdd - rhs).max()) if rhs.size else 0.0
     return KktSolution(qdd, lam, fac.sigma_min, fac.damping, residual)
-
-
-# ------------------------------------------------------------------ p terms
-
-def limit_potential(q: np.ndarray, q_min: np.ndarray, q_max: np.ndarray, margin: float,
-                    gain: np.ndarray | float = 1.0) -> float:
-    """Joint-limit potential inside a margin (normalised by the range) [-].
-
-    With :math:`x_i = (q_i - q_{min,i})/(q_{max,i} - q_{min,i})` and margin m (fraction of range),
-
-    .. math::
-
-        U = \\tfrac12 \\sum_i g_i \\left[\\max(0, 1 - x_i/m)^2 + \\max(0, 1 - (1 - x_i)/m)^2\\right],
-
-    zero in the middle, rising quadratically to :math:`g_i/2` at a limit (C1).
-    """
-    rng = q_max - q_min
-    x = (np.asarray(q, dtype=float) - q_min) / rng
-    lo = np.maximum(0.0, 1.0 - x / margin)
-    hi = np.maximum(0.0, 1.0 - (1.0 - x) / margin)
-    return float(0.5 * np.sum(np.broadcast_to(gain, x.shape) * (lo * lo + hi * hi)))
-
-
-def limit_gradient(q: np.ndarray, q_min: np.ndarray, q_max: np.ndarray, margin: float,
-                   gain: np.ndarray | float = 1.0) -> np.ndarray:
-    """:math:`\\partial U/\\partial q` of :func:`limit_potential` [1/m or 1/rad], shape (n,)."""
-    rng = q_max - q_min
-    x = (np.asarray(q, dtype=float) - q_min) / rng
-    lo = np.maximum(0.0, 1.0 - x / margin)
-    hi = np.maximum(0.0, 1.0 - (1.0 - x) / margin)
-    return gain * (hi - lo) / (margin * rng)
-
-
-def limit_acceleration(q: np.ndarray, q_min: np.ndarray, q_max: np.ndarray, qdd_max: np.ndarray,
-                       margin: float, gain: float) -> np.ndarray:
-    """Desired joint acceleration away from the limits, :math:`a = -\\ddot q_{max}\\,(q_{max}-q_{min})\\,\\nabla U`.
-
-    Scaled so that :math:`|a_i| = g\\,\\ddot q_{max,i}\\,(1 - \\text{distance}/\\text{margin})/m`
-    ... i.e. ``gain`` times the axis' acceleration capacity at the limit over the margin
-    fraction; zero outside the margin. [m/s^2 or rad/s^2], shape (n,).
-    With :math:`t = (q_{mid} - q)/(m\\,(q_{max} - q_{min}))` and :math:`c = 1/(2m) - 1` this is the
-    dead-zone form :math:`a = g\\,\\ddot q_{max}\\,(t - \\mathrm{clip}(t, -c, c))` (for m <= 1/2 at most
-    one of the two margin terms of U is active).
-    """
-    return LimitPush.of(q_min, q_max, qdd_max, margin, gain).acceleration(q)
-
-
-@dataclass(frozen=True, eq=False)
-class LimitPush:
-    """The constants of :func:`limit_acceleration` for one set of limits (built once per controller):
-    ``mid`` = :math:`q_{mid}/(m\\,\\Delta q)`, ``inv`` = :math:`1/(m\\,\\Delta q)`, ``c`` = :math:`1/(2m) - 1`,
-    ``amp`` = :math:`g\\,\\ddot q_{max}`, so that :math:`t = mid - inv\\,q`."""
-
-    mid: np.ndarray
-    inv: np.ndarray
-    c: float
-    amp: np.ndarray
-
-    @classmethod
-    def of(cls, q_min, q_max, qdd_max, margin: float, gain: float) -> LimitPush:
-        inv = 1.0 / (margin * (np.asarray(q_max, dtype=float) - q_min))
-        return cls(0.5 * (q_max + np.asarray(q_min, dtype=float)) * inv, inv, 0.5 / margin - 1.0,
-                   gain * np.asarray(qdd_max, dtype=float))
-
-    def acceleration(self, q: np.ndarray) -> np.ndarray:
-        """:math:`a = g\\,\\ddot q_{max}\\,(t - \\mathrm{clip}(t, -c, c))` (n,), see :func:`limit_acceleration`."""
-        t = self.mid - self.inv * q
-        return (t - np.minimum(np.maximum(t, -self.c), self.c)) * self.amp
-
-
-def damping_acceleration(qd: np.ndarray, gain: np.ndarray | float) -> np.ndarray:
-    """Self-motion damping :math:`a = -D\\dot q` (paper-notes item 4) [m/s^2 or rad/s^2], shape (n,)."""
-    return -np.asarray(gain, dtype=float) * np.asarray(qd, dtype=float)
-
-
-def khatib_potential(d: np.ndarray, d0: float, gain: np.ndarray | float) -> np.ndarray:
-    """Khatib's potential per sensor :math:`U_i = \\tfrac12 k_i (1/d_i - 1/d_0)^2` for :math:`d_i < d_0`, else 0."""
-    d = np.asarray(d, dtype=float)
-    inside = d < d0
-    safe = np.where(inside, d, d0)
-    return np.where(inside, 0.5 * np.broadcast_to(gain, d.shape) * (1.0 / safe - 1.0 / d0) ** 2, 0.0)
-
-
-def repulsion_kappa(d: np.ndarray, d0: float, gain: float, d_min: float) -> np.ndarray:
-    """Eq. 4 magnitude :math:`\\kappa_i = k (1/d_i - 1/d_0)/d_i^2` for :math:`d_i < d_0` (= :math:`-dU_i/dd_i`).
-
-    :math:`d_i` is floored at ``d_min`` > 0 so that :math:`\\kappa` stays finite as
-    :math:`d \\to 0` (the cap is :math:`\\kappa(d_{min})`). Shape (ns,); evaluated on Python floats
-    (a few near sensors per step).
-    """
-    inv_d0 = 1.0 / d0
-    out = []
-    for di in np.asarray(d, dtype=float).tolist():
-        di = max(di, d_min)
-        out.append(gain * (1.0 / di - inv_d0) / (di * di) if di < d0 else 0.0)
-    return np.array(out)
-
-
-def repulsion_term(rows: np.ndarray, d: np.ndarray, d0: float, gain: float, d_min: float) -> np.ndarray:
-    """Eq. 4 with the sensors' own Jacobians (paper-notes item 3):
-    :math:`p_{ext} = \\sum_i J_i^T (\\kappa_i n_i) = \\sum_i \\kappa_i (n_i^T J_i)` = :math:`-\\nabla_q \\sum_i U_i`.
-
-    :param rows: (ns, n) the sensors' directional Jacobians :math:`n_i^T J_i`, with :math:`J_i` (3, n) the
-        linear Jacobian of sensor point i and :math:`n_i` the unit vector from the obstacle to the sensor
-        (away from it); row i times :math:`\\dot q` is the rate of change of distance i.
-    :param d: (ns,) distances [m]; the result is (n,).
-    """
-    kappa = repulsion_kappa(d, d0, gain, d_min)
-    return kappa @ rows
-
-
-# ------------------------------------------------------------------ joint limits
-
-def acceleration_bounds(q: np.ndarray, qd: np.ndarray, q_min: np.ndarray, q_max: np.ndarray,
-                        qd_max: np.ndarray, qdd_max: np.ndarray, dt: float,
-                        brake_fraction: float = 0.9) -> tuple[np.ndarray, np.ndarray]:
-    """Box :math:`[\\ddot q_{lo}, \\ddot q_{hi}]` keeping position, velocity and acceleration in limits.
-
-    With :math:`\\dot q^+ = \\dot q + \\ddot q\\,dt` and :math:`q^+ = q + (\\dot q + \\dot q^+)dt/2`
-    the next velocity must satisfy
-
-    * :math:`|\\dot q^+| \\le \\dot q_{max}` (velocity limit);
-    * :math:`q^+ \\le q_{max}`, i.e. :math:`\\dot q^+ \\le 2(q_{max}-q)/dt - \\dot q` (no overshoot in one period);
-    * braking distance: :math:`\\dot q^+ \\le \\sqrt{2 a_b (q_{max} - q - \\max(\\dot q,0)dt)}` with
-      :math:`a_b` = ``brake_fraction`` :math:`\\ddot q_{max}`, so that the axis can still stop before
-      the limit (the margin :math:`1 - a_b/\\ddot q_{max}` absorbs the discretisation);
-
-    and symmetrically at :math:`q_{min}`. The resulting interval is clipped into the
-    acceleration box :math:`|\\ddot q| \\le \\ddot q_{max}` (physical, always kept); if it lies
-    outside, the nearest admissible acceleration (full braking) is both bounds. Beyond a limit the
-    braking term turns negative and drives the axis back. Shapes (n,) [m/s^2 or rad/s^2].
-    Computed for both limits at once on the mirrored pair (x, xd, x_max) = (q, qd, q_max) and
-    (-q, -qd, -q_min): row 0 gives the upper bound, row 1 minus the lower one.
-    """
-    return AccelerationBox.of(q_min, q_max, qd_max, qdd_max, brake_fraction).bounds(q, qd, dt)
-
-
-@dataclass(frozen=True, eq=False)
-class AccelerationBox:
-    """The constants of :func:`acceleration_bounds` for one set of limits (built once per controller).
-
-    ``room0`` (2, n) = [q_max; -q_min], ``a_b2`` = 2 ``brake_fraction`` qdd_max, ``qd_max``, ``qdd_max``
-    and ``neg_qdd_max`` (n,) each; ``stop_room`` (n,) = :math:`\\dot q_{max}^2 / a_{b2}` (1 + 1e-9), the
-    braking distance from full speed.
-    """
-
-    room0: np.ndarray
-    a_b2: np.ndarray
-    qd_max: np.ndarray
-    qdd_max: np.ndarray
-    neg_qdd_max: np.ndarray
-    stop_room: np.ndarray
-
-    @classmethod
-    def of(cls, q_min, q_max, qd_max, qdd_max, brake_fraction: float = 0.9) -> AccelerationBox:
-        qdd_max, qd_max = np.asarray(qdd_max, dtype=float), np.asarray(qd_max, dtype=float)
-        a_b2 = 2.0 * brake_fraction * qdd_max
-        return cls(np.array((q_max, -np.asarray(q_min, dtype=float))), a_b2, qd_max, qdd_max, -qdd_max,
-                   qd_max * qd_max / a_b2 * (1.0 + 1e-9))
-
-    def bounds(self, q: np.ndarray, qd: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
-        """(lo, hi) (n,) each, see :func:`acceleration_bounds`.
-
-        Far from both limits, room :math:`\\ge \\dot q_{max}^2/a_{b2} + (\\dot q_{max} + |\\dot q|)\\,dt` on
-        every axis, the braking and overshoot terms are both at least :math:`\\dot q_{max}` (the
-        brake room is then :math:`\\ge \\dot q_{max}^2/a_{b2}`, and :math:`2\\,room/dt - \\dot x \\ge \\dot q_{max}`),
-        so the velocity bounds are :math:`\\pm\\dot q_{max}` exactly and the square roots are skipped.
-        """
-        room = self.room0 - _MIRROR * q                            # distance to the limit ahead, (2, n)
-        xd = _MIRROR * qd
-        if not np.count_nonzero(room < (np.abs(qd) + self.qd_max) * dt + self.stop_room):
-            acc = np.minimum(np.maximum((self.qd_max - xd) * (1.0 / dt), self.neg_qdd_max), self.qdd_max)
-            return -acc[1], acc[0]
-        brake_room = room - np.maximum(xd * dt, 0.0)
-        v_brake = np.copysign(np.sqrt(self.a_b2 * np.abs(brake_room)), brake_room)
-        v = np.minimum(np.minimum(self.qd_max, v_brake), (2.0 / dt) * room - xd)     # [vmax; -vmin]
-        if np.count_nonzero(v[0] + v[1] < 0.0):                  # vmin > vmax: meet in the middle
-            bad = v[0] + v[1] < 0.0
-            mid = 0.5 * (v[0] - v[1])
-            v = np.array((np.where(bad, mid, v[0]), np.where(bad, -mid, v[1])))
-        acc = np.minimum(np.maximum((v - xd) * (1.0 / dt), self.neg_qdd_max), self.qdd_max)
-        return -acc[1], acc[0]
-
-
-#: row signs of the mirrored (upper limit, lower limit) pair in :func:`acceleration_bounds`
-_MIRROR = np.array([[1.0], [-1.0]])
 
 
 @dataclass(slots=True)

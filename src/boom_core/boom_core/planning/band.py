@@ -23,12 +23,15 @@ nodes are inserted/deleted so that every spacing stays in ``[min_spacing, max_sp
 """
 from __future__ import annotations
 
+import dataclasses
 import enum
 import itertools
 from dataclasses import dataclass
 
 import numpy as np
 
+from boom_core.config.checks import finite_number
+from boom_core.config.schema import load_schema
 from boom_core.world.distances import (
     ObstaclePairs,
     PackedObstacles,
@@ -54,33 +57,41 @@ class BandStatus(enum.Enum):
 
 @dataclass(frozen=True)
 class BandParams:
-    """Elastic-band parameters (SI units). ``max_spacing >= 2 min_spacing`` is required so
-    that splitting a long segment never creates a short one."""
+    """Elastic-band parameters (SI units; meaning, defaults and bounds: the ``boom_planner``
+    schema). ``max_spacing >= 2 min_spacing`` is required so that splitting a long segment never
+    creates a short one. ``clearance_margin`` [m]: collision free <=> clearance >= margin (the
+    planner passes its ``safety_margin``).
 
-    c_int: float = 1.0             # [N] contraction (tension) constant, eq. 5
-    c_ext: float = 10.0            # [N/m] repulsion constant, eq. 7
-    d0: float = 1.0                # [m] influence (protection) distance of static obstacles
-    k_v: float = 0.5               # [s] d0_eff = d0 + k_v |v|
-    alpha: float = 0.05            # [m/N] step gain, eq. 9
-    max_step: float = 0.05         # [m] per node and iteration
-    min_spacing: float = 0.1       # [m]
-    max_spacing: float = 0.4       # [m]
-    tolerance: float = 0.02        # [N] convergence: max |f| of internal nodes
-    clearance_margin: float = 0.0  # [m] collision free <=> clearance >= margin
+    Build with :meth:`from_dict` (missing keys take the schema defaults); direct construction is
+    validated the same way.
+    """
+
+    c_int: float                   # [N] contraction (tension) constant, eq. 5
+    c_ext: float                   # [N/m] repulsion constant, eq. 7
+    d0: float                      # [m] influence (protection) distance of static obstacles
+    k_v: float                     # [s] d0_eff = d0 + k_v |v|
+    alpha: float                   # [m/N] step gain, eq. 9
+    max_step: float                # [m] per node and iteration
+    min_spacing: float             # [m]
+    max_spacing: float             # [m]
+    tolerance: float               # [N] convergence: max |f| of internal nodes
+    clearance_margin: float = 0.0  # [m] (not a parameter of its own: see the class docstring)
+
+    @classmethod
+    def names(cls) -> tuple[str, ...]:
+        """The schema parameters of the band (every field but ``clearance_margin``)."""
+        return tuple(f.name for f in dataclasses.fields(cls) if f.name != 'clearance_margin')
+
+    @classmethod
+    def from_dict(cls, mapping: dict | None = None, clearance_margin: float = 0.0) -> BandParams:
+        """Validated parameters (missing keys: the ``boom_planner`` schema defaults); BandError."""
+        return cls(**load_schema('boom_planner').resolve(mapping, names=cls.names(), error=BandError,
+                                                         where='BandParams'), clearance_margin=clearance_margin)
 
     def __post_init__(self):
-        for name in ('c_int', 'c_ext', 'd0', 'alpha', 'max_step', 'min_spacing', 'max_spacing',
-                     'tolerance'):
-            v = getattr(self, name)
-            if not np.isfinite(v) or v <= 0:
-                raise BandError(f'BandParams.{name} must be finite and > 0, got {v!r}')
-        for name in ('k_v', 'clearance_margin'):
-            v = getattr(self, name)
-            if not np.isfinite(v) or (name == 'k_v' and v < 0):
-                raise BandError(f'BandParams.{name} must be finite{" and >= 0" * (name == "k_v")}, got {v!r}')
-        if self.max_spacing < 2 * self.min_spacing:
-            raise BandError(f'BandParams.max_spacing must be >= 2 min_spacing, got '
-                            f'{self.max_spacing!r} < 2 * {self.min_spacing!r}')
+        load_schema('boom_planner').resolve({n: getattr(self, n) for n in self.names()}, names=self.names(),
+                                            error=BandError, where='BandParams')
+        finite_number(self.clearance_margin, 'BandParams.clearance_margin', error=BandError)
 
 
 @dataclass(frozen=True)

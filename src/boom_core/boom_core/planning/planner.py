@@ -47,13 +47,16 @@ from boom_core.planning.band import (
     relax,
     respace,
 )
+from boom_core.config.checks import finite_array
+from boom_core.config.schema import load_schema
 from boom_core.world.distances import pack_obstacles, point_distances
 from boom_core.robot.kinematics import Kinematics
 from boom_core.robot.model import BoomModel
 from boom_core.world.obstacles import ObstacleSet, Pose
 from boom_core.geometry.orientation import Geodesic
 from boom_core.planning.spline import BezierSpline, SplineKind
-from boom_core.planning.tcp_trajectory import TcpState, TcpTrajectory, blend_start_angular_velocity
+from boom_core.geometry.tcp_state import TcpState
+from boom_core.planning.tcp_trajectory import TcpTrajectory, blend_start_angular_velocity
 from boom_core.planning.timing import TcpLimits, TimeLawError, plan_time_law
 
 
@@ -71,89 +74,82 @@ class PlanStatus(enum.Enum):
     DONE = 'done'              # the goal trajectory has ended
 
 
+class TrajectoryKind(enum.Enum):
+    """What the active trajectory does: go to the goal, or stop safely before a conflict."""
+
+    GOAL = 'goal'
+    STOP = 'stop'
+
+
+#: TCP limits of the planner that default to the robot's ``tcp_limits`` (schema value 0)
+TCP_LIMIT_NAMES = ('vel', 'acc', 'ang_vel', 'ang_acc')
+
+
 @dataclass(frozen=True)
 class PlannerParams:
-    """Planner parameters (SI units); band fields as in :class:`boom_core.planning.band.BandParams`.
+    """Planner parameters (SI units; meaning, defaults, bounds and cross checks: the ``boom_planner``
+    schema); band fields as in :class:`boom_core.planning.band.BandParams`.
 
-    TCP limits ``vel`` [m/s], ``acc`` [m/s^2], ``ang_vel`` [rad/s], ``ang_acc`` [rad/s^2] are norms
-    (default: the model's ``tcp_limits``, see :meth:`from_dict`).
+    TCP limits ``vel`` [m/s], ``acc`` [m/s^2], ``ang_vel`` [rad/s], ``ang_acc`` [rad/s^2] are norms;
+    the schema value 0 stands for the robot's ``tcp_limits`` (resolved by :meth:`from_dict`). Build
+    with :meth:`from_dict`; direct construction is validated the same way (limits must be > 0).
     """
 
-    c_int: float = 1.0                  # [N] band tension, eq. 5
-    c_ext: float = 10.0                 # [N/m] repulsion, eq. 7
-    d0: float = 1.0                     # [m] influence distance of static obstacles
-    k_v: float = 0.5                    # [s] moving-obstacle gain: d0_eff = d0 + k_v |v| (sec. 4)
-    alpha: float = 0.05                 # [m/N] step gain, eq. 10
-    max_step: float = 0.05              # [m] step cap per node and iteration
-    min_spacing: float = 0.2            # [m] node spacing bounds
-    max_spacing: float = 0.5            # [m]
-    tolerance: float = 0.02             # [N] band converged when max |f| < tolerance
-    iterations_per_update: int = 30     # band iterations per update call
-    patience_updates: int = 10          # updates before an unconverged band counts as settled/blocked
-    spline_kind: str = 'interpolating'  # 'interpolating' | 'approximating'
-    vel: float = 0.5                    # [m/s]
-    acc: float = 0.25                   # [m/s^2]
-    ang_vel: float = 0.3                # [rad/s]
-    ang_acc: float = 0.3                # [rad/s^2]
-    sample_dt: float = 0.1              # [s] trajectory sample period
-    replan_tolerance: float = 0.05      # [m] band deviation that triggers a new trajectory
-    safety_margin: float = 0.1          # [m] smallest admissible TCP clearance (< d0)
-    lead_time: float = 0.2              # [s] a new trajectory starts at t_now + lead_time
-    conflict_horizon: float = 5.0       # [s] stop at once if the active trajectory conflicts this soon
-    orientation_blend_time: float = 1.0  # [s] a new trajectory's angular velocity joins the old one's
+    c_int: float
+    c_ext: float
+    d0: float
+    k_v: float
+    alpha: float
+    max_step: float
+    min_spacing: float
+    max_spacing: float
+    tolerance: float
+    iterations_per_update: int
+    patience_updates: int
+    spline_kind: str
+    vel: float
+    acc: float
+    ang_vel: float
+    ang_acc: float
+    sample_dt: float
+    replan_tolerance: float
+    safety_margin: float
+    lead_time: float
+    conflict_horizon: float
+    orientation_blend_time: float
+
+    @classmethod
+    def names(cls) -> tuple[str, ...]:
+        """The schema parameters this view reads."""
+        return tuple(f.name for f in dataclasses.fields(cls))
 
     def __post_init__(self):
-        for name in ('c_int', 'c_ext', 'd0', 'alpha', 'max_step', 'min_spacing', 'max_spacing',
-                     'tolerance', 'vel', 'acc', 'ang_vel', 'ang_acc', 'sample_dt', 'replan_tolerance',
-                     'safety_margin', 'conflict_horizon', 'orientation_blend_time'):
-            _check_number(name, getattr(self, name), positive=True)
-        for name in ('k_v', 'lead_time'):
-            _check_number(name, getattr(self, name), positive=False)
-        for name in ('iterations_per_update', 'patience_updates'):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-                raise PlannerError(f'{name}: expected an integer >= 1, got {v!r}')
-        if self.spline_kind not in [k.value for k in SplineKind]:
-            raise PlannerError(f'spline_kind: expected one of {[k.value for k in SplineKind]}, '
-                               f'got {self.spline_kind!r}')
-        if self.safety_margin >= self.d0:
-            raise PlannerError(f'safety_margin: must be < d0 = {self.d0!r} m (the band only repels '
-                               f'within d0), got {self.safety_margin!r}')
-        if self.max_spacing < 2.0 * self.min_spacing:
-            raise PlannerError(f'max_spacing: must be >= 2 min_spacing = {2 * self.min_spacing!r} m, '
-                               f'got {self.max_spacing!r}')
+        values = {n: getattr(self, n) for n in self.names()}
+        load_schema('boom_planner').resolve(values, names=self.names(), error=PlannerError, where='planner')
+        for name in TCP_LIMIT_NAMES:
+            if values[name] <= 0.0:
+                raise PlannerError(f'planner.{name}: the TCP limit must be > 0, got {values[name]!r} (0 stands for '
+                                   f'the robot\'s tcp_limits: build with PlannerParams.from_dict(values, model))')
 
     @classmethod
     def from_dict(cls, values: dict, model: BoomModel | None = None) -> PlannerParams:
-        """Parameters from a mapping; unknown keys are refused; missing TCP limits come from
-        ``model.tcp_limits`` (else the class defaults)."""
-        names = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(values) - names)
-        if unknown:
-            raise PlannerError(f'unknown planner parameter(s) {unknown}; valid: {sorted(names)}')
-        merged = dict(model.tcp_limits) if model is not None else {}
-        merged.update(values)
-        for f in dataclasses.fields(cls):
-            if f.type == 'float' and isinstance(merged.get(f.name), int) and not isinstance(merged[f.name], bool):
-                merged[f.name] = float(merged[f.name])
+        """Parameters from a mapping: missing keys take the schema defaults, unknown keys are refused,
+        a TCP limit of 0 becomes ``model.tcp_limits`` (PlannerError without a model)."""
+        merged = load_schema('boom_planner').resolve(values, names=cls.names(), error=PlannerError, where='planner')
+        for name in TCP_LIMIT_NAMES:
+            if merged[name] == 0.0:
+                if model is None:
+                    raise PlannerError(f'planner.{name}: 0 stands for the robot\'s tcp_limits.{name}: give a model')
+                merged[name] = float(model.tcp_limits[name])
         return cls(**merged)
 
     def band_params(self) -> BandParams:
         """The :class:`BandParams` of these parameters (clearance margin = safety_margin)."""
-        return BandParams(c_int=self.c_int, c_ext=self.c_ext, d0=self.d0, k_v=self.k_v, alpha=self.alpha,
-                          max_step=self.max_step, min_spacing=self.min_spacing,
-                          max_spacing=self.max_spacing, tolerance=self.tolerance,
-                          clearance_margin=self.safety_margin)
+        return BandParams(**{n: getattr(self, n) for n in BandParams.names()}, clearance_margin=self.safety_margin)
 
     def tcp_limits(self) -> TcpLimits:
         """Norm limits as :class:`TcpLimits` (acceleration box acc / sqrt(3) implies the norm)."""
         return TcpLimits.from_norm_limits(self.vel, self.acc, self.ang_vel, self.ang_acc)
-
-
-def _check_number(name: str, v, positive: bool) -> None:
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) \
-            or (v <= 0 if positive else v < 0):
-        raise PlannerError(f'{name}: expected a finite number {"> 0" if positive else ">= 0"}, got {v!r}')
 
 
 @dataclass(frozen=True)
@@ -195,9 +191,7 @@ def initial_band_from_joint_line(model: BoomModel, q_start: np.ndarray, q_goal: 
 
 
 def _joints(name: str, q, model: BoomModel) -> np.ndarray:
-    arr = np.asarray(q, dtype=float)
-    if arr.shape != (12,) or not np.all(np.isfinite(arr)):
-        raise PlannerError(f'{name}: expected 12 finite joint values, got {q!r}')
+    arr = finite_array(q, name, (12,), error=PlannerError)
     bad = np.flatnonzero((arr < model.q_min - 1e-12) | (arr > model.q_max + 1e-12))
     if bad.size:
         i = int(bad[0])
@@ -330,7 +324,7 @@ class Planner:
         self._task = (start_pose, goal_pose)
         self._band = initial_band(pts, self._band_params)
         self._trajectory = None          # active (last published) trajectory
-        self._kind = None                # 'goal' or 'stop'
+        self._kind: TrajectoryKind | None = None   # of the active trajectory
         self._published_band = None
         self._updates = 0
         self._conflict_updates = 0
@@ -362,7 +356,7 @@ class Planner:
         except (ValueError, TypeError) as exc:
             return self._result(PlanStatus.PLANNING, float('nan'), f'bad obstacle set: {exc}')
         active = self._trajectory
-        if self._done or (active is not None and self._kind == 'goal'
+        if self._done or (active is not None and self._kind is TrajectoryKind.GOAL
                           and t_now >= active.t0 + active.duration):
             self._done = True
             return self._result(PlanStatus.DONE, band_clearance(self._band.nodes, packed)[0], 'goal reached')
@@ -391,14 +385,14 @@ class Planner:
             blocked = goal_clear < margin or report.status is BandStatus.CONVERGED \
                 or self._conflict_updates >= self.params.patience_updates
             if not blocked:
-                danger = active is not None and self._kind == 'goal' and trajectory_clearance(
+                danger = active is not None and self._kind is TrajectoryKind.GOAL and trajectory_clearance(
                     active, packed, t_start, t_start + self.params.conflict_horizon)[0] < margin
                 if not danger:
                     return self._result(self._hold_status(), report.clearance, f'relaxing: {conflict}')
                 conflict = f'{conflict} (conflict within {self.params.conflict_horizon} s, stopping)'
             if active is None and not settled and goal_clear >= margin:
                 return self._result(PlanStatus.PLANNING, report.clearance, f'relaxing: {conflict}')
-            if active is not None and self._kind == 'stop' and trajectory_clearance(
+            if active is not None and self._kind is TrajectoryKind.STOP and trajectory_clearance(
                     active, packed, t_start, active.t0 + active.duration)[0] >= margin:
                 # the stop in progress stays safe: keep it (re-planning it at every band change
                 # would keep moving the stop point and never come to rest)
@@ -406,13 +400,14 @@ class Planner:
             return self._publish_stop(setpoint, packed, report.clearance, conflict)
         if active is None and not settled:
             return self._result(PlanStatus.PLANNING, report.clearance, 'relaxing the initial band')
-        if active is not None and self._kind == 'goal' and not deviated:
+        if active is not None and self._kind is TrajectoryKind.GOAL and not deviated:
             return self._result(PlanStatus.OK, report.clearance, 'trajectory active')
         return self._publish_goal(setpoint, packed, report.clearance)
 
     # -- internals
     def _hold_status(self) -> PlanStatus:
-        return {None: PlanStatus.PLANNING, 'goal': PlanStatus.OK, 'stop': PlanStatus.BLOCKED}[self._kind]
+        return {None: PlanStatus.PLANNING, TrajectoryKind.GOAL: PlanStatus.OK,
+                TrajectoryKind.STOP: PlanStatus.BLOCKED}[self._kind]
 
     def _result(self, status, clearance, reason, trajectory=None, traj_clear=float('nan')) -> PlanUpdate:
         return PlanUpdate(status, self._band.nodes, trajectory, float(clearance), reason, float(traj_clear))
@@ -433,7 +428,7 @@ class Planner:
 
     def _adopt(self, traj, kind, nodes, status, clearance, reason, packed) -> PlanUpdate:
         self._trajectory, self._kind, self._published_band = traj, kind, np.array(nodes)
-        if kind == 'stop':
+        if kind is TrajectoryKind.STOP:
             self._stop_reason = reason
         return self._result(status, clearance, reason, traj, trajectory_clearance(traj, packed)[0])
 
@@ -451,7 +446,7 @@ class Planner:
             return self._result(self._hold_status(), clearance, f'trajectory samples within the margin '
                                 f'({clear:.3f} m at t = {t_clear:.2f} s); relaxing further')
         status = PlanStatus.OK if self._trajectory is None else PlanStatus.REPLANNED
-        return self._adopt(traj, 'goal', nodes, status, clearance, 'trajectory to the goal', packed)
+        return self._adopt(traj, TrajectoryKind.GOAL, nodes, status, clearance, 'trajectory to the goal', packed)
 
     def _publish_stop(self, setpoint: TcpState, packed, clearance: float, conflict: str) -> PlanUpdate:
         nodes = self._cut(setpoint)
@@ -476,7 +471,7 @@ class Planner:
                 if np.linalg.norm(setpoint.v) < 1e-9:
                     traj = join_angular_velocity(TcpTrajectory.hold(setpoint.t, setpoint.p, setpoint.R),
                                                  setpoint.omega, self.params)
-                    return self._adopt(traj, 'stop', nodes, PlanStatus.BLOCKED, clearance,
+                    return self._adopt(traj, TrajectoryKind.STOP, nodes, PlanStatus.BLOCKED, clearance,
                                        f'{conflict}; holding at rest', packed)
                 continue
             try:
@@ -487,7 +482,7 @@ class Planner:
                 continue
             if not note and trajectory_clearance(traj, packed)[0] < margin and path.shape[0] > 2:
                 continue
-            return self._adopt(traj, 'stop', nodes, PlanStatus.BLOCKED, clearance,
+            return self._adopt(traj, TrajectoryKind.STOP, nodes, PlanStatus.BLOCKED, clearance,
                                f'{conflict}; stopping{": " + note if note else ""}', packed)
         return self._result(PlanStatus.BLOCKED, clearance, f'{conflict}; no stop trajectory found')
 

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from boom_core.config.checks import finite_array
 from boom_core.geometry.orientation import (
     Geodesic,
     exp_so3,
@@ -31,6 +32,7 @@ from boom_core.geometry.orientation import (
     right_jacobian_dot,
     right_jacobian_inv,
 )
+from boom_core.geometry.tcp_state import TcpState
 from boom_core.planning.spline import BezierSpline
 from boom_core.planning.timing import TimeLaw, path_velocity_acceleration
 
@@ -68,28 +70,6 @@ def quintic_hermite(p0, v0, a0, p1, v1, a1, h: float, tau):
 
 
 @dataclass(frozen=True)
-class TcpState:
-    """One setpoint in world: p (3,) [m], R (3,3), v [m/s], a [m/s^2], omega [rad/s], omega_dot [rad/s^2]."""
-
-    t: float
-    p: np.ndarray
-    R: np.ndarray
-    v: np.ndarray
-    a: np.ndarray
-    omega: np.ndarray
-    omega_dot: np.ndarray
-
-
-def _as_array(name: str, value, shape: tuple) -> np.ndarray:
-    arr = np.array(value, dtype=float)
-    if arr.shape != shape or not np.all(np.isfinite(arr)):
-        raise ValueError(f'{name}: expected a finite array of shape {shape}, got shape {arr.shape}'
-                         + ('' if arr.shape != shape else ' with non-finite values'))
-    arr.setflags(write=False)
-    return arr
-
-
-@dataclass(frozen=True)
 class TcpTrajectory:
     """Samples of the TCP motion; ``times`` (n,) [s] relative to ``t0`` [s], starting at 0, increasing.
 
@@ -118,7 +98,7 @@ class TcpTrajectory:
         object.__setattr__(self, 't0', float(self.t0))
         for name, width in (('positions', 3), ('quaternions', 4), ('velocities', 3), ('accelerations', 3),
                             ('angular_velocities', 3), ('angular_accelerations', 3)):
-            object.__setattr__(self, name, _as_array(name, getattr(self, name), (n, width)))
+            object.__setattr__(self, name, finite_array(getattr(self, name), name, (n, width)))
         rots = quat_to_matrix(self.quaternions)
         phi = log_so3(np.swapaxes(rots[:-1], -1, -2) @ rots[1:])
         big = np.linalg.norm(phi, axis=-1) > MAX_SAMPLE_ROTATION
@@ -186,11 +166,6 @@ class TcpTrajectory:
         w_body = jr @ phid
         wd_body = jr @ phidd + right_jacobian_dot(phi, phid)
         return TcpState(float(t), p, rot, v, a, rot @ w_body, rot @ wd_body)
-
-    def sample(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(p, R, v, a, omega, omega_dot) at absolute time t [s]; see :meth:`state_at`."""
-        s = self.state_at(t)
-        return s.p, s.R, s.v, s.a, s.omega, s.omega_dot
 
     def extended_at_rest(self, duration: float, dt: float) -> TcpTrajectory:
         """This trajectory held at its final pose until ``duration`` [s] after t0 (samples at most ``dt``
@@ -341,10 +316,11 @@ class PlanFollower:
         while len(self._queue) > 1 and self._queue[1].t0 <= self.clock:
             self._queue.pop(0)
 
-    def sample(self):
-        """``TcpTrajectory.sample`` of the active trajectory at the clock, or None without a plan."""
+    def sample(self) -> TcpState | None:
+        """The setpoint: :meth:`TcpTrajectory.state_at` of the active trajectory at the clock, or None
+        without a plan."""
         tr = self.active
-        return None if tr is None else tr.sample(self.clock)
+        return None if tr is None else tr.state_at(self.clock)
 
     def advance(self, dt: float) -> None:
         """Advance the trajectory clock by ``dt`` [s] (the scaled period) and switch if due."""

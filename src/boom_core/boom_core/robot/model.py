@@ -22,6 +22,8 @@ from collections.abc import Mapping
 import numpy as np
 import yaml
 
+from boom_core.config.checks import finite_number
+from boom_core.config.paths import ConfigDirError, default_config_dir
 from boom_core.robot.linkage import Linkages, length_range
 
 JOINT_NAMES = ('s1', 's2', 's3', 's4', 's5', 's6',
@@ -161,24 +163,6 @@ def _frozen(values: Any) -> np.ndarray:
     return arr
 
 
-def default_config_dir() -> pathlib.Path:
-    """The config directory: ``$BOOM_CONFIG_DIR``, the repository's ``config/``,
-    or ``<prefix>/share/boom_core/config`` of an installed package."""
-    env = os.environ.get('BOOM_CONFIG_DIR')
-    if env:
-        return pathlib.Path(env)
-    here = pathlib.Path(__file__).resolve()
-    for parent in here.parents:
-        candidate = parent / 'config' / 'boom.yaml'
-        if candidate.exists():
-            return candidate.parent
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        return pathlib.Path(get_package_share_directory('boom_core')) / 'config'
-    except Exception as exc:  # pragma: no cover - depends on the install
-        raise ModelError(f'cannot find the config directory (set BOOM_CONFIG_DIR): {exc}') from exc
-
-
 # ---------------------------------------------------------------- validation
 
 def _field(mapping: Any, key: str, where: str) -> Any:
@@ -190,15 +174,7 @@ def _field(mapping: Any, key: str, where: str) -> Any:
 
 
 def _number(mapping: Any, key: str, where: str, positive: bool = False) -> float:
-    value = _field(mapping, key, where)
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ModelError(f'{where}.{key}: expected a number, got {value!r}')
-    value = float(value)
-    if not math.isfinite(value):
-        raise ModelError(f'{where}.{key}: must be finite, got {value!r}')
-    if positive and value <= 0.0:
-        raise ModelError(f'{where}.{key}: must be > 0, got {value!r}')
-    return value
+    return finite_number(_field(mapping, key, where), f'{where}.{key}', error=ModelError, positive=positive)
 
 
 def _vector3(mapping: Any, key: str, where: str) -> np.ndarray:
@@ -352,5 +328,10 @@ def read_config_yaml(path: str | os.PathLike, what: str, error: type[ValueError]
 
 def load_model(path: str | os.PathLike | None = None) -> BoomModel:
     """Load and validate the robot description (default: ``config/boom.yaml``)."""
-    path = pathlib.Path(path) if path is not None else default_config_dir() / 'boom.yaml'
+    if path is None:
+        try:
+            path = default_config_dir() / 'boom.yaml'
+        except ConfigDirError as exc:
+            raise ModelError(str(exc)) from None
+    path = pathlib.Path(path)
     return model_from_dict(read_config_yaml(path, 'robot description'), source=str(path))

@@ -21,21 +21,21 @@ The result is a :class:`~boom_core.simulation.runlog.RunLog`, judged by
 """
 from __future__ import annotations
 
-import dataclasses
-import math
 import time
 from dataclasses import dataclass
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
-import yaml
 
 from boom_core.plant.base import DriveCommand, Fault, Plant
 from boom_core.plant.registry import make_plant
-from boom_core.control.controller import Controller, ControllerParams, TcpSetpoint
+from boom_core.config.checks import finite_number
+from boom_core.config.schema import load_schema, node_values
+from boom_core.control.controller import Controller
 from boom_core.control.inverse_dynamics import InverseDynamics
+from boom_core.control.params import ControllerParams
 from boom_core.robot.kinematics import Kinematics
-from boom_core.robot.model import BoomModel, Payload, default_config_dir
+from boom_core.robot.model import BoomModel, Payload
 from boom_core.geometry.orientation import quat_to_matrix
 from boom_core.world.obstacles import Pose
 from boom_core.planning.planner import Planner, PlannerParams, initial_band_from_joint_line
@@ -45,25 +45,48 @@ from boom_core.world.scenario import Scenario, obstacles_at
 from boom_core.planning.tcp_trajectory import PlanFollower
 
 
+#: the params file of each simulated node in the config directory (as config/launch.yaml starts them)
+PARAMS_FILES = {'boom_controller': 'boom_controller.yaml', 'boom_planner': 'boom_planner.yaml',
+                'proximity_sensor_sim': 'proximity_sensor_sim.yaml', 'hydraulic_drive_sim': 'hydraulic_drive_sim.yaml',
+                'obstacle_publisher': 'boom_teleop.yaml'}
+
+
 @dataclass(frozen=True)
 class SimConfig:
-    """Rates [Hz] of the simulated nodes and the sensor range [m] (the nodes' defaults)."""
+    """Rates [Hz] of the simulated nodes and the sensor range [m], read from the nodes' parameters
+    (:meth:`from_nodes`): controller ``rate``, drive ``rate`` (joint states), proximity ``rate`` and
+    ``sensing_range``, planner ``rate`` and ``joint_line_nodes``, obstacle publisher ``rate`` (the
+    world is re-sampled at it; the node itself publishes a moving obstacle at its ``timeline_rate``).
+    ``log_rate``: the run log's state sampling (the simulation's own setting)."""
 
-    controller_rate: float = 500.0
-    joint_state_rate: float = 250.0
-    proximity_rate: float = 100.0
-    planner_rate: float = 20.0
-    obstacle_rate: float = 20.0
-    sensing_range: float = 2.0
-    joint_line_nodes: int = 50
+    controller_rate: float
+    joint_state_rate: float
+    proximity_rate: float
+    planner_rate: float
+    obstacle_rate: float
+    sensing_range: float
+    joint_line_nodes: int
     log_rate: float = 50.0
 
     def __post_init__(self):
         for name in ('controller_rate', 'joint_state_rate', 'proximity_rate', 'planner_rate',
                      'obstacle_rate', 'sensing_range', 'log_rate'):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f'SimConfig.{name}: must be finite and > 0, got {value!r}')
+            finite_number(getattr(self, name), f'SimConfig.{name}', positive=True)
+
+    @classmethod
+    def from_nodes(cls, values: Mapping[str, Mapping] | None = None) -> SimConfig:
+        """From ``{node: parameters}`` (a missing node or parameter: its schema default)."""
+        values = values or {}
+
+        def get(node, name):
+            return values.get(node, {}).get(name, load_schema(node).default(name))
+        return cls(controller_rate=float(get('boom_controller', 'rate')),
+                   joint_state_rate=float(get('hydraulic_drive_sim', 'rate')),
+                   proximity_rate=float(get('proximity_sensor_sim', 'rate')),
+                   planner_rate=float(get('boom_planner', 'rate')),
+                   obstacle_rate=float(get('obstacle_publisher', 'rate')),
+                   sensing_range=float(get('proximity_sensor_sim', 'sensing_range')),
+                   joint_line_nodes=int(get('boom_planner', 'joint_line_nodes')))
 
 
 def _every(rate: float, base_rate: float) -> int:
@@ -92,18 +115,21 @@ class SimResult:
 
 def run_scenario(model: BoomModel, scenario: Scenario, controller_params: ControllerParams,
                  planner_params: PlannerParams, plant: Plant,
-                 config: SimConfig = SimConfig(), duration: float | None = None,
+                 config: SimConfig | None = None, duration: float | None = None,
                  progress: Callable[[float, str], None] | None = None,
                  faults: Sequence[tuple[float, Fault]] = (), payload: Payload | None = None,
-                 payload_estimate: Payload | None = None, inverse_dynamics: bool = True) -> SimResult:
-    """Run ``scenario`` in lockstep for ``duration`` [s] (default: the scenario's).
+                 payload_estimate: Payload | None = None, inverse_dynamics: bool | None = None) -> SimResult:
+    """Run ``scenario`` in lockstep for ``duration`` [s] (default: the scenario's); ``config`` None:
+    the rates of the nodes' schema defaults.
 
     ``plant`` is reset to the scenario's start; each ``(t, fault)`` of ``faults`` is injected into it
     at the first controller tick at or after ``t`` [s] (faults injected before the call stay).
     ``payload``: what the boom carries (default: the scenario's, else the description's);
     ``payload_estimate``: the controller's estimate of it (default: the same); ``inverse_dynamics``:
-    send the feedforward forces of :class:`~boom_core.control.inverse_dynamics.InverseDynamics`.
+    send the feedforward forces of :class:`~boom_core.control.inverse_dynamics.InverseDynamics`
+    (None: the controller's ``inverse_dynamics`` default).
     """
+    config = SimConfig.from_nodes() if config is None else config
     duration = scenario.duration if duration is None else float(duration)
     rate = config.controller_rate
     dt = 1.0 / rate
@@ -129,6 +155,8 @@ def run_scenario(model: BoomModel, scenario: Scenario, controller_params: Contro
     truth = payload or scenario.payload or model.payload
     plant.set_payload(truth)
     plant.reset(scenario.q_start)
+    if inverse_dynamics is None:
+        inverse_dynamics = load_schema('boom_controller').default('inverse_dynamics')
     inverse = InverseDynamics(model, payload_estimate or truth) if inverse_dynamics else None
     pending = sorted(faults, key=lambda item: item[0])
     state = plant.measure()
@@ -165,9 +193,8 @@ def run_scenario(model: BoomModel, scenario: Scenario, controller_params: Contro
             if update.band_nodes is not None:
                 log.bands.append((t, np.array(update.band_nodes)))
             log.add_status(t, 'planner', f'{update.status.name}: {update.reason}')
-        sample = follower.sample()
-        setpoint = TcpSetpoint.from_sample(sample) if sample is not None else None
-        out = controller.step(t, meas_q, meas_qd, setpoint, sensors, dt)
+        setpoint = follower.sample()
+        out = controller.step(meas_q, meas_qd, setpoint, sensors, dt)
         follower.advance(out.task_scale * dt)
         if k % every_log == 0:
             log.add_state(t, meas_q, meas_qd)
@@ -186,39 +213,20 @@ def run_scenario(model: BoomModel, scenario: Scenario, controller_params: Contro
                      controller_steps=n_ticks)
 
 
-def node_parameters(file_name: str, node_name: str, config_dir=None) -> dict:
-    """The ``ros__parameters`` of ``node_name`` in ``config/<file_name>`` (ROS params-file format)."""
-    path = (config_dir or default_config_dir()) / file_name
-    with open(path, encoding='utf-8') as fh:
-        doc = yaml.safe_load(fh) or {}
-    try:
-        return dict(doc[node_name]['ros__parameters'])
-    except (KeyError, TypeError):
-        raise ValueError(f'{path}: no {node_name}: ros__parameters: section') from None
-
-
-def _fields(cls, values: dict) -> dict:
-    names = {f.name for f in dataclasses.fields(cls)}
-    return {k: v for k, v in values.items() if k in names}
+def node_parameters(node_name: str, config_dir=None) -> dict:
+    """Every parameter of ``node_name`` as the node runs with its params file of the config directory
+    (:data:`PARAMS_FILES`): the schema defaults overlaid by the file, validated."""
+    return node_values(node_name, PARAMS_FILES[node_name], config_dir)
 
 
 def default_sim_setup(model: BoomModel, config_dir=None) -> dict:
-    """Keyword arguments of :func:`run_scenario` read from the nodes' own params files.
+    """Keyword arguments of :func:`run_scenario` from the nodes' own parameters (schema + params file).
 
     The simulation then runs the same parameters at the same rates as ``boom launch``.
     """
-    ctl = node_parameters('boom_controller.yaml', 'boom_controller', config_dir)
-    pln = node_parameters('boom_planner.yaml', 'boom_planner', config_dir)
-    prox = node_parameters('proximity_sensor_sim.yaml', 'proximity_sensor_sim', config_dir)
-    drv = node_parameters('hydraulic_drive_sim.yaml', 'hydraulic_drive_sim', config_dir)
-    obs = node_parameters('boom_teleop.yaml', 'obstacle_publisher', config_dir)
-    config = SimConfig(controller_rate=float(ctl.get('rate', 500.0)),
-                       joint_state_rate=float(drv.get('rate', 250.0)),
-                       proximity_rate=float(prox.get('rate', 100.0)),
-                       planner_rate=float(pln.get('rate', 20.0)),
-                       obstacle_rate=float(obs.get('rate', 20.0)),
-                       sensing_range=float(prox.get('sensing_range', 2.0)),
-                       joint_line_nodes=int(pln.get('joint_line_nodes', 50)))
-    return dict(controller_params=ControllerParams.from_dict(_fields(ControllerParams, ctl)),
-                planner_params=PlannerParams.from_dict(_fields(PlannerParams, pln), model),
-                plant=make_plant(str(drv.get('plant', 'dynamic')), model, model.q_home), config=config)
+    values = {node: node_parameters(node, config_dir) for node in PARAMS_FILES}
+    ctl, pln, drv = values['boom_controller'], values['boom_planner'], values['hydraulic_drive_sim']
+    return dict(controller_params=ControllerParams.from_dict({k: ctl[k] for k in ControllerParams.names()}),
+                planner_params=PlannerParams.from_dict({k: pln[k] for k in PlannerParams.names()}, model),
+                plant=make_plant(drv['plant'], model, model.q_home), config=SimConfig.from_nodes(values),
+                inverse_dynamics=ctl['inverse_dynamics'])

@@ -105,7 +105,10 @@ class RunLog:
         """
         if not self.setpoints:
             traj = self.trajectory_at(t)
-            return None if traj is None else traj.sample(t)[:2]
+            if traj is None:
+                return None
+            state = traj.state_at(t)
+            return state.p, state.R
         if self._sp_times is None or len(self._sp_times) != len(self.setpoints):
             self._sp_times = np.array([s[0] for s in self.setpoints])
         times = self._sp_times

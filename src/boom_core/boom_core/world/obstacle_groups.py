@@ -13,10 +13,8 @@ expand to several primitives with consecutive ids starting at ``id``.
 """
 from __future__ import annotations
 
-import os
 
 import numpy as np
-import yaml
 
 from boom_core.world.obstacles import (
     Box,
@@ -160,15 +158,3 @@ def obstacles_from_config(entries) -> ObstacleSet:
             except ObstacleError as exc:
                 raise ObstacleError(f'obstacles[{i}]: {exc}') from None
     return out
-
-
-def load_obstacles(path: str | os.PathLike) -> ObstacleSet:
-    """ObstacleSet of the ``obstacles:`` list of a scenario YAML file."""
-    with open(path, encoding='utf-8') as f:
-        doc = yaml.safe_load(f)
-    if not isinstance(doc, dict) or 'obstacles' not in doc:
-        raise ObstacleError(f'{os.fspath(path)}: expected a mapping with key "obstacles"')
-    try:
-        return obstacles_from_config(doc['obstacles'])
-    except ObstacleError as exc:
-        raise ObstacleError(f'{os.fspath(path)}: {exc}') from None

@@ -25,6 +25,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from boom_core.config.checks import finite_array, finite_number
+
 from boom_core.geometry.orientation import matrix_to_quat, quat_to_matrix
 
 #: A quaternion is accepted when | ||q|| - 1 | <= this, then normalised.
@@ -43,13 +45,8 @@ def _readonly(a: np.ndarray) -> np.ndarray:
 
 
 def as_vector3(value, what: str) -> np.ndarray:
-    try:
-        v = np.array(value, dtype=float).reshape(-1)
-    except (TypeError, ValueError) as exc:
-        raise ObstacleError(f'{what} must be 3 numbers, got {value!r}') from exc
-    if v.shape != (3,) or not np.all(np.isfinite(v)):
-        raise ObstacleError(f'{what} must be 3 finite numbers, got {value!r}')
-    return v
+    """``value`` as a finite float array (3,) (writable copy); ObstacleError naming ``what``."""
+    return np.array(finite_array(value, what, (3,), error=ObstacleError))
 
 
 def quaternion_to_rotation(quaternion_xyzw, what: str = 'quaternion') -> np.ndarray:
@@ -150,12 +147,7 @@ class Primitive:
         return f'obstacle id {self.id} ({self.kind})'
 
     def _positive(self, name: str, value) -> float:
-        try:
-            v = float(value)
-        except (TypeError, ValueError):
-            raise ObstacleError(f'{self.label}: {name} must be a number, got {value!r}') from None
-        if not np.isfinite(v) or v <= 0.0:
-            raise ObstacleError(f'{self.label}: {name} must be finite and > 0, got {value!r}')
+        v = finite_number(value, f'{self.label}: {name}', error=ObstacleError, positive=True)
         object.__setattr__(self, name, v)
         return v
 

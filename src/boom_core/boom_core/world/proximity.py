@@ -37,6 +37,7 @@ from dataclasses import dataclass
 import fcl
 import numpy as np
 
+from boom_core.config.schema import load_schema
 from boom_core.world.distances import nearest_within, pack_obstacles, point_distances
 from boom_core.world.obstacles import ObstacleError, ObstacleSet, Primitive
 
@@ -64,6 +65,15 @@ class SensorDistances:
     obstacle_id: np.ndarray
     flags: np.ndarray
 
+
+
+def no_obstacles(n_sensors: int, sensing_range: float | None = None) -> SensorDistances:
+    """Sensor data meaning "nothing within range" for every sensor (tests, obstacle-free sims);
+    ``sensing_range`` [m] (the reported distance) defaults to that of the proximity_sensor_sim schema."""
+    if sensing_range is None:
+        sensing_range = load_schema('proximity_sensor_sim').default('sensing_range')
+    return SensorDistances(np.full(n_sensors, float(sensing_range)), np.zeros((n_sensors, 3)),
+                           np.full(n_sensors, -1), np.full(n_sensors, int(ProximityFlag.NO_OBSTACLE_IN_RANGE)))
 
 def fcl_geometry(obstacle: Primitive):
     """The fcl geometry of a sphere, cylinder or box (planes have none, see module doc)."""

@@ -34,7 +34,9 @@ from typing import Any
 import numpy as np
 import yaml
 
-from boom_core.robot.model import BoomModel, ModelError, Payload, default_config_dir, payload_from_dict
+from boom_core.config.checks import finite_array, finite_number
+from boom_core.config.paths import default_config_dir
+from boom_core.robot.model import BoomModel, ModelError, Payload, payload_from_dict
 from boom_core.world.obstacle_groups import obstacles_from_config, primitives_from_entry
 from boom_core.world.obstacles import ObstacleError, ObstacleSet, Pose
 
@@ -81,14 +83,7 @@ class Scenario:
 
 
 def _floats(value: Any, n: int, where: str) -> np.ndarray:
-    try:
-        arr = np.array(value, dtype=float).reshape(-1)
-    except (TypeError, ValueError):
-        raise ScenarioError(f'{where}: expected {n} numbers, got {value!r}') from None
-    if arr.shape != (n,) or not np.all(np.isfinite(arr)):
-        raise ScenarioError(f'{where}: expected {n} finite numbers, got {value!r}')
-    arr.setflags(write=False)
-    return arr
+    return finite_array(value, where, (n,), error=ScenarioError)
 
 
 def _number(doc: dict, key: str, where: str, default: float | None = None, positive: bool = False) -> float:
@@ -96,12 +91,7 @@ def _number(doc: dict, key: str, where: str, default: float | None = None, posit
         if default is None:
             raise ScenarioError(f'{where}.{key}: missing')
         return default
-    value = doc[key]
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ScenarioError(f'{where}.{key}: expected a finite number, got {value!r}')
-    if positive and value <= 0:
-        raise ScenarioError(f'{where}.{key}: must be > 0, got {value!r}')
-    return float(value)
+    return finite_number(doc[key], f'{where}.{key}', error=ScenarioError, positive=positive)
 
 
 def _configuration(doc: dict, key: str, model: BoomModel) -> np.ndarray:

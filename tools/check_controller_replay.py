@@ -15,7 +15,8 @@ task_scale; and ``DIR/<scenario>_summary.json``, the RunSummary of that run.
    ``--tol`` (default 1e-9). Steps that differ are listed (first ones, with the largest deviation).
 2. Unless ``--no-lockstep``: the scenario's lockstep run (kinematic plant, default_sim_setup) is rerun
    and its RunSummary compared with the recorded one: lengths [m] within 1e-5 (0.01 mm), times [s]
-   within 1e-3, angles [deg] within 1e-3, counts and texts equal.
+   within 1e-3, angles [deg] within 1e-3 (NaN, e.g. the duration of a goal never reached, equals
+   NaN), counts and texts equal.
 
 Exit code 0 when everything agrees, 1 otherwise. A tool (slow: the five lockstep runs take minutes),
 not a test; tests/test_controller_replay.py replays a short recorded prefix.
@@ -25,6 +26,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import math
 import pathlib
 import pickle
 import sys
@@ -104,7 +106,7 @@ def compare_summary(now: dict, before: dict) -> list[str]:
         tol = _tolerance(key)
         if tol is not None and isinstance(old, (int, float)) and isinstance(new, (int, float)) \
                 and not isinstance(old, bool):
-            if not abs(new - old) <= tol:
+            if not (abs(new - old) <= tol or (math.isnan(new) and math.isnan(old))):
                 problems.append(f'{key}: {new!r} vs recorded {old!r} (tolerance {tol})')
         elif new != old:
             problems.append(f'{key}: {new!r} vs recorded {old!r}')

@@ -21,7 +21,7 @@ Outputs
   ``"<STATUS>: <reason>"``, transient local) on change; ``/diagnostics`` periodically.
 
 A timer at ``rate`` calls :meth:`Planner.update` (continuous relaxation). Parameters: see
-``config/boom_planner.yaml`` and ``ros2 param describe``.
+the node's schema ``boom_core/config/schemas/boom_planner.yaml`` and ``ros2 param describe``.
 
 Plan time: the planner follows the controller's progress, not the wall clock. The controller
 publishes its trajectory clock on ``/<wait_for_controller>/progress`` (sensor_msgs/TimeReference:

@@ -48,9 +48,10 @@ from boom_core.world.proximity import SensorDistances
 _DT_START = 0.002
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class ControlOutput:
-    """Result of one step.
+    """Result of one step (treat as immutable: a slotted, non-frozen dataclass, because the 500 Hz loop
+    builds one per step and a frozen one costs a microsecond more).
 
     ``status``; drive command ``q_cmd``, ``qd_cmd``, ``qdd_cmd`` (12,) each, finite and within the
     model limits; ``min_distance`` the smallest sensor clearance [m] (None: no sensor data);

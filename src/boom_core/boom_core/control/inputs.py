@@ -34,7 +34,11 @@ def valid_period(dt: Any) -> bool:
 def joint_state(q: Any, qd: Any) -> np.ndarray | None:
     """The stacked state :math:`[q; \\dot q]` (24,) when q and qd are 12 finite numbers each, else None
     (finite test as in :func:`boom_core.config.checks.finite_or_none`, on the stacked state)."""
-    if np.shape(q) != (12,) or np.shape(qd) != (12,):
+    try:                                          # arrays (the loop's case): their shape attributes
+        shaped = q.shape == qd.shape == (12,)
+    except AttributeError:
+        shaped = np.shape(q) == np.shape(qd) == (12,)
+    if not shaped:
         return None
     try:
         x = np.concatenate((q, qd), dtype=float)

@@ -62,11 +62,17 @@ def checked_tcp_state(state: Any) -> TcpState | None:
     if not isinstance(state, TcpState):
         return None
     p, rot, v, w, a, wd = state.p, state.R, state.v, state.omega, state.a, state.omega_dot
-    shape = np.shape
-    if not (shape(p) == shape(v) == shape(w) == shape(a) == shape(wd) == (3,) and shape(rot) == (3, 3)):
+    try:                                          # arrays (the loop's case): their shape attributes
+        shaped = p.shape == v.shape == w.shape == a.shape == wd.shape == (3,) and rot.shape == (3, 3)
+        rot9 = rot.reshape(9) if shaped else None
+    except AttributeError:                        # lists, tuples: the general shape
+        shape = np.shape
+        shaped = shape(p) == shape(v) == shape(w) == shape(a) == shape(wd) == (3,) and shape(rot) == (3, 3)
+        rot9 = np.reshape(rot, 9) if shaped else None
+    if not shaped:
         return None
     try:
-        flat = np.concatenate((p, np.reshape(rot, 9), v, w, a, wd), dtype=float)
+        flat = np.concatenate((p, rot9, v, w, a, wd), dtype=float)
     except (TypeError, ValueError):
         return None
     if not math.isfinite(flat @ flat):

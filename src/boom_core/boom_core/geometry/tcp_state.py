@@ -36,8 +36,8 @@ class TcpState:
     @classmethod
     def at_rest(cls, p: Any, rot: Any, t: float = 0.0) -> TcpState:
         """A stationary state at pose (p, R) (velocities and accelerations zero)."""
-        z = np.zeros(3)
-        return cls(float(t), np.asarray(p, dtype=float), np.asarray(rot, dtype=float), z, z, z, z)
+        z, z6 = np.zeros(3), np.zeros(6)
+        return cls(float(t), np.asarray(p, dtype=float), np.asarray(rot, dtype=float), z, z, z, z, (z6, z6))
 
     @property
     def twist(self) -> np.ndarray:

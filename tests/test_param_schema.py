@@ -23,7 +23,7 @@ from boom_core.config.schema import (
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 SCHEMA_DIR = ROOT / 'src' / 'boom_core' / 'boom_core' / 'config' / 'schemas'
 NODES = ('boom_controller', 'boom_planner', 'proximity_sensor_sim', 'hydraulic_drive_sim', 'obstacle_publisher',
-         'joy_teleop')
+         'joy_teleop', 'robot_description')
 
 
 def test_every_node_has_one_schema_and_it_loads():
@@ -152,7 +152,7 @@ def test_invalid_view_values_are_refused_with_the_views_error(model):
 PARAMS_FILES = {'boom_controller.yaml': ['boom_controller'], 'boom_planner.yaml': ['boom_planner'],
                 'proximity_sensor_sim.yaml': ['proximity_sensor_sim'],
                 'hydraulic_drive_sim.yaml': ['hydraulic_drive_sim'],
-                'boom_teleop.yaml': ['joy_teleop', 'obstacle_publisher']}
+                'boom_teleop.yaml': ['joy_teleop', 'obstacle_publisher'], 'robot_description.yaml': ['robot_description']}
 
 
 def test_the_shipped_params_files_set_only_values_other_than_the_defaults_each_with_a_reason():
@@ -238,7 +238,7 @@ def test_no_module_carries_its_own_copy_of_a_parameter_default():
     boom_tools has no node with a schema (its CLI options are its own); the schema package is the
     source itself."""
     packages = ('boom_core', 'boom_ros', 'boom_controller_node', 'boom_planner_node', 'proximity_sensor_sim',
-                'hydraulic_drive_sim', 'boom_teleop')
+                'hydraulic_drive_sim', 'boom_teleop', 'boom_bringup')
     found = []
     for pkg in packages:
         base = ROOT / 'src' / pkg

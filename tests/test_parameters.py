@@ -1,12 +1,13 @@
 """Every node's parameters through the ROS parameter services, as ``ros2 param`` uses them.
 
-For each of the six nodes, a separate rclpy client (the harness' TestNode) checks:
+For each of the seven nodes a separate rclpy client (the harness' TestNode) checks:
 * started without its params file, the node declares exactly its schema's parameters with the
   schema's defaults (boom_core/config/schemas/<node>.yaml), read-only where the schema says so;
 * an out-of-range value is refused (successful=False with a reason) and reads back unchanged;
 * on the nodes with cross checks (controller, planner) an invalid combination is refused and reads
   back unchanged, also after an earlier valid change;
-* a valid value is accepted, reads back and takes effect (seen on the node's outputs).
+* a valid value is accepted, reads back and takes effect (seen on the node's outputs); every
+  parameter of robot_description only takes effect at start (read-only): nothing to change there.
 """
 import pathlib
 import threading
@@ -35,13 +36,15 @@ MODULES = {'boom_controller': 'boom_controller_node.controller_node',
            'proximity_sensor_sim': 'proximity_sensor_sim.proximity_node',
            'hydraulic_drive_sim': 'hydraulic_drive_sim.drive_node',
            'obstacle_publisher': 'boom_teleop.obstacle_node',
-           'joy_teleop': 'boom_teleop.joy_node'}
+           'joy_teleop': 'boom_teleop.joy_node',
+           'robot_description': 'boom_bringup.description_node'}
 #: parameters every rclpy node declares by itself
 ROS_OWN = {'use_sim_time', 'start_type_description_service'}
 #: per node: a parameter that can change at run time and a value outside its bounds
 OUT_OF_RANGE = {'boom_controller': ('proximity_timeout', 50.0), 'boom_planner': ('c_ext', -1.0),
                 'proximity_sensor_sim': ('noise_std', 5.0), 'hydraulic_drive_sim': ('command_timeout', 20.0),
-                'obstacle_publisher': ('wait_for_subscribers', 500), 'joy_teleop': ('deadman_button', 100)}
+                'obstacle_publisher': ('wait_for_subscribers', 500), 'joy_teleop': ('deadman_button', 100),
+                'robot_description': ('rate', 5000.0)}   # every parameter of it is read-only
 
 
 class Feeder:

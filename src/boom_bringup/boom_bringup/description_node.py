@@ -18,23 +18,18 @@ import sys
 from boom_core.robot.model import ModelError, load_model
 from boom_core.robot.urdf import urdf_from_model, urdf_joint_names, urdf_joint_state
 from boom_ros.joint_msgs import JointMsgError, joint_state_from_msg, joint_state_to_msg
-from boom_ros.node_utils import LATCHED_QOS, ConfigError, Param, declare_parameters, run_node
+from boom_ros.node_utils import LATCHED_QOS, ConfigError, declare_parameters, run_node
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-PARAMS = (
-    Param('robot_file', '', 'robot description YAML (empty: config/boom.yaml)', read_only=True),
-    Param('rate', 30.0, 'publish rate of /robot_joint_states', 'Hz', lo=1.0, hi=1000.0, read_only=True),
-    Param('idle_check_period', 1.0, 'period of the check for /robot_joint_states subscribers', 's',
-          lo=0.05, hi=60.0, read_only=True),
-)
+NODE_NAME = 'robot_description'
 
 
 class RobotDescription(Node):
     def __init__(self):
-        super().__init__('robot_description')
-        self.p = declare_parameters(self, PARAMS)
+        super().__init__(NODE_NAME)
+        self.p = declare_parameters(self, NODE_NAME)
         try:
             self.model = load_model(self.p['robot_file'] or None)
         except ModelError as exc:

@@ -35,7 +35,8 @@ from dataclasses import dataclass, field
 
 import foxglove
 import yaml
-from boom_core.robot.model import default_config_dir, load_model
+from boom_core.config.schema import load_schema, node_values
+from boom_core.robot.model import load_model
 from foxglove.messages import FrameTransforms, SceneUpdate
 
 from boom_tools.msgdefs import MessageDefinitionError, message_class, message_definition
@@ -64,12 +65,12 @@ def foxglove_channel(topic: str, schema_name: str, encoding: str, schema_encodin
 
 
 def obstacle_wait_for_subscribers() -> int:
-    """obstacle_publisher's ``wait_for_subscribers`` from config/boom_teleop.yaml (0 when not set)."""
+    """obstacle_publisher's ``wait_for_subscribers`` as it runs with config/boom_teleop.yaml (its schema's
+    default when the file does not set it)."""
     try:
-        doc = yaml.safe_load((default_config_dir() / 'boom_teleop.yaml').read_text(encoding='utf-8')) or {}
-    except (OSError, yaml.YAMLError):
-        return 0
-    return int(((doc.get('obstacle_publisher') or {}).get('ros__parameters') or {}).get('wait_for_subscribers', 0))
+        return int(node_values('obstacle_publisher', 'boom_teleop.yaml')['wait_for_subscribers'])
+    except (OSError, ValueError, yaml.YAMLError):
+        return int(load_schema('obstacle_publisher').default('wait_for_subscribers'))
 
 
 @dataclass

@@ -201,24 +201,28 @@ def test_proximity_sensing_range_takes_effect(alone, ros_node_module, model):  #
 
 
 def test_drive_command_timeout_takes_effect(alone, ros_node_module, model):  # noqa: F811
-    """One command, then none: with the default 0.1 s timeout the drive goes RUNNING -> TIMEOUT; with 5 s
-    it still reports RUNNING on the next /diagnostics, more than 0.5 s later."""
+    """One command, then none: the drive extrapolates it for extrapolation_horizon (0.05 s), then
+    brakes and holds (LATE); with the default command_timeout (0.1 s) it reports TIMEOUT right after,
+    with 5 s it still reports LATE on the next /diagnostics, more than 0.5 s later."""
+    import time
     target = alone('hydraulic_drive_sim')
     status = ros_node_module.subscribe(f'{target}/status', String, qos=LATCHED)
     diag = ros_node_module.subscribe('/diagnostics', DiagnosticArray, qos=10)
-    cmd = command_to_msg(0.0, model.q_home, np.zeros(12), np.zeros(12))
-    ros_node_module.publish('/drive/command', cmd, qos=10, wait_for_subscribers=1, timeout=20.0)
+
+    def command():      # stamped now: the drive ages a command from its stamp
+        return command_to_msg(time.time(), model.q_home, np.zeros(12), np.zeros(12))
+    ros_node_module.publish('/drive/command', command(), qos=10, wait_for_subscribers=1, timeout=20.0)
     status.wait(lambda items: any(r.msg.data == 'TIMEOUT' for r in items), timeout=10.0)
     assert _set_one(ros_node_module, target, 'command_timeout', 5.0).successful
     assert ros_node_module.get_parameters(target, ['command_timeout']) == {'command_timeout': 5.0}
     start = len(status.items)
-    ros_node_module.publish('/drive/command', cmd, qos=10)
-    t_cmd = status.wait(lambda items: any(r.msg.data == 'RUNNING' for r in items[start:]), timeout=10.0)[-1].t
+    ros_node_module.publish('/drive/command', command(), qos=10)
+    t_cmd = status.wait(lambda items: any(r.msg.data in ('RUNNING', 'LATE') for r in items[start:]), timeout=10.0)[-1].t
 
-    def running_later(items):
-        return any(r.t > t_cmd + 0.5 and s.name == f'{target}' and s.message.startswith('RUNNING')
+    def late_later(items):
+        return any(r.t > t_cmd + 0.5 and s.name == f'{target}' and s.message.startswith('LATE')
                    for r in items for s in r.msg.status)
-    diag.wait(running_later, timeout=10.0)
+    diag.wait(late_later, timeout=10.0)
     assert 'TIMEOUT' not in [r.msg.data for r in status.items[start:]]
 
 

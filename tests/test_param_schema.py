@@ -192,6 +192,11 @@ UNRELATED = {
                                                         'the controller passes its parameter',
     ('boom_teleop/joy_node.py', 'frame_id'): 'the Joy header frame, not the obstacle markers\' frame',
     ('proximity_sensor_sim/markers.py', 'frame_id'): 'the sensor markers\' frame, not the obstacle markers\'',
+    ('boom_tools/view.py', 'rate'): "the Foxglove relay's own frame rate (a CLI option), not a node's rate",
+    ('boom_tools/foxglove_export.py', 'rate'): 'the frame rate of an exported recording (a CLI option)',
+    ('boom_tools/replay.py', 'rate'): 'the replay speed factor (a CLI option)',
+    ('boom_tools/replay.py', 'wait_for_subscribers'): "the replay's own start condition (a CLI option)",
+    ('boom_tools/launcher.py', 'scenario'): "the launch file's scenario argument, not the planner's parameter",
 }
 
 
@@ -233,12 +238,11 @@ def _default_copies(path: pathlib.Path):
 
 def test_no_module_carries_its_own_copy_of_a_parameter_default():
     """The schemas are the only place of a default: no dataclass field, function argument, dict.get
-    fallback or declare_parameter call in boom_core, boom_ros or a node package gives a parameter's
-    name a literal default (None, "take it from the schema", is allowed), and no Param table is left.
-    boom_tools has no node with a schema (its CLI options are its own); the schema package is the
-    source itself."""
+    fallback or declare_parameter call in any package gives a parameter's name a literal default
+    (None, "take it from the schema", is allowed), and no Param table is left. The schema package is
+    the source itself; UNRELATED lists the names that stand for something else there."""
     packages = ('boom_core', 'boom_ros', 'boom_controller_node', 'boom_planner_node', 'proximity_sensor_sim',
-                'hydraulic_drive_sim', 'boom_teleop', 'boom_bringup')
+                'hydraulic_drive_sim', 'boom_teleop', 'boom_bringup', 'boom_tools')
     found = []
     for pkg in packages:
         base = ROOT / 'src' / pkg

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
+from boom_core.config.schema import load_schema
 from boom_core.robot.kinematics import Kinematics
 from boom_core.robot.model import LINKAGE_NAMES, BoomModel
 from boom_core.robot.urdf import ROOT_LINK, TCP_LINK
@@ -221,8 +222,11 @@ def line_entity(entity_id: str, points: np.ndarray, t_ns: int, color: Color, thi
 
 
 def distance_entity(points: np.ndarray, vectors: np.ndarray, valid: np.ndarray, t_ns: int,
-                    sensing_range: float = 2.0) -> SceneEntity:
-    """An arrow from each valid sensor point along its distance vector (red near, green at the range)."""
+                    sensing_range: float | None = None) -> SceneEntity:
+    """An arrow from each valid sensor point along its distance vector (red near, green at the range;
+    ``sensing_range`` [m] None: the proximity sensors' default, from their schema)."""
+    if sensing_range is None:
+        sensing_range = load_schema('proximity_sensor_sim').default('sensing_range')
     arrows = []
     for p, v in zip(np.asarray(points)[valid], np.asarray(vectors)[valid]):
         length = float(np.linalg.norm(v))

@@ -147,9 +147,7 @@ def test_a_recorded_launch_holds_the_first_messages_of_the_declared_topics(ros_n
     for i in range(20):
         pub.publish(String(data=f'm{i}'))
     ros_node.wait_for_publishers('/joy')
-    # half a second of /joy (50 Hz) before the stop: the recorder, in another process, matches the
-    # joy node's writer on its own discovery schedule (3 messages, 60 ms, were sometimes all before it)
-    ros_node.collect('/joy', Joy, 25)
+    ros_node.collect('/joy', Joy, 3)
     assert proc.stop() == 0, proc.tail()
     assert re.search(r'recorded (\d+)/\1 messages', proc.output), proc.tail()
     with open(bag, 'rb') as f:

@@ -37,7 +37,7 @@ import pytest
 import yaml
 from boom_tools.process import StopResult, kill_process, stop_process
 
-DEFAULT_TIMEOUT = 10.0
+DEFAULT_TIMEOUT = 30.0   # s: waits end as soon as their condition holds; long for a loaded machine
 _POLL = 0.02  # s, Event.wait period while polling graph state
 _names = itertools.count()
 

@@ -35,6 +35,10 @@ DEFAULT_EXCLUDED = ('/rosout', '/parameter_events')
 DEFAULT_CHUNK_SIZE = 256 * 1024  # bytes, uncompressed
 DEFAULT_FLUSH_PERIOD = 0.5  # s
 DEFAULT_TAKE_PERIOD = 0.01  # s between two batches of taken messages
+#: keep-last depth of every recorder subscription: 10 s of the fastest topic (500 Hz), so a recorder
+#: thread starved by a busy machine for seconds loses nothing (depth 100 had left gaps of 2.5 s in
+#: /joint_states and /drive/command recordings of a graph whose loops kept running)
+DEFAULT_HISTORY_DEPTH = 5000
 
 
 @dataclasses.dataclass(frozen=True)
@@ -207,8 +211,8 @@ class Recorder:
 
         No executor: the node is never spun. Waking once per period for a batch instead of once per
         message (an executor's wait set) costs ~10x less CPU at the graph's ~1000 messages/s; the
-        subscriptions' keep-last depth (100, :func:`boom_tools.qos.adapted_subscription_qos`) holds
-        ~0.2 s of the fastest topic (500 Hz), far more than a period.
+        subscriptions' keep-last depth (:data:`DEFAULT_HISTORY_DEPTH`) holds 10 s of the fastest topic
+        (500 Hz), far more than a period, also when a busy machine starves this thread.
         """
         next_poll = time.monotonic() + self.poll_period
         while not self._stop.wait(self.take_period) and self._context.ok():
@@ -273,7 +277,7 @@ class Recorder:
             return
         self._types[topic] = type_name
         self._subs[topic] = self._node.create_subscription(
-            msg_type, topic, _never_called, adapted_subscription_qos(offered), raw=True)
+            msg_type, topic, _never_called, adapted_subscription_qos(offered, DEFAULT_HISTORY_DEPTH), raw=True)
 
     def _channel(self, topic: str, offered: list | None = None) -> int:
         """The topic's channel id, registered now with ``offered`` (else the graph's, else the declared profiles)."""

@@ -6,9 +6,7 @@ command each), and the baseline measured in the same run: 1000 calls of
 ``step()`` (one frozen state per step). Goal: >= 50x real time for the node
 pattern. Run: .venv/bin/python benchmarks/bench_hydraulics.py
 
-The ``dynamic`` plant (rigid-body boom + two-chamber hydraulics + force control, 1 kHz) in the node's
-pattern: 250 ``advance(4 ms)`` calls per simulated second, a fresh command with feedforward effort
-each, measure() after each call; goal >= 5x real time (at most a fifth of a core).
+The ``dynamic`` plant: benchmarks/bench_dynamics.py.
 """
 import numpy as np
 from benchutil import machine_line, report, time_calls
@@ -19,8 +17,6 @@ from boom_core.plant.kinematic import (
     load_drive_params,
     step,
 )
-from boom_core.control.inverse_dynamics import InverseDynamics
-from boom_core.plant.registry import make_plant
 from boom_core.robot.model import load_model
 
 REPEATS = 40
@@ -62,25 +58,6 @@ def main() -> dict:
               f'speed-up vs step() x1000: {base / s["p50"]:5.2f}')
     node_rt = 1e6 / res['node_4ms']['p50']
     print(f'goal >= 50x real time (node pattern): {"met" if node_rt >= 50 else "NOT met"} ({node_rt:.0f}x)')
-    # dynamic plant: commands near home (a small motion with the inverse-dynamics feedforward)
-    plant = make_plant('dynamic', model, model.q_home)
-    inverse = InverseDynamics(model)
-    near = [np.clip(model.q_home + 0.02 * span * np.sin(0.05 * k + np.arange(12)), model.q_min, model.q_max)
-            for k in range(250)]
-    dyn_cmds = [DriveCommand(q=q, qd=np.zeros(12), qdd=np.zeros(12),
-                             effort=inverse.effort(q, np.zeros(12), np.zeros(12))) for q in near]
-
-    def dynamic_node_pattern():
-        plant.reset(model.q_home)
-        for c in dyn_cmds:
-            plant.advance(c, 0.004)
-            plant.measure()
-
-    res['dynamic_node_4ms'] = report('dynamic plant: advance(4 ms) + measure() x 250',
-                                     time_calls(dynamic_node_pattern, 5, 1))
-    dyn_rt = 1e6 / res['dynamic_node_4ms']['p50']
-    print(f'dynamic plant real-time factor: median {dyn_rt:.1f}x (p99 wall -> '
-          f'{1e6 / res["dynamic_node_4ms"]["p99"]:.1f}x); goal >= 5x: {"met" if dyn_rt >= 5 else "NOT met"}')
     return res
 
 

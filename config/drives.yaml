@@ -32,6 +32,7 @@ actuators:
 hydraulic:
   integration_step: 0.001     # [s] fixed step; stable while w h <= max_w_dt at home (checked at load)
   max_w_dt: 0.5               # [-] largest admissible (natural frequency x step) of the explicit mechanics
+  mechanics_refresh: 4        # [steps] mass matrix and bias forces refreshed every 4 ms (docs/dynamics.md: error vs 1)
   bulk_modulus: 1.0e+9         # [Pa] effective: mineral oil 1.6e+9 softened by hoses and ~0.5 % entrained air
   atmospheric_pressure: 1.0e+5 # [Pa] acts on the rods; forces use gauge pressures
   tank_pressure: 3.0e+5        # [Pa] return line with 2 bar back pressure (filter, cooler)

@@ -126,3 +126,14 @@ def test_a_bad_fault_is_refused(plant):
         SlowedActuator(0, factor=0.0)
     with pytest.raises(PlantError):
         plant.inject('stuck')
+
+
+def test_a_measurement_with_a_non_finite_value_is_not_finite():
+    from boom_core.plant.base import PlantMeasurement
+    z = np.zeros(12)
+    assert PlantMeasurement(0.0, z, z).is_finite()
+    assert PlantMeasurement(0.0, z, z, z, np.zeros((12, 2))).is_finite()
+    for field in range(4):
+        values = [z.copy(), z.copy(), z.copy(), np.zeros((12, 2))]
+        values[field].flat[3] = np.nan if field % 2 else np.inf
+        assert not PlantMeasurement(0.0, *values).is_finite()

@@ -307,3 +307,80 @@ def test_a_jammed_luffing_cylinder_holds_and_the_others_track(model, params):
     travel = np.abs(m.q - model.q_home)[others] / np.abs(target - model.q_home)[others]
     assert np.all(travel > 0.5), travel               # the others track (up to the force-misfit error)
     assert m.pressures.max() <= params.pressure_max and m.pressures.min() >= 0.0
+
+
+def _reference_run(plant, params, target, n):
+    """The integration scheme of boom_core.plant.dynamic written directly with the module functions
+    (chamber_flows, compression, drive_control, ABA forward dynamics at every step): the reference
+    of the plant's folded kernel."""
+    from boom_core.plant.dynamic import LOAD_ESTIMATE_TIME, drive_control, friction_force, stop_force
+    from boom_core.plant.hydraulics import actuator_force, compression
+    p, dyn = params, plant.dynamics
+    h = p.dt
+    q, qd, pr, x = plant._q.copy(), plant._qd.copy(), plant._p.copy(), plant._x.copy()
+    load, supply = plant._load.copy(), plant._supply
+    alpha = np.exp(-h / p.spool_tau)
+    v = chamber_volumes(p, q)
+    for _ in range(n):
+        force = actuator_force(p, pr)
+        load = load + h / LOAD_ESTIMATE_TIME * (force - load)
+        if target is None:
+            u = 0.0
+        else:
+            ref = target[1] if target[1] is not None else load
+            u = drive_control(p, plant.kf, q, qd, force, target[0], ref, supply)
+        x = u + (x - u) * alpha
+        total = force - friction_force(p, qd) + stop_force(p, q, qd)
+        qd = qd + h * dyn.forward(q, qd, total)
+        dq = h * qd
+        q = q + dq
+        v_new = chamber_volumes(p, q)
+        pr = pr + compression(p, v, v_new, np.concatenate((dq, dq)))
+        v = v_new
+        flow, slope, drawn, d_drawn = chamber_flows(p, pr, x, supply)
+        c = p.bulk_modulus * h / v
+        pr = pr + c * flow / (1.0 - c * slope)
+        pump = p.pump_flow * min(max((p.supply_pressure - supply) / p.compensator_band, 0.0), 1.0)
+        d_pump = -p.pump_flow / p.compensator_band if 0.0 < pump < p.pump_flow else 0.0
+        over = supply - p.system_relief
+        k_sr = p.system_relief_flow / p.relief_override
+        q_s = pump - drawn - (k_sr * over if over > 0.0 else 0.0)
+        dq_s = d_pump - d_drawn - (k_sr if over > 0.0 else 0.0)
+        cs = p.bulk_modulus * h / p.supply_volume
+        supply = supply + cs * q_s / (1.0 - cs * dq_s)
+    return q, qd, pr, supply
+
+
+@pytest.mark.parametrize('with_effort', [True, False])
+def test_the_folded_kernel_with_mechanics_every_step_equals_the_scheme_written_with_the_module_functions(
+        model, params, with_effort):
+    """mechanics_refresh = 1: the plant's step is the scheme of its module doc (to rounding); the
+    shipped refresh (every 4 steps, bias forces extrapolated) stays within 1 mm | mrad / 0.5 bar of it
+    on this violent test (a step, then the valves closing on the moving boom: beta5 with 500 kg rings
+    at 46 rad/s; measured 0.77 mrad, 0.36 bar)."""
+    exact = dataclasses.replace(params, mechanics_refresh=1)
+    payload = _payload(500.0, model)
+    inverse = InverseDynamics(model, payload)
+    target = np.array(model.q_home) + 0.03 * (model.q_max - model.q_min)
+    qd_cmd = 0.3 * np.asarray(model.qd_max) * np.sign(target - model.q_home)
+    effort = inverse.effort(target, qd_cmd, np.zeros(12)) if with_effort else None
+    command = DriveCommand(target, qd_cmd, np.zeros(12), effort)
+    plant = DynamicPlant(model, exact, model.q_home, payload=payload)
+    fast = DynamicPlant(model, params, model.q_home, payload=payload)
+    assert params.mechanics_refresh > 1
+    dev_q = dev_p = 0.0
+    for k in range(30):                                # 0.3 s driven, 0.3 s with the valves closing
+        cmd = command if k < 15 else None
+        ref = _reference_run(plant, exact, plant._target(cmd), 20)
+        plant.advance(cmd, 0.02)
+        fast.advance(cmd, 0.02)
+        m, mf = plant.measure(), fast.measure()
+        np.testing.assert_allclose(m.q, ref[0], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(m.qd, ref[1], rtol=0, atol=1e-7)
+        np.testing.assert_allclose(np.concatenate((m.pressures[:, 0], m.pressures[:, 1])), ref[2], rtol=1e-9)
+        assert plant.supply_pressure == pytest.approx(ref[3], rel=1e-9)
+        dev_q = max(dev_q, np.abs(mf.q - m.q).max())
+        dev_p = max(dev_p, np.abs(mf.pressures - m.pressures).max())
+    assert np.abs(m.q - model.q_home).max() > 1e-3     # it moved
+    print(f'refresh {params.mechanics_refresh} vs 1: max |dq| {dev_q:.3g}, max |dp| {dev_p:.3g} Pa')
+    assert dev_q < 1e-3 and dev_p < 5e4, (dev_q, dev_p)

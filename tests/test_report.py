@@ -88,3 +88,52 @@ def test_the_run_ends_with_the_controllers_last_command_and_the_shutdown_is_left
     t, _, qd = log.arrays()
     assert len(t) == 20 and t[-1] <= 1.0 + 0.01 * 19 + 1e-9
     assert not np.any(qd)
+
+
+def test_the_drive_panels_show_the_recorded_pressures_and_forces_next_to_the_tracking_error(tmp_path):
+    """/joint_states effort and /drive/pressures (the dynamic plant) are read into the log's drive
+    samples, each pressure message paired with the joint state before it, and drawn in bar / kN."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    import numpy as np
+    from boom_core.robot.model import load_model
+    from boom_ros.joint_msgs import joint_state_bytes
+    from boom_tools.recorder import McapSink
+    from boom_tools.report import draw_drive, read_mcap
+    from hydraulic_drive_sim.drive_node import pressures_to_msg
+    from rclpy.serialization import serialize_message
+
+    model = load_model()
+    sink = McapSink(tmp_path / 'drive.mcap')
+    js = sink.add_channel('/joint_states', 'sensor_msgs/msg/JointState')
+    pc = sink.add_channel('/drive/pressures', 'std_msgs/msg/Float64MultiArray')
+    q = np.array(model.q_home)
+    rng = np.random.default_rng(1)
+    truth = []
+    for k in range(25):
+        t = 1.0 + 0.004 * k
+        effort = rng.uniform(-1e6, 1e6, 12)
+        pressures = rng.uniform(1e5, 3e7, (12, 2))
+        sink.write(js, joint_state_bytes(t, q, np.zeros(12), effort=effort), int(t * 1e9), int(t * 1e9))
+        if k != 7:                                      # one pressure message lost
+            sink.write(pc, serialize_message(pressures_to_msg(pressures)), int((t + 1e-4) * 1e9), 0)
+        truth.append((t, effort, None if k == 7 else pressures))
+    sink.close()
+    log = read_mcap(tmp_path / 'drive.mcap', 'paper', model)
+    assert len(log.drive) == 25
+    for (t, effort, pressures), (lt, le, lp) in zip(truth, log.drive):
+        assert lt == pytest.approx(t, abs=1e-9)
+        np.testing.assert_allclose(le, effort)
+        assert (lp is None) if pressures is None else np.allclose(lp, pressures)
+    fig = plt.figure()
+    ax_p, ax_f = fig.add_subplot(1, 2, 1), fig.add_subplot(1, 2, 2)
+    t_err = np.array([t for t, _, _ in truth]) - 1.0
+    draw_drive(ax_p, ax_f, log, 1.0, t_err, np.full(25, 3.0))
+    lines = ax_p.get_lines()
+    assert len(lines) == 24                              # 12 actuators x 2 chambers
+    np.testing.assert_allclose(lines[2].get_ydata(), [p[1, 0] * 1e-5 for _, _, p in truth if p is not None])
+    np.testing.assert_allclose(ax_f.get_lines()[11].get_ydata(), [e[11] * 1e-3 for _, e, _ in truth])
+    twins = [a for a in fig.axes if a not in (ax_p, ax_f)]
+    assert len(twins) == 2 and all(np.allclose(a.get_lines()[0].get_ydata(), 3.0) for a in twins)
+    plt.close(fig)

@@ -33,7 +33,7 @@ from boom_core.world.scenario import Scenario, list_scenarios, load_scenario
 from boom_core.simulation.lockstep import goal_pose
 
 TOPICS = ('/joint_states', '/tcp/trajectory', '/planner/band', '/obstacles', '/boom_controller/status',
-          '/boom_controller/setpoint', '/planner/status', '/hydraulic_drive_sim/status')
+          '/boom_controller/setpoint', '/planner/status', '/hydraulic_drive_sim/status', '/drive/pressures')
 
 
 # ------------------------------------------------------------------ MCAP -> RunLog
@@ -75,6 +75,7 @@ def read_mcap(path: str | pathlib.Path, scenario_name: str = '', model: BoomMode
     skipped = Counter() if skipped is None else skipped
     first_reason: dict[str, str] = {}
     last_command = None
+    pending = None                     # (stamp, effort) of the last joint state awaiting its pressures
     with open(path, 'rb') as fh:
         reader = make_reader(fh)
         for schema, channel, message in reader.iter_messages(topics=[*TOPICS, '/drive/command'],
@@ -93,6 +94,18 @@ def read_mcap(path: str | pathlib.Path, scenario_name: str = '', model: BoomMode
                     if why is not None:
                         raise ValueError(f'physically impossible: {why}')
                     log.add_state(sample.stamp, sample.q, sample.qd)
+                    effort = np.asarray(msg.effort, dtype=float)
+                    if len(effort) == len(sample.q) and np.all(np.isfinite(effort)):
+                        if pending is not None:           # its pressures never came
+                            log.add_drive(*pending, None)
+                        pending = (sample.stamp, effort)
+                elif topic == '/drive/pressures':
+                    pressures = np.asarray(msg.data, dtype=float)
+                    if pressures.size != 24 or not np.all(np.isfinite(pressures)):
+                        raise ValueError(f'expected 24 finite chamber pressures, got {pressures.size} values')
+                    if pending is not None:               # published right after its joint state
+                        log.add_drive(*pending, pressures.reshape(12, 2))
+                        pending = None
                 elif topic == '/tcp/trajectory':
                     log.trajectories.append((t_log, trajectory_from_msg(msg)))
                 elif topic == '/boom_controller/setpoint':
@@ -113,6 +126,8 @@ def read_mcap(path: str | pathlib.Path, scenario_name: str = '', model: BoomMode
             except ValueError as exc:  # a malformed or impossible message is skipped and counted, not fatal
                 skipped[topic] += 1
                 first_reason.setdefault(topic, f'at {t_log:.3f}: {exc}')
+    if pending is not None:
+        log.add_drive(*pending, None)
     if last_command is not None:
         log.end_at(last_command)
     for topic, n in skipped.items():
@@ -193,13 +208,13 @@ def draw_report(model: BoomModel, log: RunLog, scenario: Scenario, summary: RunS
     t, q, qd = log.arrays()
     pos, rot, _ = tcp_poses(model, q, qd)
     t_ref = summary.motion_start_s
-    fig = plt.figure(figsize=(16, 11))
+    fig = plt.figure(figsize=(16, 16))
     fig.suptitle(title or f'scenario {scenario.name}: goal reached {summary.goal_reached}, '
                  f'min boom clearance {summary.min_boom_clearance_m:.3f} m, '
                  f'tracking RMS {1e3 * summary.tracking_rms_m:.1f} mm / max {1e3 * summary.tracking_max_m:.1f} mm')
 
     # Fig. 6: x-y plane
-    ax = fig.add_subplot(2, 2, 1)
+    ax = fig.add_subplot(3, 2, 1)
     w0 = log.obstacles[0][1] if log.obstacles else scenario.obstacles
     w1 = log.obstacles[-1][1] if log.obstacles else scenario.obstacles
     _draw_obstacles_xy(ax, w0, dict(facecolor='0.85', edgecolor='0.5'), 'obstacles at start')
@@ -230,7 +245,7 @@ def draw_report(model: BoomModel, log: RunLog, scenario: Scenario, summary: RunS
     ax.grid(alpha=0.3)
 
     # Fig. 7: configurations
-    ax = fig.add_subplot(2, 2, 2, projection='3d')
+    ax = fig.add_subplot(3, 2, 2, projection='3d')
     _draw_obstacles_3d(ax, w1, 'C3', 0.5)
     if len(q):
         for k, i in enumerate(np.linspace(0, len(q) - 1, 9).astype(int)):
@@ -243,7 +258,7 @@ def draw_report(model: BoomModel, log: RunLog, scenario: Scenario, summary: RunS
     ax.set_title('Fig. 7: boom configurations start -> goal')
 
     # Fig. 8: orientation
-    ax = fig.add_subplot(2, 2, 3)
+    ax = fig.add_subplot(3, 2, 3)
     if len(rot):
         rv = np.array([log_so3(rot[0].T @ r) for r in rot])
         sp = []
@@ -264,7 +279,7 @@ def draw_report(model: BoomModel, log: RunLog, scenario: Scenario, summary: RunS
     ax.grid(alpha=0.3)
 
     # clearance and tracking
-    ax = fig.add_subplot(2, 2, 4)
+    ax = fig.add_subplot(3, 2, 4)
     ct, clr, _ = boom_clearance_series(model, log, 5.0)
     ax.plot(ct - t_ref, clr, color='C3', label='min boom clearance [m]')
     ax.axhline(scenario.safety_margin, color='C3', ls=':', label='safety margin')
@@ -281,12 +296,52 @@ def draw_report(model: BoomModel, log: RunLog, scenario: Scenario, summary: RunS
     ax.grid(alpha=0.3)
     ax.legend(loc='upper left', fontsize=7)
     ax2.legend(loc='upper right', fontsize=7)
+
+    # the drives: chamber pressures and actuator forces next to the tracking error
+    draw_drive(fig.add_subplot(3, 2, 5), fig.add_subplot(3, 2, 6), log, t_ref, t - t_ref, err)
     fig.tight_layout()
     out = pathlib.Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=90)
     plt.close(fig)
     return out
+
+
+def draw_drive(ax_p, ax_f, log: RunLog, t_ref: float, t_err, err_mm) -> None:
+    """The drive samples of ``log`` over time: chamber pressures [bar] (A solid, B dashed, one colour
+    per actuator) on ``ax_p``, actuator forces on ``ax_f`` (s1..s6 [kN], beta1..beta6 [kN m] on a
+    symlog scale: MN and N m in one plot), each with the TCP tracking error [mm] (``t_err``, ``err_mm``)
+    on a twin axis. A log without drive samples (the kinematic plant) says so."""
+    from boom_core.robot.model import JOINT_NAMES
+
+    samples = [d for d in log.drive if d[1] is not None]
+    for ax, what in ((ax_p, 'chamber pressures'), (ax_f, 'actuator forces')):
+        ax.set_title(f'drives: {what} and TCP tracking error')
+        ax.set_xlabel('t [s]')
+        ax.grid(alpha=0.3)
+        err_ax = ax.twinx()
+        err_ax.plot(t_err, err_mm, color='k', lw=0.8, alpha=0.6, label='TCP tracking error [mm]')
+        err_ax.set_ylabel('tracking error [mm]')
+        err_ax.legend(loc='upper right', fontsize=7)
+    if not samples:
+        for ax in (ax_p, ax_f):
+            ax.text(0.5, 0.5, 'no drive samples (kinematic plant)', transform=ax.transAxes, ha='center')
+        return
+    td = np.array([d[0] for d in samples]) - t_ref
+    effort = np.array([d[1] for d in samples])
+    with_p = [i for i, d in enumerate(samples) if d[2] is not None]
+    if with_p:
+        pr = np.array([samples[i][2] for i in with_p]) * 1e-5
+        for j, name in enumerate(JOINT_NAMES):
+            ax_p.plot(td[with_p], pr[:, j, 0], color=f'C{j % 10}', lw=0.7, label=f'{name} A')
+            ax_p.plot(td[with_p], pr[:, j, 1], '--', color=f'C{j % 10}', lw=0.7)
+    ax_p.set_ylabel('chamber pressure [bar abs] (A solid, B dashed)')
+    ax_p.legend(fontsize=6, ncol=4, loc='upper left')
+    for j, name in enumerate(JOINT_NAMES):
+        ax_f.plot(td, effort[:, j] * 1e-3, color=f'C{j % 10}', lw=0.7, ls='-' if j < 6 else '--', label=name)
+    ax_f.set_yscale('symlog', linthresh=1e-3)
+    ax_f.set_ylabel('force [kN] (s1..s6) | torque [kN m] (beta1..beta6, dashed)')
+    ax_f.legend(fontsize=6, ncol=4, loc='upper left')
 
 
 def format_summary(summary: RunSummary) -> str:

@@ -263,7 +263,13 @@ class DriveNode(Node):
             self.counts['extrapolated'] += tau > 0.0
         advanced = self.plant.advance(command, lag)
         if advanced > 0.0:
-            self.state = self.plant.measure()
+            state = self.plant.measure()
+            if state.is_finite():
+                self.state = state
+            else:                             # never a NaN on the graph: the last finite state stays
+                advanced = 0.0
+                self.last_problem = f'plant state not finite at {state.t:.3f} s simulated: not published'
+                self.get_logger().error(self.last_problem, throttle_duration_sec=LOG_THROTTLE)
         if advanced > 0.0 or self._published_t is None:
             # a tick that came early integrates no whole 1 kHz step: nothing new to publish
             self._published_t = self.state.t

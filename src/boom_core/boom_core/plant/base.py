@@ -54,6 +54,10 @@ class PlantMeasurement:
     effort: np.ndarray | None = None
     pressures: np.ndarray | None = None
 
+    def is_finite(self) -> bool:
+        """Every reported value finite (a diverged model is never published to the graph)."""
+        return all(v is None or bool(np.all(np.isfinite(v))) for v in (self.q, self.qd, self.effort, self.pressures))
+
 
 class CommandStatus(enum.Enum):
     """Outcome of :func:`check_command` (a command is never an exception)."""

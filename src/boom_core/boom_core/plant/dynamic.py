@@ -7,11 +7,17 @@ Equations: :mod:`boom_core.plant.hydraulics` (chambers, valves, drive control) a
 
 One fixed step h (``integration_step``, 1 ms), command held (zero-order hold):
 
-1. drive control at the state of the step's start: spool command u (:func:`drive_control`);
+1. drive control at the state of the step's start: spool command u (:func:`drive_control`), the
+   force reference the command's effort plus the drive's own friction :func:`friction_force` at
+   the commanded velocity;
 2. spool, exact first order: :math:`x^+ = u + (x - u)e^{-h/\\tau}`;
-3. mechanics, semi-implicit (symplectic) Euler: :math:`\\ddot q = ABA(q, \\dot q, F - F_f + F_s)`,
-   :math:`\\dot q^+ = \\dot q + h\\ddot q`, :math:`q^+ = q + h\\dot q^+` (a jammed actuator: constrained
-   dynamics with :math:`\\dot q_i = 0`);
+3. mechanics, semi-implicit (symplectic) Euler: :math:`\\ddot q = M_q^{-1}(F - F_f + F_s - b_q)`,
+   :math:`\\dot q^+ = \\dot q + h\\ddot q`, :math:`q^+ = q + h\\dot q^+` with :math:`M_q^{-1}` and the bias
+   forces :math:`b_q` (:meth:`~boom_core.robot.dynamics.RigidBodyDynamics.linearised`: gravity, Coriolis,
+   the linkages' curvature) refreshed every ``mechanics_refresh`` steps (config/drives.yaml, 4) and
+   :math:`b_q` extrapolated linearly in time from the last two refreshes in between (with 1: ABA
+   at every step, to rounding; the error of 4 against 1 is measured in docs/dynamics.md); a jammed
+   actuator: the inverse of the free block of :math:`M_q`, :math:`\\dot q_i = 0`;
 4. pressures: the exact compression of the trapped oil from :math:`V(q)` to :math:`V(q^+)`
    (:func:`~boom_core.plant.hydraulics.compression`) to :math:`p^*`, then the flows linearly implicit
    per chamber, :math:`p^+ = p^* + \\frac{h\\beta/V\\,Q(p^*)}{1 - h\\beta/V\\,\\partial Q/\\partial p}` (every
@@ -47,15 +53,12 @@ from boom_core.plant.hydraulics import (
     HydraulicConfigError,
     HydraulicParams,
     actuator_force,
-    chamber_flows,
-    chamber_volumes,
-    compression,
     force_gain,
     full_opening_speed,
     hydraulic_stiffness,
     load_hydraulic_params,
 )
-from boom_core.plant.kinematic import compensate_deadband
+from boom_core.plant.kinematic import DEADBAND_SMOOTHING, compensate_deadband
 from boom_core.robot.dynamics import RigidBodyDynamics
 from boom_core.robot.model import BoomModel, Payload
 
@@ -94,6 +97,50 @@ def drive_control(p: HydraulicParams, kf: np.ndarray, q: np.ndarray, qd: np.ndar
     return compensate_deadband(u, p)
 
 
+class _Kernel:
+    """Constants of the integration step, built once from :class:`HydraulicParams` (the same
+    expressions as :func:`actuator_force`, :func:`chamber_volumes`, :func:`compression`,
+    :func:`chamber_flows`, :func:`full_opening_speed` and :func:`drive_control`, folded into
+    matrices and per-chamber vectors)."""
+
+    def __init__(self, p: HydraulicParams):
+        n = len(p.names)
+        eye = np.eye(n)
+        self.f_of_p = np.hstack((np.diag(p.area_a), -np.diag(p.area_b)))        # F = f_of_p @ pr + f_0
+        self.f_0 = -(p.area_a - p.area_b) * p.atmospheric_pressure
+        self.dv = np.vstack((np.diag(p.dvdq[:n]), np.diag(p.dvdq[n:])))        # V = v_const + dv @ q
+        self.v_const = p.v0 - p.dvdq * np.concatenate((p.q_min, p.q_max))
+        stroke = p.dvdq != 0.0
+        self.beta = p.bulk_modulus * stroke                                    # beta ln(V/V+), stroke chambers
+        a24 = np.concatenate((p.area_a, -p.area_b))
+        self.motor = -p.bulk_modulus * np.vstack((eye, eye)) * (a24 * ~stroke)[:, None]
+        self.beta_h = p.bulk_modulus * p.dt
+        self.deadband24 = np.tile(p.deadband, 2)
+        self.o_gain = p.k_valve / (1.0 - self.deadband24)
+        self.inv_dl2 = 1.0 / (p.laminar_dp * p.laminar_dp)
+        self.sl = 1.0 / math.sqrt(p.laminar_dp)
+        leak = np.diag(p.leakage)
+        self.leak = np.block([[-leak, leak], [leak, -leak]])                  # leakage flows = leak @ pr
+        self.leak_slope = -np.tile(p.leakage, 2)
+        self.pump_slope = p.pump_flow / p.compensator_band
+        self.k_sr = p.system_relief_flow / p.relief_override
+        self.cs = p.bulk_modulus * p.dt / p.supply_volume
+        self.aa, self.ab = p.area_a, p.area_b
+        g_t = p.tank_pressure - p.atmospheric_pressure
+        self.c_ext = -p.area_b * g_t
+        self.c_ret = -p.area_a * g_t
+        self.floor = 0.05 * (p.area_a + p.area_b) * 0.5
+        self.k_speed = p.k_valve[:n] / np.sqrt(p.area_a ** 3 + p.area_b ** 3)
+        cd = p.deadband_compensation * p.deadband
+        self.cd = cd if cd.any() else None
+        self.one_m_cd = 1.0 - cd
+        self.kd_any = bool(p.kd.any())
+        self.ones = np.ones(n)
+        self.inv_us = 1.0 / np.maximum(DEADBAND_SMOOTHING * p.deadband, 1e-12)
+        self.stop_mid = 0.5 * (p.q_min + p.q_max)
+        self.stop_free = 0.5 * (p.q_max - p.q_min) - p.cushion     # |q - mid| beyond this: cushion or stop
+
+
 class DynamicPlant(Plant):
     """Rigid-body boom on hydraulic actuators behind the :class:`~boom_core.plant.base.Plant` interface
     (module doc). ``measure()`` reports the actuator forces (``effort``) and the chamber pressures."""
@@ -115,6 +162,7 @@ class DynamicPlant(Plant):
         self._check_stability(np.diag(self.dynamics.mass_matrix(model.q_home)))
         self.dynamics.set_payload(payload or model.payload or Payload(0.0, model.tcp_offset))
         self._alpha = np.exp(-params.dt / params.spool_tau)
+        self._kernel = _Kernel(params)
         self.reset(q0, t)
 
     @classmethod
@@ -156,6 +204,7 @@ class DynamicPlant(Plant):
     def set_payload(self, payload: Payload) -> None:
         """The carried payload from now on (a load picked up or dropped while the boom moves or holds)."""
         self.dynamics.set_payload(payload)
+        self._since_refresh = 0                        # the mass matrix changed: refresh at the next step
 
     # ------------------------------------------------------------------ state
     def holding_pressures(self, q: np.ndarray) -> np.ndarray:
@@ -188,6 +237,10 @@ class DynamicPlant(Plant):
         self._supply = p.supply_pressure
         self._load = actuator_force(p, pressures)      # the drives' load estimate (low-pass of F)
         self._last_effort = None                       # (time, effort) of the last new feedforward
+        self._since_refresh = 0                        # steps since the mechanics (M^-1, bias) were refreshed
+        self._locked_key = None
+        self._bias = None
+        self._bias_step = None
 
     @property
     def time(self) -> float:
@@ -229,58 +282,126 @@ class DynamicPlant(Plant):
             comp = (effort - last[1]) / ((self._t - last[0]) * hydraulic_stiffness(p, self._q))
         if last is None or not np.array_equal(effort, last[1]):
             self._last_effort = (self._t, effort)
-        return (q_cmd, qd, qdd, comp), effort
+        # the force reference: the rigid-body feedforward plus the drive's own friction at the commanded
+        # velocity (each drive knows its seals; without it the force loop fights the friction and the
+        # position loop settles at e = k_f F_f / k_p: 2.8 mrad on beta6)
+        return (q_cmd, qd, qdd, comp), effort + friction_force(p, qd)
 
     def _integrate(self, target, n: int) -> None:
-        p, dyn = self.params, self.dynamics
+        """n steps of the scheme of the module doc with the constants of :class:`_Kernel` (one
+        array expression per quantity over the 12 actuators / 24 chambers, no Python loop over them;
+        hot constants bound to locals)."""
+        p, kn, dyn = self.params, self._kernel, self.dynamics
         h = p.dt
-        q, qd, pr, x = self._q, self._qd, self._p, self._x
+        q, qd, pr, x, load = self._q, self._qd, self._p, self._x, self._load
         supply = self._supply
         speed = self.speed_factors()
         locked = None if speed is None or (speed > 0.0).all() else speed == 0.0
+        o_gain = kn.o_gain if speed is None else kn.o_gain * np.concatenate((speed, speed))
         alpha = self._alpha
-        beta_h = p.bulk_modulus * h
-        load_gain = h / LOAD_ESTIMATE_TIME
-        pump_slope = p.pump_flow / p.compensator_band
-        v = chamber_volumes(p, q)
+        kp, kf = p.kp, self.kf
+        refresh = p.mechanics_refresh
+        load_gain = refresh * h / LOAD_ESTIMATE_TIME      # the load estimate is updated at the refresh
+        if target is not None:
+            (q_cmd, qd_cmd, qdd_cmd, comp), ref = target
+            # w = w0 - kp q - kd qd - kf F (drive_control with the command's constant part folded)
+            w0 = qd_cmd + p.spool_tau * qdd_cmd + comp + kp * q_cmd + p.kd * qd_cmd
+            if ref is not None:
+                w0 = w0 + kf * ref
+        f_of_p, f_0, dv, v_const, beta, motor = kn.f_of_p, kn.f_0, kn.dv, kn.v_const, kn.beta, kn.motor
+        kd = p.kd if kn.kd_any else None
+        cd, one_m_cd, inv_us = kn.cd, kn.one_m_cd, kn.inv_us
+        aa, ab, c_ext, c_ret, floor, k_speed = kn.aa, kn.ab, kn.c_ext, kn.c_ret, kn.floor, kn.k_speed
+        deadband24, leak, leak_slope, beta_h = kn.deadband24, kn.leak, kn.leak_slope, kn.beta_h
+        p_atm, p_tank, dl, p_relief = p.atmospheric_pressure, p.tank_pressure, p.laminar_dp, p.port_relief
+        ones = kn.ones
+        x24 = np.empty(2 * len(q))
+        nq = len(q)
+        v = v_const + dv @ q
+        key = None if locked is None else locked.tobytes()
+        if key != self._locked_key:                    # a jam injected or cleared: refresh now
+            self._since_refresh, self._locked_key = 0, key
         for _ in range(n):
-            force = actuator_force(p, pr)
-            self._load += load_gain * (force - self._load)
+            force = f_of_p @ pr + f_0
+            k = self._since_refresh % refresh
+            if k == 0:
+                previous = self._bias
+                self._minv, self._bias = dyn.linearised(q, qd, locked)
+                # the bias forces between refreshes: linear in time from the last two refreshes
+                self._bias_step = None if previous is None or self._since_refresh == 0 else \
+                    (self._bias - previous) / refresh
+                self._near_stop = bool(np.any(np.abs(q - kn.stop_mid) > kn.stop_free - (2.0 * refresh * h) *
+                                              (np.abs(qd) + 0.1)))
+                load += load_gain * (force - load)
+            minv = self._minv
+            bias = self._bias if k == 0 or self._bias_step is None else self._bias + k * self._bias_step
+            self._since_refresh += 1
             if target is None:
                 u = 0.0
             else:
-                ref = target[1] if target[1] is not None else self._load
-                u = drive_control(p, self.kf, q, qd, force, target[0], ref, supply)
+                w = w0 - kp * q - kf * (force if ref is not None else force - load)
+                if kd is not None:
+                    w -= kd * qd
+                # u = w / v_max(F) (full_opening_speed), then the deadband compensation
+                g_s = supply - p_atm
+                drive = np.where(w > 0.0, aa * g_s + c_ext - force, ab * g_s + c_ret + force)
+                u = w / (k_speed * np.sqrt(np.maximum(drive, floor * g_s)))
+                np.minimum(np.maximum(u, -ones, out=u), ones, out=u)
+                if cd is not None:
+                    us = u * inv_us
+                    np.minimum(np.maximum(us, -ones, out=us), ones, out=us)
+                    u *= one_m_cd
+                    u += cd * us
+                    np.minimum(np.maximum(u, -ones, out=u), ones, out=u)
             x = u + (x - u) * alpha
-            total = force - friction_force(p, qd)
-            if p.cushion.any() and ((q > p.q_max - p.cushion).any() or (q < p.q_min + p.cushion).any()):
+            total = force - friction_force(p, qd) if p.friction else force
+            if self._near_stop:
                 total = total + stop_force(p, q, qd)
-            state = dyn.joint_state(q, qd)
-            if locked is None:
-                qdd = dyn.forward(q, qd, total, state)
-            else:
-                qdd = dyn.forward_locked(q, qd, total, locked, state)
-            qd = qd + h * qdd
+            qd = qd + h * (minv @ (total - bias))
             if locked is not None:
                 qd[locked] = 0.0
             dq = h * qd
             q = q + dq
-            v_new = chamber_volumes(p, q)
-            pr = pr + compression(p, v, v_new, np.concatenate((dq, dq)))
+            v_new = v_const + dv @ q
+            pr = pr + beta * np.log(v / v_new) + (motor @ dq) / v_new
             v = v_new
-            flow, slope, drawn, d_drawn = chamber_flows(p, pr, x, supply, speed)
+            # chamber flows (chamber_flows): the valve edges over the 24 chambers with x24 = [x; -x]
+            x24[:nq] = x
+            np.negative(x, out=x24[nq:])
+            o24 = np.maximum(np.abs(x24) - deadband24, 0.0)
+            o24 *= o_gain
+            to_supply = (x24 > 0.0) * 1.0
+            dp = (p_tank + (supply - p_tank) * to_supply) - pr
+            a = np.abs(dp)
+            r = np.sqrt(np.maximum(a, dl))
+            f = np.copysign(r, dp)
+            df = 0.5 / r
+            inside = a < dl
+            if inside.any():
+                x2 = (dp * dp) * kn.inv_dl2
+                f = np.where(inside, dp * kn.sl * (1.25 - 0.25 * x2), f)
+                df = np.where(inside, kn.sl * (1.25 - 0.75 * x2), df)
+            q_valve = o24 * f
+            odf = o24 * df
+            flow = q_valve + leak @ pr
+            slope = leak_slope - odf
+            if pr.max() > p_relief or pr.min() < p_tank:
+                over = pr - p_relief
+                under = p_tank - pr
+                flow = flow - p.k_relief * np.maximum(over, 0.0) + p.k_anticav * np.maximum(under, 0.0)
+                slope = slope - p.k_relief * (over > 0.0) - p.k_anticav * (under > 0.0)
             c = beta_h / v
             pr = pr + c * flow / (1.0 - c * slope)
+            drawn = float(q_valve @ to_supply)
+            d_drawn = float(odf @ to_supply)
             # supply line: pressure-compensated pump, system relief, the valves' draw (linearly implicit)
             pump = p.pump_flow * min(max((p.supply_pressure - supply) / p.compensator_band, 0.0), 1.0)
-            d_pump = -pump_slope if 0.0 < pump < p.pump_flow else 0.0
-            over = supply - p.system_relief
-            k_sr = p.system_relief_flow / p.relief_override
-            q_s = pump - drawn - (k_sr * over if over > 0.0 else 0.0)
-            dq_s = d_pump - d_drawn - (k_sr if over > 0.0 else 0.0)
-            cs = beta_h / p.supply_volume
-            supply = supply + cs * q_s / (1.0 - cs * dq_s)
-        self._q, self._qd, self._p, self._x, self._supply = q, qd, pr, x, supply
+            d_pump = -kn.pump_slope if 0.0 < pump < p.pump_flow else 0.0
+            over_s = supply - p.system_relief
+            q_s = pump - drawn - (kn.k_sr * over_s if over_s > 0.0 else 0.0)
+            dq_s = d_pump - d_drawn - (kn.k_sr if over_s > 0.0 else 0.0)
+            supply = supply + kn.cs * q_s / (1.0 - kn.cs * dq_s)
+        self._q, self._qd, self._p, self._x, self._supply, self._load = q, qd, pr, x, supply, load
 
     def measure(self) -> PlantMeasurement:
         offset = self.sensor_offsets()

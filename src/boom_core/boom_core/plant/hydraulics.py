@@ -50,7 +50,8 @@ dynamics with position / velocity feedback, :math:`e = q_{cmd} - q`) is realised
     w = \\dot q_{cmd} + \\tau\\ddot q_{cmd} + k_f (F_{ref} - F), \\qquad
     x_{cmd} = \\frac{w}{v_{max}(F_{ref}, \\mathrm{sign}\\,w)}
 
-(flow feedforward of the commanded velocity through the spool lag plus the force error; the
+(flow feedforward of the commanded velocity through the spool lag plus the force error, with
+:math:`F_{ff}` the command's effort plus the drive's own friction :math:`F_f(\\dot q_{cmd})`; the
 valve is linearised with its load-dependent full-opening speed, :func:`full_opening_speed`).
 :math:`K_p = k_p / k_f` and :math:`K_d = k_d / k_f` so that :math:`k_p` [1/s] is the position
 gain of the velocity loop; :math:`k_f = \\min(2\\zeta/(m\\omega_h), 1/(4\\tau k_h))` from the
@@ -97,6 +98,7 @@ GLOBAL_SPEC = {
     'laminar_dp': ('Pa', 1e3, 1e6),
     'hold_pressure': ('Pa', 1e5, 1e7),
     'max_w_dt': ('-', 0.01, 1.0),
+    'mechanics_refresh': ('steps', 1, 10),
     'rated_payload': ('kg', 0.0, 1e4),
 }
 #: per-actuator keys: (unit, lower bound, upper bound); geometry depends on the kind
@@ -184,6 +186,7 @@ class HydraulicParams:
     laminar_dp: float = 2.0e5
     hold_pressure: float = 3.0e6
     max_w_dt: float = 0.5
+    mechanics_refresh: int = 1
     rated_payload: float = 0.0
     friction: bool = True
     deadband_compensation: float = 1.0
@@ -345,6 +348,10 @@ def hydraulic_params_from_dict(cfg: Any, model: BoomModel, source: str = 'drives
     if extra:
         raise HydraulicConfigError(f'{where}: unknown key(s) {extra}; valid: {sorted(known)}')
     glob = {k: _num(cfg, k, where, s) for k, s in GLOBAL_SPEC.items()}
+    if not glob['mechanics_refresh'].is_integer():
+        raise HydraulicConfigError(f'{where}.mechanics_refresh: expected a whole number of steps, got '
+                                   f'{cfg["mechanics_refresh"]!r}')
+    glob['mechanics_refresh'] = int(glob['mechanics_refresh'])
     friction = cfg.get('friction', True)
     if not isinstance(friction, bool):
         raise HydraulicConfigError(f'{where}.friction: expected a bool, got {friction!r}')

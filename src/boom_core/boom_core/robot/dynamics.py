@@ -123,6 +123,30 @@ class RigidBodyDynamics:
         qdd[np.asarray(locked, dtype=bool)] = 0.0
         return qdd
 
+    def linearised(self, q, qd, locked: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """:math:`(M_q^{-1}, b_q)` at (q, qd) such that :math:`\\ddot q = M_q^{-1}(F - b_q)`, with
+        :math:`b_q = T(M_\\theta c + h_\\theta)` the actuator forces of zero acceleration (RNEA) and
+        :math:`M_q^{-1} = T^{-1}M_\\theta^{-1}T^{-1}` (pinocchio's Minverse). ``locked`` (bool (12,)):
+        the inverse of the free block of :math:`M_q`, zero rows and columns for the locked actuators
+        (as :meth:`forward_locked`, whose locked velocities must be 0)."""
+        theta, thd, scale, c = self.joint_state(q, qd)
+        pm, data = self.pin_model, self.data
+        coa = self.chain_of_actuator
+        bias = scale * pin.rnea(pm, data, theta, thd, c[self.actuator_of_chain])[coa]
+        inv_t = 1.0 / scale
+        if locked is None or not np.any(locked):
+            minv = pin.computeMinverse(pm, data, theta)
+            minv = np.triu(minv) + np.triu(minv, 1).T
+            return inv_t[:, None] * minv[np.ix_(coa, coa)] * inv_t[None, :], bias
+        mass = pin.crba(pm, data, theta)
+        mass = np.triu(mass) + np.triu(mass, 1).T
+        m_q = scale[:, None] * mass[np.ix_(coa, coa)] * scale[None, :]
+        free = ~np.asarray(locked, dtype=bool)
+        minv = np.zeros((len(scale), len(scale)))
+        if free.any():
+            minv[np.ix_(free, free)] = np.linalg.inv(m_q[np.ix_(free, free)])
+        return minv, bias
+
     def mass_matrix(self, q) -> np.ndarray:
         """:math:`M_q = T M_\\theta T` (12, 12) in actuator coordinates [kg | kg m^2 | mixed]."""
         theta, _, scale, _ = self.joint_state(q)

@@ -13,8 +13,8 @@ hydraulic_drive_sim:
     read_only: true
   plant:
     type: string
-    default_value: kinematic
-    description: plant model, one of boom_core.plant.registry.PLANT_KINDS
+    default_value: dynamic
+    description: 'plant model, one of boom_core.plant.registry.PLANT_KINDS (dynamic: rigid-body boom on hydraulic actuators; kinematic: velocity-source drives)'
     read_only: true
   payload_mass:
     type: double

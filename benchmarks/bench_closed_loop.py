@@ -1,31 +1,43 @@
 """The acceptance figures of every scenario in the lockstep simulation, and its speed.
 
-Run: .venv/bin/python benchmarks/bench_closed_loop.py [scenario ...]
-(default: every scenario of config/scenarios except teleop_demo). Prints one row per scenario:
+Run: .venv/bin/python benchmarks/bench_closed_loop.py [--plant dynamic|kinematic] [--payload KG] [scenario ...]
+(default: the drive's default plant, the scenario's / description's payload, every scenario of
+config/scenarios except teleop_demo; the controller's estimate = the payload). Prints one row per scenario:
 goal reached, final errors, min boom clearance, tracking RMS/max, orientation max, duration
 against the time-optimal duration, and simulated seconds per wall second.
 """
+import argparse
 import sys
 
 from benchutil import machine_line
 
 from boom_core.robot.kinematics import Kinematics
 from boom_core.simulation.metrics import summarize
-from boom_core.robot.model import load_model
+from boom_core.plant.registry import make_plant
+from boom_core.robot.model import Payload, load_model
 from boom_core.world.scenario import list_scenarios, load_scenario
 from boom_core.simulation.lockstep import default_sim_setup, goal_pose, run_scenario
 
 
-def main(names):
+def main(argv):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--plant', default=None, help='plant model (default: the drive schema default)')
+    parser.add_argument('--payload', type=float, default=None, help='payload at the tool [kg]')
+    parser.add_argument('names', nargs='*')
+    args = parser.parse_args(argv)
     model = load_model()
     setup = default_sim_setup(model)
-    names = names or [n for n in list_scenarios() if n != 'teleop_demo']
+    if args.plant:
+        setup['plant'] = make_plant(args.plant, model, model.q_home)
+    payload = None if args.payload is None else Payload(args.payload, model.tcp_offset)
+    names = args.names or [n for n in list_scenarios() if n != 'teleop_demo']
     print(machine_line())
+    print(f'plant {setup["plant"].kind}, payload {"scenario / description" if payload is None else f"{args.payload:g} kg"}')
     print(f'{"scenario":<18s} {"goal":>5s} {"pos err":>9s} {"ang err":>9s} {"min clr":>8s} {"track RMS":>10s} '
           f'{"track max":>10s} {"ori max":>8s} {"duration":>9s} {"optimal":>8s} {"ratio":>6s} {"x real":>7s}')
     for name in names:
         scenario = load_scenario(name, model)
-        result = run_scenario(model, scenario, **setup)
+        result = run_scenario(model, scenario, **setup, payload=payload)
         gp, gr = goal_pose(model, scenario, Kinematics(model))
         s = summarize(model, result.log, gp, gr, scenario.safety_margin)
         print(f'{name:<18s} {str(s.goal_reached):>5s} {1e3 * s.final_position_error_m:7.3f}mm '

@@ -11,7 +11,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from harness import launch_nodes, launch_nodes_module, ros_node_module  # noqa: F401
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from sensor_msgs.msg import JointState
-from std_msgs.msg import String
+from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import Trigger
 
 pytestmark = pytest.mark.graph
@@ -32,12 +32,13 @@ def drive(launch_nodes_module, ros_node_module):  # noqa: F811
     js = node.subscribe('/joint_states', JointState, qos=10)
     status = node.subscribe(f'{NODE}/status', String, qos=LATCHED)
     diag = node.subscribe('/diagnostics', DiagnosticArray, qos=10)
+    pressures = node.subscribe('/drive/pressures', Float64MultiArray, qos=10)
     js.wait(1, timeout=20.0)
     node.publisher('/drive/command', type(command_to_msg(0.0, np.zeros(N), np.zeros(N), np.zeros(N))))
     node._poll('drive subscribes /drive/command',
                lambda: node.publisher('/drive/command', None).get_subscription_count(),
                lambda c: c >= 1, 10.0)
-    return {'proc': proc, 'node': node, 'js': js, 'status': status, 'diag': diag}
+    return {'proc': proc, 'node': node, 'js': js, 'status': status, 'diag': diag, 'pressures': pressures}
 
 
 def latest(collector):
@@ -89,19 +90,35 @@ def target_near_home(model):
     return target, delta
 
 
-def settled(drive, n=3):
-    """The last ``n`` joint states have zero velocity and identical positions."""
-    items = drive['js'].items[-n:]
-    return (len(items) == n and all(not np.any(np.array(r.msg.velocity)) for r in items)
-            and all(np.array_equal(q_of(r.msg), q_of(items[0].msg)) for r in items))
+#: a held actuator: the dynamic plant (the default) holds on trapped oil and creeps by its modelled
+#: leakage (beta5 at the holding pressures of home: 1.3e-4 rad/s), the kinematic one not at all
+CREEP = 5e-4       # [m/s | rad/s] bound of the creep
+HELD_QD = 1e-3     # [m/s | rad/s] a held actuator's velocity (a moving one: > 0.05)
+#: valves closed on a moving boom: the luffing modes ring on the trapped oil (~1.4 Hz, lightly damped:
+#: docs/dynamics.md), a few cm at most about the position where the valves closed
+RING = 0.05        # [m | rad]
+#: joint states (at 250 Hz) until a moving boom has stopped after the valves closed (spool lag, the
+#: brush motor coasting through its port reliefs: 0.22 rad at full speed)
+BRAKE = 125
+
+
+def stamp_of(msg):
+    return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
 
 
 def test_joint_states_are_published_in_eq1_order_at_home_and_hold_initially(drive, model):
     items = drive['js'].wait(10)
     msg = items[-1].msg
     assert list(msg.name) == list(JOINT_NAMES)
-    np.testing.assert_allclose(q_of(msg), model.q_home, atol=1e-12)
-    np.testing.assert_array_equal(msg.velocity, np.zeros(N))
+    age = stamp_of(msg) - stamp_of(items[0].msg) + 30.0    # the node started at most 30 s before
+    np.testing.assert_allclose(q_of(msg), model.q_home, rtol=0, atol=CREEP * age)
+    assert np.abs(msg.velocity).max() < HELD_QD
+    # the default (dynamic) plant publishes its actuator forces and the 24 chamber pressures
+    assert len(msg.effort) == N and np.all(np.isfinite(msg.effort)) and np.abs(msg.effort).max() > 1e3
+    pressures = drive['pressures'].wait(1, timeout=10.0)[-1].msg
+    assert [d.label for d in pressures.layout.dim] == ['actuator', 'chamber']
+    assert len(pressures.data) == 2 * N and np.all(np.isfinite(pressures.data))
+    assert 0.0 < min(pressures.data) and max(pressures.data) < 3.5e7
     stamps = [r.msg.header.stamp.sec + 1e-9 * r.msg.header.stamp.nanosec for r in items]
     steps = np.diff(stamps)
     assert np.all(steps > 0.0)
@@ -118,11 +135,11 @@ def test_commands_move_the_joints_to_the_target_then_timeout_holds_position(driv
     assert latest(drive['status']).data == 'RUNNING'
     assert np.all(np.abs(q_of(latest(drive['js'])) - target) < np.abs(start - target))
     wait_status(drive, 'TIMEOUT', 2.0)
-    drive['js'].wait(lambda _items: settled(drive), 5.0)
-    held = q_of(latest(drive['js']))
+    drive['js'].wait(len(drive['js'].items) + BRAKE)
+    closed = q_of(latest(drive['js']))
     n = len(drive['js'].items)
-    drive['js'].wait(n + 25)
-    np.testing.assert_array_equal(q_of(latest(drive['js'])), held)
+    for r in drive['js'].wait(n + 250)[n:]:               # 1 s with the valves closed: held (ringing)
+        assert np.abs(q_of(r.msg) - closed).max() < RING
 
 
 def test_nan_or_misnamed_command_is_refused_hold_follows_and_state_stays_finite(drive, model):
@@ -160,17 +177,19 @@ def test_stop_service_holds_against_commands_and_resume_waits_for_a_fresh_comman
     reply = call(drive, 'stop')
     assert reply.success
     wait_status(drive, 'STOPPED', 2.0)
-    # the controller keeps commanding: the drives still hold
-    publish_until(drive, lambda: command(far), lambda: settled(drive, 5), 5.0)
-    held = q_of(latest(drive['js']))
+    # the controller keeps commanding: the drives still hold (the boom rings about where it stopped)
+    stopped_at = len(drive['js'].items)
+    publish_until(drive, lambda: command(far), lambda: len(drive['js'].items) > stopped_at + BRAKE)
+    held_q = q_of(latest(drive['js']))
     n = len(drive['js'].items)
-    publish_until(drive, lambda: command(far), lambda: len(drive['js'].items) > n + 25, 5.0)
-    np.testing.assert_array_equal(q_of(latest(drive['js'])), held)
+    publish_until(drive, lambda: command(far), lambda: len(drive['js'].items) > n + 250, 5.0)
+    for r in drive['js'].items[n:]:
+        assert np.abs(q_of(r.msg) - held_q).max() < RING
     assert call(drive, 'resume').success
     wait_status(drive, 'HOLD', 2.0)
     publish_until(drive, lambda: command(far), lambda: latest(drive['status']).data == 'RUNNING')
     publish_until(drive, lambda: command(far),
-                  lambda: np.any(np.abs(q_of(latest(drive['js'])) - held) > 1e-3))
+                  lambda: np.any(np.abs(q_of(latest(drive['js'])) - held_q) > 2 * RING))
 
 
 def test_sigint_exits_0_within_the_grace_period(launch_nodes, ros_node_module):  # noqa: F811

@@ -1,6 +1,7 @@
 """The acceptance figures of every scenario in the lockstep simulation, and its speed.
 
-Run: .venv/bin/python benchmarks/bench_closed_loop.py [--plant dynamic|kinematic] [--payload KG] [scenario ...]
+Run: .venv/bin/python benchmarks/bench_closed_loop.py [--plant dynamic|kinematic] [--payload KG] [--estimate KG]
+[--no-feedforward] [scenario ...]
 (default: the drive's default plant, the scenario's / description's payload, every scenario of
 config/scenarios except teleop_demo; the controller's estimate = the payload). Prints one row per scenario:
 goal reached, final errors, min boom clearance, tracking RMS/max, orientation max, duration
@@ -23,6 +24,9 @@ def main(argv):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--plant', default=None, help='plant model (default: the drive schema default)')
     parser.add_argument('--payload', type=float, default=None, help='payload at the tool [kg]')
+    parser.add_argument('--estimate', type=float, default=None,
+                        help="the controller's payload estimate [kg] (default: the payload)")
+    parser.add_argument('--no-feedforward', action='store_true', help='no inverse-dynamics effort in the commands')
     parser.add_argument('names', nargs='*')
     args = parser.parse_args(argv)
     model = load_model()
@@ -30,6 +34,9 @@ def main(argv):
     if args.plant:
         setup['plant'] = make_plant(args.plant, model, model.q_home)
     payload = None if args.payload is None else Payload(args.payload, model.tcp_offset)
+    estimate = None if args.estimate is None else Payload(args.estimate, model.tcp_offset)
+    if args.no_feedforward:
+        setup['inverse_dynamics'] = False
     names = args.names or [n for n in list_scenarios() if n != 'teleop_demo']
     print(machine_line())
     print(f'plant {setup["plant"].kind}, payload {"scenario / description" if payload is None else f"{args.payload:g} kg"}')
@@ -37,7 +44,7 @@ def main(argv):
           f'{"track max":>10s} {"ori max":>8s} {"duration":>9s} {"optimal":>8s} {"ratio":>6s} {"x real":>7s}')
     for name in names:
         scenario = load_scenario(name, model)
-        result = run_scenario(model, scenario, **setup, payload=payload)
+        result = run_scenario(model, scenario, **setup, payload=payload, payload_estimate=estimate)
         gp, gr = goal_pose(model, scenario, Kinematics(model))
         s = summarize(model, result.log, gp, gr, scenario.safety_margin)
         print(f'{name:<18s} {str(s.goal_reached):>5s} {1e3 * s.final_position_error_m:7.3f}mm '

@@ -1,7 +1,7 @@
 """The ``dynamic`` plant's real-time factor in the drive node's pattern, and the controller step with
 the inverse-dynamics feedforward against the step without it (same run).
 
-Run: .venv/bin/python benchmarks/bench_dynamics.py
+Run: .venv/bin/python benchmarks/bench_dynamics.py [plant] [controller]
 
 * plant: one simulated second as the drive node integrates it - ``rate`` (the drive schema's, 250 Hz)
   calls of ``advance(1 / rate)`` + ``measure()``, each with a fresh command (a smooth motion of all
@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import sys
+import time
 
 import numpy as np
 from bench_controller import DT, controller_inputs
@@ -56,11 +58,20 @@ def bench_plant(model) -> dict:
         res[label] = report(f'dynamic plant, mechanics_refresh {p.mechanics_refresh}: '
                             f'{len(commands)} x (advance({period * 1e3:g} ms) + measure())',
                             time_calls(one_second, 15, 1))
+        # CPU time of this process per simulated second: the core fraction the drive node needs,
+        # less sensitive to the shared machine's load than the wall time
+        cpu0 = time.process_time()
+        for _ in range(5):
+            one_second()
+        res[label]['cpu_s'] = (time.process_time() - cpu0) / 5
     for label, s in res.items():
-        print(f'{label:<11s} real-time factor: median {1e6 / s["p50"]:5.1f}x (p99 wall -> {1e6 / s["p99"]:5.1f}x)')
+        print(f'{label:<11s} real-time factor: median {1e6 / s["p50"]:5.1f}x (p99 wall -> {1e6 / s["p99"]:5.1f}x); '
+              f'CPU {s["cpu_s"] * 1e3:.0f} ms per simulated s = {1.0 / s["cpu_s"]:.1f}x real time on one core')
     rt = 1e6 / res['shipped']['p50']
     print(f'speed-up of the shipped refresh over every step: {res["every_step"]["p50"] / res["shipped"]["p50"]:.2f}x')
-    print(f'goal >= 5x real time: {"met" if rt >= 5 else "NOT met"} ({rt:.1f}x)')
+    cpu_rt = 1.0 / res['shipped']['cpu_s']
+    print(f'goal >= 5x real time (<= 0.2 core): wall {"met" if rt >= 5 else "NOT met"} ({rt:.1f}x), '
+          f'CPU time {"met" if cpu_rt >= 5 else "NOT met"} ({cpu_rt:.1f}x, {1.0 / cpu_rt:.2f} core)')
     return res
 
 
@@ -88,11 +99,16 @@ def bench_inverse_dynamics(model, blocks: int = 6, per_block: int = 1000) -> dic
     return res
 
 
-def main() -> dict:
+def main(argv) -> dict:
     model = load_model()
     print(machine_line())
-    return {'plant': bench_plant(model), 'controller': bench_inverse_dynamics(model)}
+    out = {}
+    if not argv or 'plant' in argv:
+        out['plant'] = bench_plant(model)
+    if not argv or 'controller' in argv:
+        out['controller'] = bench_inverse_dynamics(model)
+    return out
 
 
 if __name__ == '__main__':
-    main()
+    main(sys.argv[1:])

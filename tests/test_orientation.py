@@ -155,3 +155,28 @@ def test_right_jacobian_maps_rotation_vector_rates_to_body_angular_velocity():
                  - right_jacobian(phi(t - h)) @ (b + 2 * c * (t - h))) / (2 * h)
         np.testing.assert_allclose(right_jacobian(phi(t)) @ pdd + right_jacobian_dot(phi(t), pd), wd_fd,
                                    atol=1e-9 * max(1.0, scale ** 2))
+
+
+def test_at_exactly_pi_the_axis_rule_picks_the_world_direction_with_its_largest_component_positive():
+    """u and -u reach the same goal at pi; the rule (Geodesic docstring) must not depend on the rounding
+    of the relative rotation: goals built about u and about -u give the same axis."""
+    rng = np.random.default_rng(11)
+    for _ in range(20):
+        r0 = _random_rotation(rng)
+        u = rng.normal(size=3)
+        u /= np.linalg.norm(u)
+        k = int(np.argmax(np.abs(u)))
+        expected = u if u[k] > 0 else -u
+        axes = []
+        for sign in (1.0, -1.0):
+            re = _rotation_about(sign * u, np.pi) @ r0           # pi about the WORLD axis +-u
+            geo = Geodesic.between(r0, re)
+            assert geo.angle == np.pi
+            np.testing.assert_allclose(geo.axis_world, expected, atol=1e-9)
+            np.testing.assert_allclose(geo.rotation(1.0), re, atol=1e-12)
+            axes.append(geo.axis)
+        np.testing.assert_allclose(axes[0], axes[1], atol=1e-12)
+    # just short of pi the geodesic is the shorter way, whatever the rule would say
+    r0 = np.eye(3)
+    geo = Geodesic.between(r0, _rotation_about([0.0, 0.0, -1.0], np.pi - 1e-9))
+    np.testing.assert_allclose(geo.axis_world, [0.0, 0.0, -1.0], atol=1e-6)

@@ -11,6 +11,7 @@ from boom_core.world.obstacles import ObstacleSet, Pose, Sphere
 from boom_ros.obstacle_msgs import obstacles_to_marker_array
 from boom_ros.trajectory_msgs import trajectory_from_msg
 from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from harness import launch_nodes, ros_node  # noqa: F401
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
@@ -32,6 +33,21 @@ def scenario(tiny_scenario):
 
 def _publish_obstacles(node, obstacles):
     node.publish('/obstacles', obstacles_to_marker_array(obstacles, Time()), qos=LATCHED)
+
+
+def _start_planner(launch_nodes, ros_node, path, controller_status):  # noqa: F811
+    """The planner on the scenario ``path``, the test node playing its controller (reporting
+    ``controller_status``) and publishing one far-away obstacle; (process, /tcp/trajectory collector,
+    /planner/status collector)."""
+    name = ros_node.node.get_name()
+    ros_node.publish(f'/{name}/status', String(data=controller_status), qos=LATCHED)
+    traj_col = ros_node.subscribe('/tcp/trajectory', MultiDOFJointTrajectory, qos=LATCHED)
+    status = ros_node.subscribe('/planner/status', String, qos=LATCHED)
+    proc = launch_nodes(MODULE, params_file=PARAMS_FILE, params={'scenario': str(path), 'wait_for_controller': name})
+    ros_node.publisher('/obstacles', MarkerArray, LATCHED)
+    ros_node.wait_for_subscribers('/obstacles', 1, timeout=20.0)
+    _publish_obstacles(ros_node, ObstacleSet([Sphere(id=3, pose=Pose([0.0, 0.0, -80.0]), radius=0.5)]))
+    return proc, traj_col, status
 
 
 def _trajectories(collector):
@@ -93,13 +109,7 @@ def test_planning_waits_until_the_controller_reports_that_it_can_follow(launch_n
     path, _, _ = scenario
     name = ros_node.node.get_name()
     status_topic = f'/{name}/status'
-    ros_node.publish(status_topic, String(data='STALE_INPUT'), qos=LATCHED)
-    traj_col = ros_node.subscribe('/tcp/trajectory', MultiDOFJointTrajectory, qos=LATCHED)
-    status = ros_node.subscribe('/planner/status', String, qos=LATCHED)
-    proc = launch_nodes(MODULE, params_file=PARAMS_FILE, params={'scenario': str(path), 'wait_for_controller': name})
-    ros_node.publisher('/obstacles', MarkerArray, LATCHED)
-    ros_node.wait_for_subscribers('/obstacles', 1, timeout=20.0)
-    _publish_obstacles(ros_node, ObstacleSet([Sphere(id=3, pose=Pose([0.0, 0.0, -80.0]), radius=0.5)]))
+    proc, traj_col, status = _start_planner(launch_nodes, ros_node, path, 'STALE_INPUT')
     status.wait(lambda items: any(r.msg.data == f'PLANNING: waiting for {name} (STALE_INPUT)' for r in items),
                 timeout=20.0)
     assert not traj_col.items
@@ -113,3 +123,28 @@ def test_inconsistent_parameters_exit_1_with_the_reason(launch_nodes, scenario):
                         params={'scenario': str(path), 'safety_margin': 2.0, 'd0': 1.0})
     assert proc.wait_for_exit(timeout=20.0) == 1
     assert 'safety_margin' in proc.output
+
+
+def test_a_goal_beyond_reach_is_reported_unreachable_and_nothing_is_published(launch_nodes, ros_node):  # noqa: F811
+    """config/scenarios/unreachable_goal.yaml (30.4 m from the base, the reach is 27.64 m): the status
+    says UNREACHABLE with the reason, as the other statuses are published, and no trajectory comes."""
+    path = pathlib.Path(__file__).resolve().parents[1] / 'config' / 'scenarios' / 'unreachable_goal.yaml'
+    proc, traj_col, status = _start_planner(launch_nodes, ros_node, path, 'HOLD')
+    status.wait(lambda items: any(r.msg.data.startswith('UNREACHABLE: ') for r in items), timeout=30.0)
+    text = next(r.msg.data for r in status.items if r.msg.data.startswith('UNREACHABLE: '))
+    assert text == ('UNREACHABLE: goal unreachable: the goal is 30.40 m from the base, beyond the reach '
+                    'of 27.64 m'), text
+    # the planner itself reports, after being UNREACHABLE, that it has published no trajectory (WARN)
+
+    def unreachable_report(items):
+        return [st for r in items for st in r.msg.status
+                if st.name == '/boom_planner' and st.message.startswith('UNREACHABLE: ')]
+    diags = ros_node.collect('/diagnostics', DiagnosticArray, lambda items: bool(unreachable_report(items)),
+                             timeout=30.0)
+    report = unreachable_report(diags)[0]
+    assert {kv.key: kv.value for kv in report.values}['trajectories'] == '0'
+    assert report.level == DiagnosticStatus.WARN
+    assert not traj_col.items
+    assert all(r.msg.data.startswith(('PLANNING: waiting', 'UNREACHABLE: ')) for r in status.items), \
+        [r.msg.data for r in status.items]
+    assert proc.stop() == 0

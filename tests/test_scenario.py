@@ -70,3 +70,29 @@ def test_invalid_scenario_is_refused_naming_the_field(model, paper_doc, mutate, 
         scenario_from_dict(doc, model)
     for w in words:
         assert w in str(err.value), str(err.value)
+
+
+def test_the_expect_vocabulary_is_read_and_its_statuses_are_the_planners(model, paper_doc):
+    from boom_core.planning.planner import PlanStatus
+    from boom_core.world.scenario import PLANNER_STATUSES
+    assert PLANNER_STATUSES == tuple(s.name for s in PlanStatus)
+    doc = copy.deepcopy(paper_doc)
+    doc['expect'] = {'reach_goal': False, 'planner_status': 'UNREACHABLE', 'hold': True}
+    s = scenario_from_dict(doc, model)
+    assert (s.reach_goal, s.planner_status, s.hold) == (False, 'UNREACHABLE', True)
+    s = scenario_from_dict({k: v for k, v in paper_doc.items() if k != 'expect'}, model)
+    assert (s.reach_goal, s.planner_status, s.hold) == (True, None, False)
+
+
+@pytest.mark.parametrize('expect, words', [
+    ({'planner_status': 'STUCK'}, 'expect.planner_status'),
+    ({'reach_goal': 'yes'}, 'expect.reach_goal'),
+    ({'hold': 1}, 'expect.hold'),
+    ({'reach': True}, 'expect.reach'),
+    ([True], 'expect'),
+])
+def test_a_bad_expectation_is_refused_naming_the_key(model, paper_doc, expect, words):
+    doc = copy.deepcopy(paper_doc)
+    doc['expect'] = expect
+    with pytest.raises(ScenarioError, match=words):
+        scenario_from_dict(doc, model)

@@ -67,9 +67,101 @@ def test_every_other_scenario_is_collision_free_and_ends_as_expected(model, name
     assert s.collision_samples == 0, s
     assert s.final_tcp_speed_mps < 5e-3, s                        # at rest at the end
     assert s.goal_reached == scenario.reach_goal, s
-    if not scenario.reach_goal:
-        planner = [text for _, src, text in result.log.statuses if src == 'planner']
-        assert planner and planner[-1].startswith('BLOCKED') and 'goal inside obstacle' in planner[-1]
+    planner = [text for _, src, text in result.log.statuses if src == 'planner']
+    if scenario.planner_status:
+        assert planner and planner[-1].startswith(f'{scenario.planner_status}: '), planner[-1:]
+    # the planner never keeps a trajectory it knows to conflict (issue 15, item 3)
+    assert not [text for text in planner if text.startswith('BLOCKED') and 'kept' in text]
+
+
+def _planner_statuses(result):
+    return [text for _, src, text in result.log.statuses if src == 'planner']
+
+
+def _tcp_path(model, result):
+    kin = Kinematics(model)
+    t, q, _ = result.log.arrays()
+    pos, rot = [], []
+    for qi in q:
+        kin.update(qi)
+        pos.append(kin.tcp_position())
+        rot.append(kin.tcp_rotation())
+    return t, q, np.array(pos), np.array(rot)
+
+
+def test_a_goal_inside_an_obstacle_is_blocked_not_unreachable(model):
+    scenario, result, s = run(model, 'goal_in_obstacle')
+    last = _planner_statuses(result)[-1]
+    assert last.startswith('BLOCKED: goal inside obstacle id 1') and 'stopping' in last, last
+
+
+def test_a_goal_beyond_reach_is_unreachable_before_any_motion_and_the_boom_never_moves(model):
+    scenario, result, s = run(model, 'unreachable_goal')
+    planner = _planner_statuses(result)
+    assert planner and all(text.startswith('UNREACHABLE: goal unreachable: ') for text in planner), set(planner)
+    assert 'beyond the reach of 27.64 m' in planner[0]
+    assert not result.log.trajectories and s.trajectories_received == 0
+    _, q, _, _ = _tcp_path(model, result)
+    assert np.abs(q - scenario.q_start).max() < 1e-6
+
+
+def test_a_half_turn_in_place_is_one_rotation_about_the_rule_axis_with_the_tcp_still(model):
+    scenario, result, s = run(model, 'rotate_in_place')
+    assert s.goal_reached and s.final_orientation_error_deg <= 0.1, s
+    _, _, pos, _ = _tcp_path(model, result)
+    assert np.linalg.norm(pos - pos[0], axis=1).max() <= 5e-3            # the TCP stays where it is
+    assert s.orientation_tracking_max_deg <= 0.5 and s.duration_ratio <= 1.05, s
+    kin = Kinematics(model)
+    kin.update(scenario.q_start)
+    r0 = kin.tcp_rotation()
+    # the setpoints turn about one world axis: the tool axis (the start frame's x), with its largest
+    # world component positive (the rule at pi), by pi in total
+    tool_axis = r0[:, 0] if r0[np.argmax(np.abs(r0[:, 0])), 0] > 0 else -r0[:, 0]
+    rel = np.array([log_so3(r @ r0.T) for _, _, r in result.log.setpoints])
+    ang = np.linalg.norm(rel, axis=1)
+    inner = (ang > 0.1) & (ang < np.pi - 0.1)
+    np.testing.assert_allclose(rel[inner] / ang[inner, None], np.broadcast_to(tool_axis, rel[inner].shape),
+                               atol=1e-6)
+    assert ang.max() == pytest.approx(np.pi, abs=1e-6)
+
+
+def test_holding_the_start_pose_while_a_sphere_descends_onto_the_boom_the_self_motion_dodges(model):
+    scenario, result, s = run(model, 'hold_dodge')
+    assert scenario.hold and s.collision_samples == 0, s
+    _, q, pos, rot = _tcp_path(model, result)
+    p0, r0 = pos[0], rot[0]
+    # the TCP holds within the tracking tolerance of the acceptance (20 mm, 0.5 deg) ...
+    assert np.linalg.norm(pos - p0, axis=1).max() <= 20e-3
+    assert max(np.degrees(np.linalg.norm(log_so3(r0.T @ r))) for r in rot) <= 0.5
+    # ... while the boom moves away: the sphere ends closer to where arm3 started than to arm3 now
+    from boom_core.world.distances import capsule_clearance
+    world = result.log.obstacles[-1][1]
+    kin = Kinematics(model)
+    kin.update(scenario.q_start)
+    unmoved = capsule_clearance(*kin.link_capsules(), world).minimum
+    kin.update(q[-1])
+    moved = capsule_clearance(*kin.link_capsules(), world).minimum
+    assert unmoved < scenario.safety_margin + 0.2 and moved >= unmoved + 0.3, (unmoved, moved)
+    assert np.abs(q[-1] - scenario.q_start).max() > 0.05
+
+
+def test_a_wall_across_the_path_stops_the_boom_before_it_with_the_status_saying_so(model):
+    scenario, result, s = run(model, 'stop_before_obstacle')
+    planner = _planner_statuses(result)
+    blocked = [text for text in planner if text.startswith('BLOCKED')]
+    assert blocked and all('stopping' in text or 'holding' in text for text in blocked), set(blocked)
+    assert s.final_tcp_speed_mps < 1e-3 and s.collision_samples == 0, s
+    # the TCP setpoints keep the planner's margin from the wall from when it stands on the path on
+    from boom_core.world.distances import pack_obstacles, point_distances
+    margin = default_sim_setup(model)['planner_params'].safety_margin
+    wall = result.log.obstacles[-1][1]
+    t_wall = result.log.obstacles[-1][0]
+    sp = np.array([p for t, p, _ in result.log.setpoints if t >= t_wall])
+    d = point_distances(sp, wall)[0]
+    ids = list(pack_obstacles(wall).ids)
+    assert d[:, ids.index(8)].min() >= margin - 1e-3
+    _, _, pos, _ = _tcp_path(model, result)
+    assert pos[-1][1] < 2.0 - 0.3 - margin         # stopped on the near side of the wall (y = 1.7)
 
 
 def test_the_lockstep_run_is_deterministic(model):

@@ -43,7 +43,7 @@ from boom_core.simulation.metrics import summarize
 from boom_core.world.proximity import SensorDistances
 from boom_core.world.scenario import load_scenario
 
-SCENARIOS = ('paper', 'power_line', 'sudden_obstacle', 'tree_facade', 'unreachable_goal')
+SCENARIOS = ('paper', 'power_line', 'sudden_obstacle', 'tree_facade', 'goal_in_obstacle')
 #: summary fields compared with a tolerance (unit -> tolerance); all others must be equal
 _LENGTH_TOL, _TIME_TOL, _ANGLE_TOL = 1e-5, 1e-3, 1e-3
 

@@ -1,17 +1,19 @@
-# The goal lies inside an obstacle: no collision-free band exists. The planner must say
-# so (BLOCKED) and the boom must come to a safe stop before the conflict.
+# The goal lies outside the boom's workspace: 30.4 m from the base, beyond the reach
+# radius of 27.64 m (boom_core.planning.reachability). The planner must say so
+# (UNREACHABLE, before any motion: nothing is planned) and the boom must stay at rest.
 name: unreachable_goal
 description: >-
-  The paper's slew with a sphere around the goal pose: the task must end in a safe
-  stop with a clear status.
-duration: 45.0
+  The brush is sent 13 m up the facade above the paper's goal, beyond the reach of the
+  boom: the planner reports UNREACHABLE and the boom never moves.
+duration: 10.0
 safety_margin: 0.15
 start:
   q: [1.3964, 1.4988, 1.3557, 0.9851, 0.8695, 0.3, -0.4, 0.0, 0.3, 0.0, 0.0, 0.0]
 goal:
-  q: [1.2893, 1.6519, 1.3239, 0.9558, 0.9152, 0.3, 0.4, 0.0, 0.3, 0.0, 0.0, 2.3]
+  position: [21.1, 8.9, 20.0]
+  orientation: [0.0, 0.0, 0.0, 1.0]
 obstacles:
-  - {id: 1, type: sphere, radius: 1.2, position: [21.1, 8.9, 7.7]}
   - {id: 3, type: plane, position: [24.2, 0.0, 0.0], normal: [-1.0, 0.0, 0.0], group: facade}
 expect:
   reach_goal: false
+  planner_status: UNREACHABLE

@@ -270,7 +270,8 @@ class PlannerNode(Node):
             else:
                 nodes = np.vstack([self.start_pose.position, self.goal_pose.position])
             self.planner = Planner(self.model, self._planner_params())
-            self.planner.set_task(self.start_pose, self.goal_pose, nodes)
+            self.planner.set_task(self.start_pose, self.goal_pose, nodes,
+                                  seeds=[q for q in (self.q_start, self.q_goal) if q is not None])
         except PlannerError as exc:
             self._status_text(f'PLANNING: task refused: {exc}')
             self.goal_pose = None

@@ -2,8 +2,10 @@
 
 1. ``boom launch --scenario NAME --duration D -o bags/NAME_<time>.mcap`` starts every
    node as its own process and records every topic to MCAP; once the task is finished (the planner
-   DONE or BLOCKED and the controller at rest at the end of its trajectory for a few seconds) the
-   graph is stopped, D (twice the scenario's duration) only bounds a run that never finishes;
+   DONE or BLOCKED and the controller at rest at the end of its trajectory for a few seconds, or the
+   planner UNREACHABLE and the controller holding for as long; and the scenario's obstacle timeline
+   played out) the graph is stopped, D (twice the scenario's duration) only bounds a run that never
+   finishes;
 2. a monitor node in this process prints live progress once a second: time,
    planner phase, controller status, whole-boom clearance, TCP distance to the goal. It reuses what
    the nodes publish at low rates (the statuses, /obstacles, the measured joint positions ``q`` in the
@@ -98,10 +100,13 @@ class Monitor:
     def task_finished(self, settle: float) -> bool:
         """The task is over: the planner reports DONE (it does once the controller has finished the
         trajectory at the goal) or BLOCKED, and the controller has reported TRAJECTORY_DONE (at rest at
-        the end of the goal or stop trajectory) without interruption for ``settle`` s."""
-        return (self.status['planner'].startswith(('DONE', 'BLOCKED'))
-                and self.status['controller'] == 'TRAJECTORY_DONE'
-                and time.monotonic() - self._controller_since >= settle)
+        the end of the goal or stop trajectory) without interruption for ``settle`` s; or the planner
+        reports UNREACHABLE (nothing is planned) and the controller has held the start pose (HOLD) for
+        ``settle`` s."""
+        planner, controller = self.status['planner'], self.status['controller']
+        done = (planner.startswith(('DONE', 'BLOCKED')) and controller == 'TRAJECTORY_DONE') or \
+            (planner.startswith('UNREACHABLE') and controller == 'HOLD')
+        return done and time.monotonic() - self._controller_since >= settle
 
     def _on_diagnostics(self, msg):
         """The measured joint positions of the controller's diagnostics (``q``: 12 numbers, eq. 1 order)."""
@@ -145,16 +150,19 @@ class Monitor:
 SETTLE = 3.0
 
 
-def run_graph(scenario_name: str, duration: float, bag: pathlib.Path) -> int:
-    """Launch the graph with live progress until the task is finished (:meth:`Monitor.task_finished`),
-    then stop it as Ctrl-C would (SIGINT to the launcher); ``duration`` [s] bounds the run (a loaded
-    machine makes it longer than the motion: brakes on stale inputs stop the trajectory clock).
-    Returns the launch exit code."""
-    from boom_core.world.scenario import load_scenario
+def run_graph(scenario_name: str, duration: float, bag: pathlib.Path) -> tuple[int, str]:
+    """Launch the graph with live progress until the task is finished (:meth:`Monitor.task_finished`)
+    and the scenario's obstacle timeline has played out (a hold task is finished at once, but the
+    obstacles it dodges come later), then stop it as Ctrl-C would (SIGINT to the launcher);
+    ``duration`` [s] bounds the run (a loaded machine makes it longer than the motion: brakes on
+    stale inputs stop the trajectory clock). Returns the launch exit code and the planner's last
+    status."""
+    from boom_core.world.scenario import change_times, load_scenario
     from boom_core.simulation.lockstep import goal_pose
     model = load_model()
     scenario = load_scenario(scenario_name, model)
     goal_p, _ = goal_pose(model, scenario)
+    timeline_end = max(change_times(scenario), default=0.0)
     cmd = [sys.executable, '-m', 'boom_tools.cli', 'launch', '--scenario', scenario_name,
            '--duration', f'{duration}', '-o', str(bag)]
     print('$ ' + ' '.join(cmd[2:]), flush=True)
@@ -165,7 +173,7 @@ def run_graph(scenario_name: str, duration: float, bag: pathlib.Path) -> int:
         while proc.poll() is None:
             time.sleep(1.0)
             print(monitor.line(time.monotonic() - t0), flush=True)
-            if monitor.task_finished(SETTLE):
+            if monitor.task_finished(SETTLE) and time.monotonic() - t0 >= timeline_end + SETTLE:
                 print(f'task finished ({monitor.status["planner"]}); stopping the graph', flush=True)
                 proc.send_signal(2)
                 proc.wait(timeout=60)
@@ -173,8 +181,9 @@ def run_graph(scenario_name: str, duration: float, bag: pathlib.Path) -> int:
         proc.send_signal(2)
         proc.wait(timeout=30)
     finally:
+        planner_status = monitor.status['planner']
         monitor.close()
-    return proc.returncode
+    return proc.returncode, planner_status
 
 
 def run_sim(scenario_name: str, out_dir: pathlib.Path) -> dict:
@@ -227,8 +236,8 @@ def main(argv: list[str] | None = None) -> int:
         run_sim(scenario.name, out_dir)
     stamp = time.strftime('%Y%m%d_%H%M%S')
     bag = out_dir / f'{scenario.name}_{stamp}.mcap'
-    rc = run_graph(scenario.name, args.duration or 2.0 * scenario.duration, bag)
-    print(f'launch exit code {rc}; recording {bag}', flush=True)
+    rc, planner_status = run_graph(scenario.name, args.duration or 2.0 * scenario.duration, bag)
+    print(f'launch exit code {rc}; planner status {planner_status!r}; recording {bag}', flush=True)
     if not bag.exists():
         print('no recording was written', file=sys.stderr)
         return 1
@@ -236,7 +245,8 @@ def main(argv: list[str] | None = None) -> int:
                         '--json', str(bag.with_suffix('.json'))])
     summary = json.loads(bag.with_suffix('.json').read_text()) if code == 0 else {}
     ok = rc == 0 and code == 0 and summary.get('collision_samples', 1) == 0 and \
-        summary.get('goal_reached', False) == scenario.reach_goal
+        summary.get('goal_reached', False) == scenario.reach_goal and \
+        (scenario.planner_status is None or planner_status.startswith(f'{scenario.planner_status}:'))
     print('DEMO ' + ('PASSED' if ok else 'FAILED: see the summary above'), flush=True)
     return 0 if ok else 1
 

@@ -19,6 +19,13 @@ SMALL_ANGLE = 1e-6
 #: Above this angle [rad] the axis comes from the symmetric part of R (paper-notes item 5):
 #: eq. 22-23 divide by sin(angle), whose relative precision is lost near pi.
 NEAR_PI_ANGLE = 0.75 * np.pi
+#: A geodesic angle within this of pi [rad] counts as exactly pi, where the axis is not unique
+#: (u and -u reach the same goal): :meth:`Geodesic.between` then applies its axis rule. Above the
+#: rounding of a relative rotation built as "exactly pi" (~1e-16 rad), below any angle a user means
+#: to be short of pi.
+PI_AXIS_TOLERANCE = 1e-13
+#: Axis rule at pi: world components within this of the largest magnitude count as tied [-]
+PI_AXIS_TIE = 1e-9
 
 
 def skew(v: np.ndarray) -> np.ndarray:
@@ -214,6 +221,14 @@ class Geodesic:
 
     ``axis`` u (3,) is in the START frame, ``angle`` :math:`\Delta\beta \in [0, \pi]` [rad];
     at angle 0 the axis is (0, 0, 0) and every rotation is ``rot_start``.
+
+    **Axis at exactly pi** (within :data:`PI_AXIS_TOLERANCE`): u and -u reach the same goal; the
+    geodesic turns about the one whose WORLD direction :math:`{}^IT_0 u` has its largest-magnitude
+    component positive (components within :data:`PI_AXIS_TIE` of the largest count as tied: the
+    first of x, y, z decides), and the angle is pi. So a half turn about the vertical turns
+    counter-clockwise seen from above (+z), about a horizontal world axis towards +x or +y; the
+    choice depends only on the two poses, never on the rounding of the relative rotation, and the
+    motion is one rotation about that one axis.
     """
 
     rot_start: np.ndarray
@@ -228,6 +243,13 @@ class Geodesic:
         phi = log_so3(r0.T @ re)
         ang = float(np.linalg.norm(phi))
         axis = phi / ang if ang > 0.0 else np.zeros(3)
+        if np.pi - ang <= PI_AXIS_TOLERANCE:
+            ang = float(np.pi)
+            world = r0 @ axis
+            mag = np.abs(world)
+            k = int(np.flatnonzero(mag >= mag.max() - PI_AXIS_TIE)[0])
+            if world[k] < 0.0:
+                axis = -axis
         r0 = r0.copy()
         r0.setflags(write=False)
         axis.setflags(write=False)

@@ -54,6 +54,7 @@ from boom_core.robot.kinematics import Kinematics
 from boom_core.robot.model import BoomModel
 from boom_core.world.obstacles import ObstacleSet, Pose
 from boom_core.geometry.orientation import Geodesic
+from boom_core.planning.reachability import Reachability, check_reachable
 from boom_core.planning.spline import BezierSpline, SplineKind
 from boom_core.geometry.tcp_state import TcpState
 from boom_core.planning.tcp_trajectory import TcpTrajectory, blend_start_angular_velocity
@@ -72,6 +73,7 @@ class PlanStatus(enum.Enum):
     REPLANNED = 'replanned'    # a new goal trajectory was published in this update
     BLOCKED = 'blocked'        # no collision-free band; the active trajectory stops safely
     DONE = 'done'              # the goal trajectory has ended
+    UNREACHABLE = 'unreachable'  # the goal pose cannot be reached within the joint limits: nothing is planned
 
 
 class TrajectoryKind(enum.Enum):
@@ -83,6 +85,9 @@ class TrajectoryKind(enum.Enum):
 
 #: TCP limits of the planner that default to the robot's ``tcp_limits`` (schema value 0)
 TCP_LIMIT_NAMES = ('vel', 'acc', 'ang_vel', 'ang_acc')
+#: A path shorter than this [m] without rotation is a hold (:func:`build_trajectory`): the time law
+#: of a path without any active limit has no finite duration
+HOLD_LENGTH = 1e-9
 
 
 @dataclass(frozen=True)
@@ -267,10 +272,23 @@ def build_trajectory(t0: float, nodes: np.ndarray, velocity: np.ndarray, rot_sta
     starts at :math:`\dot\mu_0 = |v|/|r'(0)|`; ends at rest at nodes[-1]. ``omega`` (3,) [rad/s]: the
     angular velocity to start with (the replaced trajectory's); the orientation then joins the
     geodesic (:func:`join_angular_velocity`). Raises TimeLawError / ValueError when impossible.
+
+    In place: nodes of zero length (start position = goal position) give a pure rotation along the
+    geodesic (the spline is the constant point, so only the angular limits act on the time law);
+    a translation shorter than that is the same time law with its linear rows all but inactive, so
+    the trajectory tends to the pure rotation as the translation tends to 0. A path shorter than
+    :data:`HOLD_LENGTH` without rotation (geodesic angle 0) is a hold: one sample at rest at
+    nodes[-1] with rot_goal (ValueError when the start velocity is not 0).
     """
     nodes = np.array(nodes, dtype=float)
     v = np.asarray(velocity, dtype=float)
     speed = float(np.linalg.norm(v))
+    geo = Geodesic.between(rot_start, rot_goal)
+    if geo.angle == 0.0 and _length(nodes) < HOLD_LENGTH:
+        if speed > 1e-9:
+            raise ValueError(f'a hold cannot start at {speed:.3g} m/s')
+        traj = TcpTrajectory.hold(t0, nodes[-1], rot_goal)
+        return traj if omega is None else join_angular_velocity(traj, omega, params)
     kind = SplineKind(params.spline_kind)
     tangent = None
     if speed > 1e-12:
@@ -283,7 +301,6 @@ def build_trajectory(t0: float, nodes: np.ndarray, velocity: np.ndarray, rot_sta
             nodes = np.vstack([nodes[:1], nodes[:1] + direction * min(first, params.min_spacing), nodes[1:]])
     spline = BezierSpline.from_nodes(nodes, kind, start_tangent=tangent)
     mu_dot0 = speed / max(float(spline.speed(0.0)), 1e-300) if speed > 1e-12 else 0.0
-    geo = Geodesic.between(rot_start, rot_goal)
     law = plan_time_law(spline, params.tcp_limits(), angle=geo.angle, t0=t0, mu_dot0=mu_dot0)
     traj = TcpTrajectory.from_plan(spline, law, geo, params.sample_dt)
     return traj if omega is None else join_angular_velocity(traj, omega, params)
@@ -311,16 +328,27 @@ class Planner:
         self._task = None
 
     # -- task
-    def set_task(self, start_pose: Pose, goal_pose: Pose, initial_nodes: np.ndarray) -> None:
+    def set_task(self, start_pose: Pose, goal_pose: Pose, initial_nodes: np.ndarray, seeds=()) -> Reachability:
         """Start a task from start_pose (at rest) to goal_pose along the polyline initial_nodes (P,3);
-        its ends are replaced by the start and goal positions. Raises PlannerError."""
+        its ends are replaced by the start and goal positions. Raises PlannerError.
+
+        The goal may equal the start position (a pure rotation, :func:`build_trajectory`) or the whole
+        start pose (a hold). Before anything is planned, the goal pose is checked to be reachable
+        within the joint limits (:func:`boom_core.planning.reachability.check_reachable`: the reach
+        radius, then IK from ``seeds`` (configurations (12,), e.g. the start and the goal
+        configuration when known), the home configuration, the middle of the limits and random
+        seeds); an unreachable goal makes every update UNREACHABLE with the check's reason and
+        nothing is ever published. Returns the check's outcome."""
         p = np.asarray(initial_nodes, dtype=float)
         if p.ndim != 2 or p.shape[1] != 3 or p.shape[0] < 1 or not np.all(np.isfinite(p)):
             raise PlannerError(f'initial_nodes: expected a finite (P >= 1, 3) array, got shape {p.shape}')
         pts = np.vstack([start_pose.position, p[1:-1], goal_pose.position]) if p.shape[0] > 2 else \
             np.vstack([start_pose.position, goal_pose.position])
-        if np.linalg.norm(pts[-1] - pts[0]) < 1e-9:
-            raise PlannerError('goal_pose: the goal position equals the start position')
+        try:
+            reach = check_reachable(self.model, goal_pose.position, goal_pose.rotation, seeds)
+        except ValueError as exc:
+            raise PlannerError(f'goal_pose: {exc}') from None
+        self._reach = reach
         self._task = (start_pose, goal_pose)
         self._band = initial_band(pts, self._band_params)
         self._trajectory = None          # active (last published) trajectory
@@ -330,6 +358,8 @@ class Planner:
         self._conflict_updates = 0
         self._done = False
         self._stop_reason = ''
+        self._stop_fastest = False       # the active stop brakes as fast as the limits allow
+        return reach
 
     @property
     def band_nodes(self) -> np.ndarray:
@@ -355,6 +385,9 @@ class Planner:
             packed = pack_obstacles(obstacles)
         except (ValueError, TypeError) as exc:
             return self._result(PlanStatus.PLANNING, float('nan'), f'bad obstacle set: {exc}')
+        if not self._reach.reachable:
+            return self._result(PlanStatus.UNREACHABLE, band_clearance(self._band.nodes, packed)[0],
+                                f'goal unreachable: {self._reach.reason}')
         active = self._trajectory
         if self._done or (active is not None and self._kind is TrajectoryKind.GOAL
                           and t_now >= active.t0 + active.duration):
@@ -392,10 +425,11 @@ class Planner:
                 conflict = f'{conflict} (conflict within {self.params.conflict_horizon} s, stopping)'
             if active is None and not settled and goal_clear >= margin:
                 return self._result(PlanStatus.PLANNING, report.clearance, f'relaxing: {conflict}')
-            if active is not None and self._kind is TrajectoryKind.STOP and trajectory_clearance(
-                    active, packed, t_start, active.t0 + active.duration)[0] >= margin:
-                # the stop in progress stays safe: keep it (re-planning it at every band change
-                # would keep moving the stop point and never come to rest)
+            if active is not None and self._kind is TrajectoryKind.STOP and (self._stop_fastest or trajectory_clearance(
+                    active, packed, t_start, active.t0 + active.duration)[0] >= margin):
+                # the stop in progress stays safe (or is already the fastest stop): keep it
+                # (re-planning it at every band change would keep moving the stop point and never
+                # come to rest)
                 return self._result(PlanStatus.BLOCKED, report.clearance, self._stop_reason)
             return self._publish_stop(setpoint, packed, report.clearance, conflict)
         if active is None and not settled:
@@ -455,20 +489,50 @@ class Planner:
         bad = np.flatnonzero(dist < margin)
         j = int(bad[0]) if bad.size else nodes.shape[0]
         if j == 0:
-            return self._result(PlanStatus.BLOCKED, clearance, f'{conflict}; the setpoint itself is within '
-                                'the margin: active trajectory kept')
+            # the setpoint itself is within the margin: no stop before the conflict exists any more;
+            # stop as fast as the limits allow (never keep the trajectory into the conflict)
+            return self._publish_fastest_stop(setpoint, nodes, packed, clearance, conflict)
         safe = nodes[:j] if j == nodes.shape[0] else np.vstack([nodes[:j], stop_point(nodes[j - 1], nodes[j],
                                                                                        packed, margin)])
         # candidates: the safe prefix, shortened while its samples dip below the margin, then
         # (when the stop is too short for the deceleration limit) extended node by node
-        candidates = [(safe[:k], '') for k in range(safe.shape[0], 1, -1)]
+        candidates = [(safe[:k], '') for k in range(safe.shape[0], 0, -1)]
         candidates += [(np.vstack([safe, nodes[j:j + e]]), (f'cannot stop before the margin: stop extended '
                         f'by {e} node(s)')) for e in range(1, nodes.shape[0] - j + 1)]
+        return self._adopt_stop(setpoint, nodes, candidates, packed, clearance, conflict, fastest=False)
+
+    def _publish_fastest_stop(self, setpoint: TcpState, nodes: np.ndarray, packed, clearance: float,
+                              conflict: str) -> PlanUpdate:
+        r"""Stop as fast as the limits allow along the path the TCP is on (the active trajectory's
+        samples from the setpoint on: smooth, along the setpoint velocity, and clear of everything but
+        the new conflict): its prefix of the braking distance at the per-axis acceleration box
+        (:math:`\sqrt 3|v|^2/(2a)`), then longer ones until the time law admits one (a curve or the
+        angular motion need more); the band's nodes last."""
+        speed = float(np.linalg.norm(setpoint.v))
+        brake = math.sqrt(3.0) * speed * speed / (2.0 * self.params.acc)
+        note = 'the setpoint is within the margin: stopping as fast as the limits allow'
+        candidates = [(nodes[:1], note)]
+        active = self._trajectory
+        if active is not None and speed > 1e-9 and setpoint.t < active.t0 + active.duration:
+            along = active.from_state_at(setpoint.t).positions
+            spacing = 0.5 * (self.params.min_spacing + self.params.max_spacing)
+            candidates += [(_resample(_prefix(along, f * brake), spacing), note)
+                           for f in (1.02, 1.1, 1.25, 1.5, 2.0, 3.0)]
+            candidates.append((_resample(along, spacing), note))
+        candidates += [(nodes[:k], note) for k in range(2, nodes.shape[0] + 1)]
+        return self._adopt_stop(setpoint, nodes, candidates, packed, clearance, conflict, fastest=True)
+
+    def _adopt_stop(self, setpoint: TcpState, nodes: np.ndarray, candidates, packed, clearance: float,
+                    conflict: str, fastest: bool) -> PlanUpdate:
+        """The first candidate path that can be timed (and, unless ``fastest``, keeps its samples at the
+        margin, except the extended ones with a note) becomes the stop trajectory."""
+        margin = self.params.safety_margin
         geo = Geodesic.between(setpoint.R, self._task[1].rotation)
         full_len = max(_length(nodes), 1e-12)
         for path, note in candidates:
-            if _length(path) < 1e-6:
+            if path.shape[0] < 2 or _length(path) < 1e-6:
                 if np.linalg.norm(setpoint.v) < 1e-9:
+                    self._stop_fastest = fastest
                     traj = join_angular_velocity(TcpTrajectory.hold(setpoint.t, setpoint.p, setpoint.R),
                                                  setpoint.omega, self.params)
                     return self._adopt(traj, TrajectoryKind.STOP, nodes, PlanStatus.BLOCKED, clearance,
@@ -480,11 +544,35 @@ class Planner:
                                         setpoint.omega)
             except (TimeLawError, ValueError):
                 continue
-            if not note and trajectory_clearance(traj, packed)[0] < margin and path.shape[0] > 2:
+            if not fastest and not note and trajectory_clearance(traj, packed)[0] < margin \
+                    and path.shape[0] > 2:
                 continue
+            self._stop_fastest = fastest
             return self._adopt(traj, TrajectoryKind.STOP, nodes, PlanStatus.BLOCKED, clearance,
                                f'{conflict}; stopping{": " + note if note else ""}', packed)
         return self._result(PlanStatus.BLOCKED, clearance, f'{conflict}; no stop trajectory found')
+
+
+def _resample(points: np.ndarray, spacing: float) -> np.ndarray:
+    """The polyline points (k,3) at equal arc length, about ``spacing`` [m] apart, ends kept (the
+    spline's uniform parameter needs similar node spacings)."""
+    seg = np.linalg.norm(np.diff(points, axis=0), axis=1)
+    arc = np.concatenate(([0.0], np.cumsum(seg)))
+    if arc[-1] <= 0.0:
+        return points[:1]
+    s = np.linspace(0.0, arc[-1], max(1, int(np.ceil(arc[-1] / spacing))) + 1)
+    return np.column_stack([np.interp(s, arc, points[:, i]) for i in range(3)])
+
+
+def _prefix(nodes: np.ndarray, length: float) -> np.ndarray:
+    """The polyline nodes (m,3) up to arc length ``length`` [m] (the whole polyline if shorter)."""
+    seg = np.linalg.norm(np.diff(nodes, axis=0), axis=1)
+    arc = np.concatenate(([0.0], np.cumsum(seg)))
+    if length >= arc[-1]:
+        return nodes
+    k = int(np.searchsorted(arc, length, side='right'))       # arc[k-1] <= length < arc[k]
+    frac = (length - arc[k - 1]) / max(seg[k - 1], 1e-300)
+    return np.vstack([nodes[:k], nodes[k - 1] + frac * (nodes[k] - nodes[k - 1])])
 
 
 def _length(nodes: np.ndarray) -> float:

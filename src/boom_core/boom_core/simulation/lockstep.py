@@ -150,7 +150,8 @@ def run_scenario(model: BoomModel, scenario: Scenario, controller_params: Contro
         nodes = initial_band_from_joint_line(model, scenario.q_start, scenario.q_goal, config.joint_line_nodes)
     else:
         nodes = np.vstack((start_p, goal_p))
-    planner.set_task(Pose(start_p, start_r), Pose(goal_p, goal_r), nodes)
+    planner.set_task(Pose(start_p, start_r), Pose(goal_p, goal_r), nodes,
+                     seeds=[q for q in (scenario.q_start, scenario.q_goal) if q is not None])
 
     truth = payload or scenario.payload or model.payload
     plant.set_payload(truth)

@@ -107,13 +107,16 @@ def optimal_duration(model: BoomModel, positions: np.ndarray, angle: float, spac
     The path (k, 3) is resampled at equal arc length (nodes ``spacing`` apart, so
     that the uniform spline parameter of eq. 14 matches the geometry) and
     interpolated by the C2 spline; the time law of :mod:`boom_core.planning.timing` (within
-    1 % of TOPP-RA) gives the duration with the geodesic ``angle`` [rad].
+    1 % of TOPP-RA) gives the duration with the geodesic ``angle`` [rad]. A path without length
+    (an in-place rotation) is timed by the angular limits alone.
     """
     pts = np.asarray(positions, dtype=float)
     step = np.linalg.norm(np.diff(pts, axis=0), axis=1)
     pts = pts[np.concatenate(([True], step > 1e-9))]
     if len(pts) < 2:
-        return 0.0
+        if angle <= 0.0:
+            return 0.0
+        pts = np.vstack([pts, pts])          # in place: the time law of the rotation alone
     arc = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))))
     n = max(1, int(np.ceil(arc[-1] / spacing)))
     u = np.linspace(0.0, arc[-1], n + 1)

@@ -17,8 +17,17 @@ A scenario YAML file (``config/scenarios/<name>.yaml``) has the keys
   ``{t, op: clear}``: every obstacle disappears.
 ``payload`` (optional): ``{mass: kg, com: [3] m in the TCP link frame}``, the load carried in this
   task (default: ``payload`` of config/boom.yaml)
-``expect`` (optional): ``reach_goal: true|false`` (false: the goal is unreachable and
-  the task must end in a safe stop).
+``expect`` (optional), what a run of the task must show (judged by tests/test_sim.py and
+  ``boom demo``; unknown keys are refused):
+
+  * ``reach_goal: true|false`` (default true; false: the goal cannot be reached and the task
+    must end at rest in a safe stop);
+  * ``planner_status: NAME`` (optional): the planner's last status (a
+    ``boom_core.planning.planner.PlanStatus`` name, :data:`PLANNER_STATUSES`), e.g. ``UNREACHABLE``
+    (the goal pose is outside what the joint limits reach: nothing is planned, the boom never
+    moves) or ``BLOCKED`` (no collision-free band: the boom stops before the conflict);
+  * ``hold: true|false`` (default false): the goal is the start pose and the TCP holds it within
+    the tracking tolerance for the whole run while the boom's self-motion avoids the obstacles.
 
 :func:`load_scenario` validates the file and raises :class:`ScenarioError`
 naming the field. :func:`obstacles_at` gives the obstacle set at any time.
@@ -42,6 +51,11 @@ from boom_core.world.obstacles import ObstacleError, ObstacleSet, Pose
 
 
 TIMELINE_OPS = ('add', 'move', 'remove', 'clear')
+#: the planner statuses an ``expect: planner_status`` may name (the PlanStatus names; the world layer
+#: cannot import the planner, tests/test_scenario.py checks that the two agree)
+PLANNER_STATUSES = ('PLANNING', 'OK', 'REPLANNED', 'BLOCKED', 'DONE', 'UNREACHABLE')
+#: the keys of ``expect``
+EXPECT_KEYS = ('reach_goal', 'planner_status', 'hold')
 
 
 class ScenarioError(ValueError):
@@ -80,6 +94,10 @@ class Scenario:
     raw: dict = field(default_factory=dict, repr=False)
     #: the payload of this task (None: the robot description's)
     payload: Payload | None = None
+    #: ``expect.planner_status``: the planner's expected last status (None: not judged)
+    planner_status: str | None = None
+    #: ``expect.hold``: the TCP holds the start pose (the goal) for the whole run
+    hold: bool = False
 
 
 def _floats(value: Any, n: int, where: str) -> np.ndarray:
@@ -183,7 +201,7 @@ def scenario_from_dict(doc: Any, model: BoomModel, source: str = '<dict>') -> Sc
     for ev in timeline:
         if ev.action in ('move', 'remove') and ev.obstacle_id not in known:
             raise ScenarioError(f'obstacle_timeline: {ev.action} of unknown obstacle id {ev.obstacle_id}')
-    expect = doc.get('expect') or {}
+    expect = _expect(doc.get('expect'))
     payload = None
     if doc.get('payload') is not None:
         try:
@@ -195,8 +213,27 @@ def scenario_from_dict(doc: Any, model: BoomModel, source: str = '<dict>') -> Sc
         duration=_number(doc, 'duration', 'scenario', positive=True),
         q_start=q_start, q_goal=q_goal, goal_position=goal_p, goal_orientation=goal_r,
         safety_margin=_number(doc, 'safety_margin', 'scenario', default=0.1),
-        obstacles=obstacles, timeline=timeline, reach_goal=bool(expect.get('reach_goal', True)),
-        source=source, raw=dict(doc), payload=payload)
+        obstacles=obstacles, timeline=timeline, reach_goal=expect.get('reach_goal', True),
+        source=source, raw=dict(doc), payload=payload, planner_status=expect.get('planner_status'),
+        hold=expect.get('hold', False))
+
+
+def _expect(doc: Any) -> dict:
+    """The validated ``expect`` mapping (module docstring)."""
+    if doc is None:
+        return {}
+    if not isinstance(doc, dict):
+        raise ScenarioError(f'expect: expected a mapping, got {doc!r}')
+    unknown = sorted(set(doc) - set(EXPECT_KEYS))
+    if unknown:
+        raise ScenarioError(f'expect.{unknown[0]}: unknown key (known: {list(EXPECT_KEYS)})')
+    for key in ('reach_goal', 'hold'):
+        if key in doc and not isinstance(doc[key], bool):
+            raise ScenarioError(f'expect.{key}: expected true or false, got {doc[key]!r}')
+    status = doc.get('planner_status')
+    if status is not None and status not in PLANNER_STATUSES:
+        raise ScenarioError(f'expect.planner_status: expected one of {list(PLANNER_STATUSES)}, got {status!r}')
+    return dict(doc)
 
 
 def scenario_path(name_or_path: str | os.PathLike) -> pathlib.Path:

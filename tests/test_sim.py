@@ -133,6 +133,8 @@ def test_holding_the_start_pose_while_a_sphere_descends_onto_the_boom_the_self_m
     # the TCP holds within the tracking tolerance of the acceptance (20 mm, 0.5 deg) ...
     assert np.linalg.norm(pos - p0, axis=1).max() <= 20e-3
     assert max(np.degrees(np.linalg.norm(log_so3(r0.T @ r))) for r in rot) <= 0.5
+    # the metrics judge a hold over the whole run (at its goal before it starts: duration 0)
+    assert s.tracking_max_m <= 20e-3 and s.orientation_tracking_max_deg <= 0.5 and s.duration_s == 0.0, s
     # ... while the boom moves away: the sphere ends closer to where arm3 started than to arm3 now
     from boom_core.world.distances import capsule_clearance
     world = result.log.obstacles[-1][1]

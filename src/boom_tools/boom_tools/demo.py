@@ -77,6 +77,10 @@ class Monitor:
         self.world = ObstacleSet()
         self.status = {'controller': '-', 'planner': '-'}
         self._controller_since = time.monotonic()   # when the controller status took its current value
+        from boom_core.world.scenario import change_times, obstacles_at
+        #: the obstacles once the scenario's timeline has played out, and since when they are seen
+        self.final_world = obstacles_at(scenario, max(change_times(scenario), default=0.0) + 1.0)
+        self._final_since: float | None = None
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, 10)
         self.node.create_subscription(String, '/boom_controller/status', self._on_controller_status, 10)
         self.node.create_subscription(String, '/planner/status',
@@ -125,6 +129,17 @@ class Monitor:
     def _on_obstacles(self, msg):
         from boom_ros.obstacle_msgs import apply_marker_array
         self.world, _ = apply_marker_array(self.world, msg)
+        final = self.final_world
+        if self._final_since is None and set(self.world.ids) == set(final.ids) and all(
+                np.allclose(self.world.get(i).pose.position, final.get(i).pose.position, atol=1e-6)
+                for i in final.ids):
+            self._final_since = time.monotonic()
+
+    def timeline_over(self, settle: float) -> bool:
+        """The obstacles have been those at the end of the scenario's timeline for ``settle`` s (the
+        publisher starts its timeline only once its subscribers are there: wall time since the launch
+        does not tell)."""
+        return self._final_since is not None and time.monotonic() - self._final_since >= settle
 
     def line(self, t: float) -> str:
         from boom_core.world.distances import capsule_clearance
@@ -152,17 +167,16 @@ SETTLE = 3.0
 
 def run_graph(scenario_name: str, duration: float, bag: pathlib.Path) -> tuple[int, str]:
     """Launch the graph with live progress until the task is finished (:meth:`Monitor.task_finished`)
-    and the scenario's obstacle timeline has played out (a hold task is finished at once, but the
-    obstacles it dodges come later), then stop it as Ctrl-C would (SIGINT to the launcher);
+    and the scenario's obstacle timeline has played out (:meth:`Monitor.timeline_over`: a hold task
+    is finished at once, but the obstacles it dodges come later), then stop it as Ctrl-C would (SIGINT to the launcher);
     ``duration`` [s] bounds the run (a loaded machine makes it longer than the motion: brakes on
     stale inputs stop the trajectory clock). Returns the launch exit code and the planner's last
     status."""
-    from boom_core.world.scenario import change_times, load_scenario
+    from boom_core.world.scenario import load_scenario
     from boom_core.simulation.lockstep import goal_pose
     model = load_model()
     scenario = load_scenario(scenario_name, model)
     goal_p, _ = goal_pose(model, scenario)
-    timeline_end = max(change_times(scenario), default=0.0)
     cmd = [sys.executable, '-m', 'boom_tools.cli', 'launch', '--scenario', scenario_name,
            '--duration', f'{duration}', '-o', str(bag)]
     print('$ ' + ' '.join(cmd[2:]), flush=True)
@@ -173,7 +187,7 @@ def run_graph(scenario_name: str, duration: float, bag: pathlib.Path) -> tuple[i
         while proc.poll() is None:
             time.sleep(1.0)
             print(monitor.line(time.monotonic() - t0), flush=True)
-            if monitor.task_finished(SETTLE) and time.monotonic() - t0 >= timeline_end + SETTLE:
+            if monitor.task_finished(SETTLE) and monitor.timeline_over(SETTLE):
                 print(f'task finished ({monitor.status["planner"]}); stopping the graph', flush=True)
                 proc.send_signal(2)
                 proc.wait(timeout=60)

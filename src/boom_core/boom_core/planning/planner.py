@@ -27,6 +27,16 @@ Pure core (no ROS). One :class:`Planner` per task:
    respects the acceleration limit (it raises if the stop cannot be made, then the path is
    extended node by node and the reason says so).
 
+0. Before anything is planned (:meth:`Planner.set_task`) the goal pose is checked to be reachable
+   within the joint limits (:mod:`boom_core.planning.reachability`: reach radius, then IK from
+   several seeds); an unreachable goal is UNREACHABLE at every update and nothing is published.
+
+In place: a goal at the start position is a pure rotation along the geodesic (its axis at exactly
+pi by the rule of :meth:`boom_core.geometry.orientation.Geodesic.between`), the start pose itself a
+hold (:func:`build_trajectory`). When the setpoint a stop would start from is itself within the
+margin, the stop brakes as fast as the limits allow along the active trajectory's path
+(:meth:`Planner._publish_fastest_stop`): a trajectory known to conflict is never kept.
+
 Units SI; positions in "world". The update never raises: problems become a status and a reason.
 """
 from __future__ import annotations

@@ -7,11 +7,12 @@ Definitions (all in "world", SI units; angles reported in degrees):
   a collision is a sample with :math:`c < ` the scenario's safety margin;
 * TCP tracking error :math:`e(t) = \\|p(q(t)) - p_{sp}(t)\\|` against the setpoint of
   the trajectory the controller followed at t; orientation error
-  :math:`\\angle(R_{sp}^T R)`; both over the motion window;
+  :math:`\\angle(R_{sp}^T R)`; both over the motion window (from the first trajectory's
+  start to the goal time; for a hold task, at its goal before it starts, to the end of the run);
 * goal error at the end: position and angle between the final TCP pose and the goal;
   *reached* when within ``goal_tol_m`` / ``goal_tol_deg`` and the TCP is at rest;
 * duration: from the first trajectory's start to the first time after which the
-  TCP stays at the goal within tolerance; the time-optimal reference is the time
+  TCP stays at the goal within tolerance (0 for a hold); the time-optimal reference is the time
   law (:func:`boom_core.planning.timing.plan_time_law`, within 1 % of TOPP-RA) on the
   executed setpoint path (resampled at equal arc length) from rest to rest under
   the same limits: what the motion would take with one plan and no slow-down.
@@ -144,7 +145,9 @@ def summarize(model: BoomModel, log: RunLog, goal_position: np.ndarray, goal_rot
 
     # tracking against the followed setpoint, during the motion window
     e_pos, e_ang, sp_pos = [], [], []
-    end = goal_time if reached else (t[-1] if len(t) else 0.0)
+    # a hold task is at its goal before it starts: its window is the whole run
+    hold = reached and goal_time <= motion_start
+    end = goal_time if reached and not hold else (t[-1] if len(t) else 0.0)
     for i in range(len(t)):
         if t[i] < motion_start or t[i] > end:
             continue
@@ -164,7 +167,7 @@ def summarize(model: BoomModel, log: RunLog, goal_position: np.ndarray, goal_rot
         t_opt = optimal_duration(model, np.asarray(sp_pos), angle)
     else:
         t_opt = float('nan')
-    duration = goal_time - motion_start if reached else float('nan')
+    duration = max(goal_time - motion_start, 0.0) if reached else float('nan')
     counts: dict = {}
     for _, src, text in log.statuses:
         counts.setdefault(src, {}).setdefault(text, 0)

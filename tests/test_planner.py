@@ -403,3 +403,38 @@ def test_an_obstacle_onto_the_setpoint_stops_the_tcp_as_fast_as_the_limits_allow
     # the stop is kept while it runs (not replanned at every update), and ends at rest
     _, later, last = _run(planner, obstacles, t=t + DT, updates=40)
     assert not later and last.status is PlanStatus.BLOCKED
+
+
+def test_a_goal_trajectory_into_a_new_obstacle_is_not_kept_when_the_clear_band_cannot_be_timed(model, task,
+                                                                                                monkeypatch):
+    """The band clears a new obstacle on the path within one update, but its trajectory cannot be timed
+    (forced here: every goal trajectory fails the time law): the active trajectory, which meets the
+    obstacle within conflict_horizon, is not kept; the boom stops along it before the obstacle."""
+    from boom_core.planning import planner as planner_module
+    from boom_core.planning.timing import TimeLawError
+    params = PlannerParams.from_dict({'iterations_per_update': 1000}, model)    # the band clears at once
+    obstacles = ObstacleSet([Sphere(id=7, pose=Pose([0.0, 0.0, -60.0]), radius=0.2)])
+    planner = _planner(model, task, iterations_per_update=1000)
+    t, _, _ = _run(planner, obstacles, updates=40)
+    active = planner.trajectory
+    ahead = active.state_at(t + params.lead_time + 2.5).p
+    obstacles.move(7, Pose(ahead))
+    assert planner_module.trajectory_clearance(active, obstacles)[0] < params.safety_margin
+    goal_rotation = task[1].rotation
+    real = planner_module.build_trajectory
+
+    def untimeable_goal(t0, nodes, velocity, rot_start, rot_goal, params, omega=None):
+        if np.array_equal(rot_goal, goal_rotation):
+            raise TimeLawError('forced: the new band cannot be timed')
+        return real(t0, nodes, velocity, rot_start, rot_goal, params, omega)
+    monkeypatch.setattr(planner_module, 'build_trajectory', untimeable_goal)
+    u = planner.update(t, obstacles)
+    assert u.clearance >= params.safety_margin, u.reason           # the band itself is clear
+    assert u.status is PlanStatus.BLOCKED and 'the active trajectory comes within the margin' in u.reason, u.reason
+    assert 'cannot be timed' in u.reason and 'stopping' in u.reason
+    stop = u.trajectory
+    assert np.abs(stop.velocities[-1]).max() < 1e-9
+    assert _clearance(_dense_positions(stop), obstacles) >= params.safety_margin - 1e-3
+    a, b = active.state_at(stop.t0), stop.state_at(stop.t0)
+    np.testing.assert_allclose(b.p, a.p, atol=1e-6)
+    np.testing.assert_allclose(b.v, a.v, atol=1e-6)

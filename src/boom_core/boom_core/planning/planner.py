@@ -483,17 +483,34 @@ class Planner:
                                     setpoint.omega)
         except (TimeLawError, ValueError):
             # a stable text: the status topic publishes on change
-            return self._result(self._hold_status(), clearance, 'active trajectory kept: the new band cannot '
-                                'be timed from the current speed')
+            return self._keep_or_stop(setpoint, packed, clearance, 'the new band cannot be timed from the '
+                                      'current speed')
         clear, t_clear = trajectory_clearance(traj, packed)
         if clear < self.params.safety_margin:
-            return self._result(self._hold_status(), clearance, f'trajectory samples within the margin '
-                                f'({clear:.3f} m at t = {t_clear:.2f} s); relaxing further')
+            return self._keep_or_stop(setpoint, packed, clearance, f'trajectory samples within the margin '
+                                      f'({clear:.3f} m at t = {t_clear:.2f} s); relaxing further')
         status = PlanStatus.OK if self._trajectory is None else PlanStatus.REPLANNED
         return self._adopt(traj, TrajectoryKind.GOAL, nodes, status, clearance, 'trajectory to the goal', packed)
 
-    def _publish_stop(self, setpoint: TcpState, packed, clearance: float, conflict: str) -> PlanUpdate:
-        nodes = self._cut(setpoint)
+    def _keep_or_stop(self, setpoint: TcpState, packed, clearance: float, why: str) -> PlanUpdate:
+        """No new goal trajectory (``why``): the active one stays, unless it is a goal trajectory that
+        comes within the margin within ``conflict_horizon``; then the boom stops along it before
+        the conflict (:meth:`_publish_stop` on its path), never following it into the conflict."""
+        active = self._trajectory
+        if active is not None and self._kind is TrajectoryKind.GOAL:
+            clear, t_clear = trajectory_clearance(active, packed, setpoint.t,
+                                                  setpoint.t + self.params.conflict_horizon)
+            if clear < self.params.safety_margin:
+                spacing = 0.5 * (self.params.min_spacing + self.params.max_spacing)
+                path = _resample(active.from_state_at(setpoint.t).positions, spacing)
+                return self._publish_stop(setpoint, packed, clearance, f'the active trajectory comes within the '
+                                          f'margin ({clear:.3f} m at t = {t_clear:.2f} s) and {why}', path)
+        return self._result(self._hold_status(), clearance, why if active is None else f'active trajectory kept: {why}')
+
+    def _publish_stop(self, setpoint: TcpState, packed, clearance: float, conflict: str,
+                      path: np.ndarray | None = None) -> PlanUpdate:
+        """Stop along the band cut at the setpoint (or along ``path`` (m,3), starting at the setpoint)."""
+        nodes = self._cut(setpoint) if path is None else path
         margin = self.params.safety_margin
         dist = point_distances(nodes, packed)[0].min(axis=1) if packed.count else np.full(len(nodes), np.inf)
         bad = np.flatnonzero(dist < margin)

@@ -2,8 +2,10 @@
 
 1. ``boom launch --scenario NAME --duration D -o bags/NAME_<time>.mcap`` starts every
    node as its own process and records every topic to MCAP; once the task is finished (the planner
-   DONE or BLOCKED and the controller at rest at the end of its trajectory for a few seconds) the
-   graph is stopped, D (twice the scenario's duration) only bounds a run that never finishes;
+   DONE or BLOCKED and the controller at rest at the end of its trajectory for a few seconds, or the
+   planner UNREACHABLE and the controller holding for as long; and the scenario's obstacle timeline
+   played out) the graph is stopped, D (twice the scenario's duration) only bounds a run that never
+   finishes;
 2. a monitor node in this process prints live progress once a second: time,
    planner phase, controller status, whole-boom clearance, TCP distance to the goal. It reuses what
    the nodes publish at low rates (the statuses, /obstacles, the measured joint positions ``q`` in the
@@ -75,6 +77,10 @@ class Monitor:
         self.world = ObstacleSet()
         self.status = {'controller': '-', 'planner': '-'}
         self._controller_since = time.monotonic()   # when the controller status took its current value
+        from boom_core.world.scenario import change_times, obstacles_at
+        #: the obstacles once the scenario's timeline has played out, and since when they are seen
+        self.final_world = obstacles_at(scenario, max(change_times(scenario), default=0.0) + 1.0)
+        self._final_since: float | None = None
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, 10)
         self.node.create_subscription(String, '/boom_controller/status', self._on_controller_status, 10)
         self.node.create_subscription(String, '/planner/status',
@@ -98,10 +104,13 @@ class Monitor:
     def task_finished(self, settle: float) -> bool:
         """The task is over: the planner reports DONE (it does once the controller has finished the
         trajectory at the goal) or BLOCKED, and the controller has reported TRAJECTORY_DONE (at rest at
-        the end of the goal or stop trajectory) without interruption for ``settle`` s."""
-        return (self.status['planner'].startswith(('DONE', 'BLOCKED'))
-                and self.status['controller'] == 'TRAJECTORY_DONE'
-                and time.monotonic() - self._controller_since >= settle)
+        the end of the goal or stop trajectory) without interruption for ``settle`` s; or the planner
+        reports UNREACHABLE (nothing is planned) and the controller has held the start pose (HOLD) for
+        ``settle`` s."""
+        planner, controller = self.status['planner'], self.status['controller']
+        done = (planner.startswith(('DONE', 'BLOCKED')) and controller == 'TRAJECTORY_DONE') or \
+            (planner.startswith('UNREACHABLE') and controller == 'HOLD')
+        return done and time.monotonic() - self._controller_since >= settle
 
     def _on_diagnostics(self, msg):
         """The measured joint positions of the controller's diagnostics (``q``: 12 numbers, eq. 1 order)."""
@@ -120,6 +129,17 @@ class Monitor:
     def _on_obstacles(self, msg):
         from boom_ros.obstacle_msgs import apply_marker_array
         self.world, _ = apply_marker_array(self.world, msg)
+        final = self.final_world
+        if self._final_since is None and set(self.world.ids) == set(final.ids) and all(
+                np.allclose(self.world.get(i).pose.position, final.get(i).pose.position, atol=1e-6)
+                for i in final.ids):
+            self._final_since = time.monotonic()
+
+    def timeline_over(self, settle: float) -> bool:
+        """The obstacles have been those at the end of the scenario's timeline for ``settle`` s (the
+        publisher starts its timeline only once its subscribers are there: wall time since the launch
+        does not tell)."""
+        return self._final_since is not None and time.monotonic() - self._final_since >= settle
 
     def line(self, t: float) -> str:
         from boom_core.world.distances import capsule_clearance
@@ -145,11 +165,13 @@ class Monitor:
 SETTLE = 3.0
 
 
-def run_graph(scenario_name: str, duration: float, bag: pathlib.Path) -> int:
-    """Launch the graph with live progress until the task is finished (:meth:`Monitor.task_finished`),
-    then stop it as Ctrl-C would (SIGINT to the launcher); ``duration`` [s] bounds the run (a loaded
-    machine makes it longer than the motion: brakes on stale inputs stop the trajectory clock).
-    Returns the launch exit code."""
+def run_graph(scenario_name: str, duration: float, bag: pathlib.Path) -> tuple[int, str]:
+    """Launch the graph with live progress until the task is finished (:meth:`Monitor.task_finished`)
+    and the scenario's obstacle timeline has played out (:meth:`Monitor.timeline_over`: a hold task
+    is finished at once, but the obstacles it dodges come later), then stop it as Ctrl-C would (SIGINT to the launcher);
+    ``duration`` [s] bounds the run (a loaded machine makes it longer than the motion: brakes on
+    stale inputs stop the trajectory clock). Returns the launch exit code and the planner's last
+    status."""
     from boom_core.world.scenario import load_scenario
     from boom_core.simulation.lockstep import goal_pose
     model = load_model()
@@ -165,7 +187,7 @@ def run_graph(scenario_name: str, duration: float, bag: pathlib.Path) -> int:
         while proc.poll() is None:
             time.sleep(1.0)
             print(monitor.line(time.monotonic() - t0), flush=True)
-            if monitor.task_finished(SETTLE):
+            if monitor.task_finished(SETTLE) and monitor.timeline_over(SETTLE):
                 print(f'task finished ({monitor.status["planner"]}); stopping the graph', flush=True)
                 proc.send_signal(2)
                 proc.wait(timeout=60)
@@ -173,8 +195,9 @@ def run_graph(scenario_name: str, duration: float, bag: pathlib.Path) -> int:
         proc.send_signal(2)
         proc.wait(timeout=30)
     finally:
+        planner_status = monitor.status['planner']
         monitor.close()
-    return proc.returncode
+    return proc.returncode, planner_status
 
 
 def run_sim(scenario_name: str, out_dir: pathlib.Path) -> dict:
@@ -227,8 +250,8 @@ def main(argv: list[str] | None = None) -> int:
         run_sim(scenario.name, out_dir)
     stamp = time.strftime('%Y%m%d_%H%M%S')
     bag = out_dir / f'{scenario.name}_{stamp}.mcap'
-    rc = run_graph(scenario.name, args.duration or 2.0 * scenario.duration, bag)
-    print(f'launch exit code {rc}; recording {bag}', flush=True)
+    rc, planner_status = run_graph(scenario.name, args.duration or 2.0 * scenario.duration, bag)
+    print(f'launch exit code {rc}; planner status {planner_status!r}; recording {bag}', flush=True)
     if not bag.exists():
         print('no recording was written', file=sys.stderr)
         return 1
@@ -236,7 +259,8 @@ def main(argv: list[str] | None = None) -> int:
                         '--json', str(bag.with_suffix('.json'))])
     summary = json.loads(bag.with_suffix('.json').read_text()) if code == 0 else {}
     ok = rc == 0 and code == 0 and summary.get('collision_samples', 1) == 0 and \
-        summary.get('goal_reached', False) == scenario.reach_goal
+        summary.get('goal_reached', False) == scenario.reach_goal and \
+        (scenario.planner_status is None or planner_status.startswith(f'{scenario.planner_status}:'))
     print('DEMO ' + ('PASSED' if ok else 'FAILED: see the summary above'), flush=True)
     return 0 if ok else 1
 

@@ -7,11 +7,12 @@ Definitions (all in "world", SI units; angles reported in degrees):
   a collision is a sample with :math:`c < ` the scenario's safety margin;
 * TCP tracking error :math:`e(t) = \\|p(q(t)) - p_{sp}(t)\\|` against the setpoint of
   the trajectory the controller followed at t; orientation error
-  :math:`\\angle(R_{sp}^T R)`; both over the motion window;
+  :math:`\\angle(R_{sp}^T R)`; both over the motion window (from the first trajectory's
+  start to the goal time; for a hold task, at its goal before it starts, to the end of the run);
 * goal error at the end: position and angle between the final TCP pose and the goal;
   *reached* when within ``goal_tol_m`` / ``goal_tol_deg`` and the TCP is at rest;
 * duration: from the first trajectory's start to the first time after which the
-  TCP stays at the goal within tolerance; the time-optimal reference is the time
+  TCP stays at the goal within tolerance (0 for a hold); the time-optimal reference is the time
   law (:func:`boom_core.planning.timing.plan_time_law`, within 1 % of TOPP-RA) on the
   executed setpoint path (resampled at equal arc length) from rest to rest under
   the same limits: what the motion would take with one plan and no slow-down.
@@ -107,13 +108,16 @@ def optimal_duration(model: BoomModel, positions: np.ndarray, angle: float, spac
     The path (k, 3) is resampled at equal arc length (nodes ``spacing`` apart, so
     that the uniform spline parameter of eq. 14 matches the geometry) and
     interpolated by the C2 spline; the time law of :mod:`boom_core.planning.timing` (within
-    1 % of TOPP-RA) gives the duration with the geodesic ``angle`` [rad].
+    1 % of TOPP-RA) gives the duration with the geodesic ``angle`` [rad]. A path without length
+    (an in-place rotation) is timed by the angular limits alone.
     """
     pts = np.asarray(positions, dtype=float)
     step = np.linalg.norm(np.diff(pts, axis=0), axis=1)
     pts = pts[np.concatenate(([True], step > 1e-9))]
     if len(pts) < 2:
-        return 0.0
+        if angle <= 0.0:
+            return 0.0
+        pts = np.vstack([pts, pts])          # in place: the time law of the rotation alone
     arc = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))))
     n = max(1, int(np.ceil(arc[-1] / spacing)))
     u = np.linspace(0.0, arc[-1], n + 1)
@@ -141,7 +145,9 @@ def summarize(model: BoomModel, log: RunLog, goal_position: np.ndarray, goal_rot
 
     # tracking against the followed setpoint, during the motion window
     e_pos, e_ang, sp_pos = [], [], []
-    end = goal_time if reached else (t[-1] if len(t) else 0.0)
+    # a hold task is at its goal before it starts: its window is the whole run
+    hold = reached and goal_time <= motion_start
+    end = goal_time if reached and not hold else (t[-1] if len(t) else 0.0)
     for i in range(len(t)):
         if t[i] < motion_start or t[i] > end:
             continue
@@ -161,7 +167,7 @@ def summarize(model: BoomModel, log: RunLog, goal_position: np.ndarray, goal_rot
         t_opt = optimal_duration(model, np.asarray(sp_pos), angle)
     else:
         t_opt = float('nan')
-    duration = goal_time - motion_start if reached else float('nan')
+    duration = max(goal_time - motion_start, 0.0) if reached else float('nan')
     counts: dict = {}
     for _, src, text in log.statuses:
         counts.setdefault(src, {}).setdefault(text, 0)

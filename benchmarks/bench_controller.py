@@ -3,8 +3,10 @@
 Run: .venv/bin/python benchmarks/bench_controller.py [--no-node]
 
 * controller step: ``Controller.step`` = input validation, kinematics update (FK, J_tcp, Jdot qd),
-  the 16 sensor Jacobians (a sphere keeps several sensors inside d0), eq. 3 KKT, all p terms,
-  joint-limit box and SNS, integration - on a moving setpoint, states along a closed loop;
+  the 16 sensor Jacobians (a sphere keeps several sensors inside d0), the link capsules' closest
+  points of the same sphere (/proximity/links: their Jacobian rows, the protective stop's intended
+  motion), eq. 3 KKT, all p terms, joint-limit box and SNS, path tolerances, integration - on a
+  moving setpoint, states along a closed loop;
 * baseline (same run, same 12-joint pinocchio model from build_pinocchio_model): Pink 4.4
   ``configuration.update(q)`` + ``pink.solve_ik(configuration, [FrameTask(tcp), PostureTask], dt,
   solver='daqp')``. qpsolvers 4.13 passes ``primal_start`` which daqp 0.7.2 does not accept: a shim
@@ -22,6 +24,7 @@ from __future__ import annotations
 import gc
 import sys
 import time
+from dataclasses import replace
 
 import numpy as np
 from benchutil import machine_line, report, time_calls
@@ -31,7 +34,8 @@ from boom_core.geometry.tcp_state import TcpState
 from boom_core.robot.kinematics import TCP_FRAME, Kinematics, build_pinocchio_model
 from boom_core.robot.model import load_model
 from boom_core.geometry.orientation import exp_so3
-from boom_core.world.proximity import SensorDistances
+from boom_core.world.obstacles import ObstacleSet, Pose, Sphere
+from boom_core.world.proximity import ProximityWorld, SensorDistances
 from boom_core.control.redundancy import kkt_factor, weighting_diagonal
 
 DT = 0.002
@@ -45,14 +49,23 @@ def sphere_sensors(points, centre, radius):
                            np.zeros(len(d), dtype=int))
 
 
-def controller_inputs(model, n=512):
-    """n (q, qd, setpoint, sensors) tuples along a closed loop tracking a moving setpoint."""
+def sphere_world(model, centre, radius):
+    """The link capsules' closest points (/proximity/links) of the same sphere, as the proximity node
+    computes them (:meth:`ProximityWorld.link_distances`)."""
+    return ProximityWorld(ObstacleSet([Sphere(id=1, radius=radius, pose=Pose(np.asarray(centre, dtype=float)))]),
+                          link_names=model.link_names)
+
+
+def controller_inputs(model, n=512, with_links=False):
+    """n (q, qd, setpoint, sensors) tuples along a closed loop tracking a moving setpoint
+    (``with_links``: plus the link capsules' closest points, as the nodes run it)."""
     kin = Kinematics(model)
     ctrl = Controller(model)
     q, qd = np.array(model.q_home), np.zeros(12)
     kin.update(q)
     p0, r0 = kin.tcp_position(), kin.tcp_rotation()
     centre = kin.sensor_points()[7] + np.array([0.0, 0.0, 1.8])
+    world = sphere_world(model, centre, 0.5)
     out = []
     for i in range(n):
         t = i * DT
@@ -65,25 +78,28 @@ def controller_inputs(model, n=512):
                          np.array([0.0, 0.0, -0.1 * w * w * np.sin(w * t)]))
         kin.update(q)
         sensors = sphere_sensors(kin.sensor_points(), centre, 0.5)
-        out.append((q, qd, sp, sensors))
-        res = ctrl.step(q, qd, sp, sensors, DT)
+        links = world.link_distances(*kin.link_capsules(), 2.0)
+        out.append((q, qd, sp, sensors, links) if with_links else (q, qd, sp, sensors))
+        res = ctrl.step(q, qd, sp, sensors, DT, links)
         q, qd = res.q_cmd, res.qd_cmd
     return out
 
 
 def bench_step(model) -> dict:
-    inputs = controller_inputs(model)
+    inputs = controller_inputs(model, with_links=True)
     ctrl = Controller(model)
     near = []
     i = [0]
 
     def step():
         k = i[0] = (i[0] + 1) % len(inputs)
-        q, qd, sp, sensors = inputs[k]
-        near.append(len(ctrl.step(q, qd, sp, sensors, DT).info.get('near_sensors', ())))
+        q, qd, sp, sensors, links = inputs[k]
+        near.append(len(ctrl.step(q, qd, sp, sensors, DT, links).info.get('near_sensors', ())))
 
     samples = time_calls(step, 5000)
-    print(f'  sensors inside d0 per step: median {np.median(near):.0f} of {len(model.sensors)}')
+    print(f'  sensors inside d0 per step: median {np.median(near):.0f} of {len(model.sensors)}, '
+          f'link capsules with a point inside the reach: median '
+          f'{np.median([int(np.sum(x[4].distance - model.link_radii < 2.0)) for x in inputs]):.0f} of {len(model.link_names)}')
     return report('controller step (boom_core.control.controller)', samples)
 
 
@@ -178,8 +194,12 @@ def bench_node(model, rate: float = 500.0, n: int = 2500, blocks: int = 5, rt_pr
     sys.setswitchinterval(0.0005)        # as run_node does for a node with a loop thread
     kin = Kinematics(model)
     kin.update(model.q_home)
+    centre = kin.sensor_points()[7] + [0, 0, 1.8]
     reading = proximity_from_msg(proximity_to_msg(
-        0.0, kin.sensor_points(), sphere_sensors(kin.sensor_points(), kin.sensor_points()[7] + [0, 0, 1.8], 0.5)))
+        0.0, kin.sensor_points(), sphere_sensors(kin.sensor_points(), centre, 0.5)))
+    links = sphere_world(model, centre, 0.5).link_distances(*kin.link_capsules(), 2.0)
+    link_reading = proximity_from_msg(proximity_to_msg(0.0, links.points, links))
+    link_data = replace(link_reading.sensor_distances(), points=link_reading.points)
 
     class RecordedNode(ControllerNode):
         """Records each tick and keeps the inputs fresh, so every tick runs the full step."""
@@ -194,6 +214,7 @@ def bench_node(model, rate: float = 500.0, n: int = 2500, blocks: int = 5, rt_pr
             now = self._now()
             self.joint = (now, model.q_home, np.zeros(12))
             self.prox = (now, reading)
+            self.links = (now, link_data)
             super()._tick()
             tick_s.append(time.perf_counter() - t0)
 

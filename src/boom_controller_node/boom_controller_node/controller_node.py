@@ -2,8 +2,9 @@
 
 Thin wrapper of :class:`boom_core.control.controller.Controller` (all the math lives there):
 
-* subscribes ``/joint_states`` (sensor_msgs/JointState), ``/proximity`` (sensor_msgs/PointCloud2,
-  boom_ros.proximity_msgs), ``/tcp/trajectory`` (trajectory_msgs/MultiDOFJointTrajectory,
+* subscribes ``/joint_states`` (sensor_msgs/JointState), ``/proximity`` and ``/proximity/links``
+  (sensor_msgs/PointCloud2, boom_ros.proximity_msgs: the sensors, the closest point of every link
+  capsule), ``/tcp/trajectory`` (trajectory_msgs/MultiDOFJointTrajectory,
   boom_ros.trajectory_msgs) and ``/joy`` (sensor_msgs/Joy);
 * a loop thread at ``rate`` (:class:`boom_ros.node_utils.FixedRateLoop`: absolute deadlines, SCHED_FIFO
   ``rt_priority`` where the OS allows it; the executor thread, which serves /tcp/trajectory, /joy,
@@ -49,6 +50,7 @@ from __future__ import annotations
 
 import gc
 import math
+from dataclasses import replace
 import sys
 import threading
 import time
@@ -121,6 +123,8 @@ class ControllerNode(Node):
 
         self.joint = None                   # (receive time, q, qd) or (receive time, None, None) if invalid
         self.prox = None                    # (receive time, ProximityReading | 'invalid')
+        self.links = None                   # (receive time, link capsule SensorDistances | 'invalid')
+        self.n_links = len(self.model.link_names)
         self.joy = None                     # (receive time, twist | None)
         self.follower = PlanFollower()      # trajectories and the trajectory clock
         self.setpoint = None                # TcpState of the last step
@@ -145,6 +149,7 @@ class ControllerNode(Node):
         self.inputs = input_node(self)
         self.js_in = LatestInput(self.inputs, JointState, '/joint_states', 10)
         self.prox_in = LatestInput(self.inputs, PointCloud2, '/proximity', 10)
+        self.links_in = LatestInput(self.inputs, PointCloud2, '/proximity/links', 10)
         self.pub_setpoint = self.create_publisher(PoseStamped, '/boom_controller/setpoint', 10)
         self.pub_progress = self.create_publisher(TimeReference, '~/progress', 10)  # /<node name>/progress
         plan_qos = QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -206,6 +211,16 @@ class ControllerNode(Node):
             self.prox = (now, 'invalid')
             self._warn('proximity', f'/proximity refused: {exc}')
 
+    def _on_links(self, msg: PointCloud2, now: float) -> None:
+        try:
+            reading = proximity_from_msg(msg, self.n_links)
+            self.links = (now, None if (reading.flags & _STALE_FLAG).any()
+                          else replace(reading.sensor_distances(), points=reading.points))
+        except (ProximityMsgError, ValueError, TypeError) as exc:
+            self.counts['proximity_refused'] += 1
+            self.links = (now, 'invalid')
+            self._warn('proximity_links', f'/proximity/links refused: {exc}')
+
     def _take_inputs(self, now: float) -> None:
         """The newest /joint_states and /proximity queued since the last step (decoded once each)."""
         raw = self.js_in.take()
@@ -214,6 +229,9 @@ class ControllerNode(Node):
         raw = self.prox_in.take()
         if raw is not None:
             self._on_proximity(deserialize_message(raw, PointCloud2), now)
+        raw = self.links_in.take()
+        if raw is not None:
+            self._on_links(deserialize_message(raw, PointCloud2), now)
 
     def _on_trajectory(self, msg: MultiDOFJointTrajectory) -> None:
         try:
@@ -233,9 +251,11 @@ class ControllerNode(Node):
 
     # ------------------------------------------------------------ loop
     def _inputs(self, now: float):
-        """(q, qd, sensors) as the core expects them: None when missing/stale, NaN / a non-reading
-        object when the last message was refused (so that the core reports INVALID_INPUT)."""
-        q = qd = sensors = None
+        """(q, qd, sensors, links) as the core expects them: None when missing/stale, NaN / a
+        non-reading object when the last message was refused (so that the core reports INVALID_INPUT).
+        Once /proximity/links was received, a stale or missing one makes the sensors missing too
+        (STALE_INPUT): the capsule protection is never silently off."""
+        q = qd = sensors = links = None
         if self.joint is not None and now - self.joint[0] <= self.p['joint_state_timeout']:
             _, q, qd = self.joint
             if q is None:
@@ -246,7 +266,12 @@ class ControllerNode(Node):
                 sensors = reading
             elif not (reading.flags & _STALE_FLAG).any():
                 sensors = reading.sensor_distances()
-        return q, qd, sensors
+        if self.links is not None:
+            if now - self.links[0] <= self.p['proximity_timeout'] and self.links[1] is not None:
+                links = self.links[1]
+            else:
+                sensors = None
+        return q, qd, sensors, links
 
     def _tick(self) -> None:
         with self._lock:
@@ -258,7 +283,7 @@ class ControllerNode(Node):
         dt = self.period if self.last_tick is None else min(max(now - self.last_tick, 0.25 * self.period),
                                                              4.0 * self.period)
         self.last_tick = now
-        q, qd, sensors = self._inputs(now)
+        q, qd, sensors, links = self._inputs(now)
         twist = None
         if self.joy is not None and now - self.joy[0] <= self.p['joy_timeout']:
             twist = self.joy[1]
@@ -267,12 +292,12 @@ class ControllerNode(Node):
         clock = self.follower.clock         # the trajectory time this step samples
         if twist is not None:
             self.follower.clear()
-            out = self.ctrl.step_velocity(q, qd, twist, sensors, dt)
+            out = self.ctrl.step_velocity(q, qd, twist, sensors, dt, links)
         else:
             self.setpoint = self.follower.sample()
             if self.setpoint is not None:
                 done = self.follower.done
-            out = self.ctrl.step(q, qd, self.setpoint, sensors, dt)
+            out = self.ctrl.step(q, qd, self.setpoint, sensors, dt, links)
             self.follower.advance(out.task_scale * dt)
         status = out.status
         if done and status is ControlStatus.OK:
@@ -310,13 +335,16 @@ class ControllerNode(Node):
     def _publish_diagnostics(self) -> None:
         status = self.status.value if self.status else 'STARTING'
         level = 'OK' if status in ('OK', 'HOLD', 'TRAJECTORY_DONE') else (
-            'ERROR' if status in ('HALT_FOR_COLLISION', 'INVALID_INPUT', 'STARTING') else 'WARN')
+            'ERROR' if status in ('HALT_FOR_COLLISION', 'PROTECTIVE_STOP', 'PATH_TOLERANCE_VIOLATED', 'INVALID_INPUT',
+                                  'STARTING') else 'WARN')
         values = dict(self.counts)
         out = self.last_out
         if out is not None:
             values.update(min_distance=out.min_distance, task_scale=round(out.task_scale, 4),
                           sigma_min=round(out.info.get('sigma_min', float('nan')), 4),
-                          pos_error=out.info.get('pos_error'), reason=out.info.get('reason', ''))
+                          pos_error=out.info.get('pos_error'),
+                          reason=out.info.get('reason', '') or out.info.get('path_tolerance', ''),
+                          protective_stop=out.info.get('protective_stop', ''))
         values.update(loop_overruns=self.loop.overruns, rt_priority=self.loop.rt_priority if self.loop.rt_active else 0,
                       trajectory_clock=f'{self.follower.clock:.3f}' if self.follower.clock is not None else 'none')
         if self.joint is not None and self.joint[1] is not None:   # the measured state (viewers, the demo monitor)

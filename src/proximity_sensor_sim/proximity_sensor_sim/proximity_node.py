@@ -22,6 +22,14 @@ Thin wrapper: kinematics (:class:`boom_core.robot.kinematics.Kinematics`), dista
 * the updates run in a loop thread at ``rate`` (:class:`boom_ros.node_utils.FixedRateLoop`, SCHED_FIFO
   ``rt_priority`` where the OS allows it: the distances are an input of the control loop);
   the obstacle callback and the loop share one lock;
+* publishes ``/proximity/links`` with every ``/proximity``: the same PointCloud2 format, one point per
+  link capsule (``id`` = the link index of the robot description): the closest point on the
+  capsule axis to the obstacles that count for that link, its signed distance (capsule clearance =
+  distance - link radius) and vector (:meth:`boom_core.world.proximity.ProximityWorld.link_distances`);
+  stale like ``/proximity``; the controller's capsule protection and protective stop read it;
+* allowed contacts (:mod:`boom_core.world.allowed_contacts`: the turret on the ground, plus the
+  ``allowed_contacts`` parameter, "link:group, ..."): a sensor or capsule ignores the obstacle groups
+  its link may touch;
 * ``/visualization`` (MarkerArray: sensor points, distance arrows) at ``visualization_rate``;
 * ``/diagnostics`` at ``diagnostics_rate``: obstacle count, min distance, stale flag,
   rejected markers / joint states.
@@ -36,7 +44,8 @@ import time
 import numpy as np
 from boom_core.robot.kinematics import Kinematics
 from boom_core.robot.model import ModelError, load_model
-from boom_core.world.obstacles import ObstacleSet
+from boom_core.world.allowed_contacts import allowed_contacts_from_config
+from boom_core.world.obstacles import ObstacleError, ObstacleSet
 from boom_core.world.proximity import ProximityFlag, ProximityWorld
 from boom_ros.joint_msgs import JointMsgError, joint_state_from_bytes
 from boom_ros.node_utils import (
@@ -67,6 +76,20 @@ from proximity_sensor_sim.sensor_faults import (
 )
 
 NODE_NAME = 'proximity_sensor_sim'
+
+
+def parse_allowed_contacts(text: str, link_names):
+    """The default allowed contacts plus ``"link:group, link:group"`` (the ``allowed_contacts``
+    parameter); :class:`ObstacleError` naming a bad entry or an unknown link."""
+    entries = []
+    for item in (t.strip() for t in text.split(',')):
+        if not item:
+            continue
+        link, sep, group = item.partition(':')
+        if not sep or not link.strip():
+            raise ObstacleError(f'allowed_contacts: expected "link:group", got {item!r}')
+        entries.append({'link': link.strip(), 'group': group.strip()})
+    return allowed_contacts_from_config(entries, link_names)
 LOG_THROTTLE = 1.0  # [s] between repeated warnings of one kind
 
 class ProximitySensorSim(Node):
@@ -85,7 +108,15 @@ class ProximitySensorSim(Node):
             self.faults = SensorFaults(self._fault_config(self.p), self.p['seed'])
         except FaultConfigError as exc:
             raise ConfigError(str(exc)) from exc
-        self.world = ProximityWorld()
+        try:
+            allowed = parse_allowed_contacts(self.p['allowed_contacts'], self.model.link_names)
+        except ObstacleError as exc:
+            raise ConfigError(str(exc)) from exc
+        self.n_links = len(self.model.link_names)
+        self.world = ProximityWorld(allowed=allowed, sensor_links=[s.link for s in self.model.sensors],
+                                    link_names=self.model.link_names)
+        self.link_points = None        # (n_links,3) closest capsule axis points of the latest configuration
+        self.link_truth = None
         self.obstacles = ObstacleSet()
         self.obstacle_rev = 0
         self.rejected_last: list[str] = []
@@ -104,6 +135,7 @@ class ProximitySensorSim(Node):
         self._warned: dict[str, float] = {}
 
         self.pub = self.create_publisher(PointCloud2, '/proximity', 10)
+        self.pub_links = self.create_publisher(PointCloud2, '/proximity/links', 10)
         self.viz_pub = self.create_publisher(MarkerArray, '/visualization', 10)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.inputs = input_node(self)
@@ -190,6 +222,8 @@ class ProximitySensorSim(Node):
                 self.points = self.kin.sensor_points()
             self.world.sync(self.obstacles)
             self.truth = self.world.sensor_distances(self.points, self.p['sensing_range'])
+            self.link_truth = self.world.link_distances(*self.kin.link_capsules(), self.p['sensing_range'])
+            self.link_points = self.link_truth.points
             self.cache_key = key
         return self.points, self.truth
 
@@ -208,9 +242,11 @@ class ProximitySensorSim(Node):
             points, sd = self.points, stale_reading(self.ns, rng)
             if points is None:
                 return
+            link_points, link_sd = self.link_points, stale_reading(self.n_links, rng)
         else:
             points, truth = self._true_reading()
             sd = self.faults.apply(truth, rng)
+            link_points, link_sd = self.link_points, self.link_truth
         try:
             msg = proximity_to_msg(self.js_sample.stamp, points, sd)
         except ProximityMsgError as exc:  # never publish non-finite values
@@ -219,6 +255,11 @@ class ProximitySensorSim(Node):
             msg = proximity_to_msg(self.js_sample.stamp, points, sd)
         self.pub.publish(msg)
         self.published += 1
+        if link_points is not None:
+            try:
+                self.pub_links.publish(proximity_to_msg(self.js_sample.stamp, link_points, link_sd))
+            except ProximityMsgError as exc:
+                self._warn('encode_links', f'/proximity/links not published: {exc}')
         self.last = (points, sd, msg.header.stamp)
 
     def _publish_markers(self) -> None:

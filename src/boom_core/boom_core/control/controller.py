@@ -34,11 +34,13 @@ from boom_core.config.checks import finite_or_none
 from boom_core.control.inputs import SensorParser, joint_state, near_sensors, valid_period
 from boom_core.control.limits import LimitBox
 from boom_core.control.params import ControllerParams
+from boom_core.control.path_tolerance import PathTolerance
 from boom_core.control.redundancy import kkt_factor, solve_saturated, weighting_diagonal
 from boom_core.control.reference import Reference
 from boom_core.control.status import ControlStatus, most_severe
 from boom_core.control.task import TimeScale, TrackingTask, TwistTask, limit_twist
 from boom_core.control.terms import SCALE_TERMS, PTerms, StepState
+from boom_core.control.terms.protective_stop import ProtectiveStop
 from boom_core.geometry.tcp_state import TcpState, checked_tcp_state
 from boom_core.robot.kinematics import Kinematics
 from boom_core.robot.model import BoomModel
@@ -88,6 +90,7 @@ class Controller:
         self._tracking = TrackingTask()
         self._scale = TimeScale()
         self._twist_task = TwistTask()
+        self._path = PathTolerance()
         self.set_params(params or ControllerParams.defaults())
         self.reset()
 
@@ -102,7 +105,9 @@ class Controller:
         self._scale_terms = [(cls.build(model, params), f'scale_{cls.name}') for cls in SCALE_TERMS]
         self._box = LimitBox(model, params.brake_fraction, params.max_lead)
         self._sensors = SensorParser(model, params)
-        for unit in (self._reference, self._tracking, self._scale, self._twist_task):
+        self._stop = ProtectiveStop.build(model, params)
+        self._zeros = np.zeros(12)
+        for unit in (self._reference, self._tracking, self._scale, self._twist_task, self._path):
             unit.configure(params)
 
     def reset(self) -> None:
@@ -110,28 +115,31 @@ class Controller:
         self._reference.reset()
         self._tracking.reset()
         self._scale.reset()
+        self._path.reset()
         self._dt = _DT_START
 
     # -------------------------------------------------------------- public
     def step(self, q: np.ndarray | None, qd: np.ndarray | None, setpoint: TcpState | None,
-             sensors: SensorDistances | None, dt: float) -> ControlOutput:
+             sensors: SensorDistances | None, dt: float, links: SensorDistances | None = None) -> ControlOutput:
         """One trajectory-tracking step over the period dt [s] (see module doc).
 
         ``q``/``qd`` None: no fresh measurement (STALE_INPUT, brake); ``setpoint`` None: hold the
         TCP pose latched at the first such step (HOLD); ``sensors`` None: STALE_INPUT unless
-        ``require_sensors`` is False. Never raises on bad input.
+        ``require_sensors`` is False; ``links``: the closest point of every link capsule
+        (:meth:`boom_core.world.proximity.ProximityWorld.link_distances`, one row per link with its
+        ``points``; None: the capsules are not watched). Never raises on bad input.
         """
-        return self._run(q, qd, sensors, dt, setpoint=setpoint, twist=None)
+        return self._run(q, qd, sensors, dt, setpoint=setpoint, twist=None, links=links)
 
     def step_velocity(self, q: np.ndarray | None, qd: np.ndarray | None, twist_cmd: np.ndarray,
-                      sensors: SensorDistances | None, dt: float) -> ControlOutput:
+                      sensors: SensorDistances | None, dt: float, links: SensorDistances | None = None) -> ControlOutput:
         """Manual mode: a TCP twist [v (3) m/s; omega (3) rad/s] (world) replaces the trajectory,
         :math:`\\ddot w_{cmd} = K_v (s\\,\\dot w_{cmd} - \\dot w_{meas})`; the twist is limited to the model's
         tcp_limits (direction kept); nullspace collision avoidance and velocity scaling stay active."""
-        return self._run(q, qd, sensors, dt, setpoint=None, twist=twist_cmd)
+        return self._run(q, qd, sensors, dt, setpoint=None, twist=twist_cmd, links=links)
 
     # -------------------------------------------------------------- internals
-    def _run(self, q, qd, sensors, dt, setpoint, twist) -> ControlOutput:
+    def _run(self, q, qd, sensors, dt, setpoint, twist, links=None) -> ControlOutput:
         dt_ok = valid_period(dt)
         if dt_ok:
             self._dt = float(dt)
@@ -148,8 +156,10 @@ class Controller:
             view = self._sensors.parse(sensors)
             if view is None:
                 return self._brake(ControlStatus.INVALID_INPUT, 'invalid sensor data')
+            if links is not None and not self._sensors.parse_links(view, links):
+                return self._brake(ControlStatus.INVALID_INPUT, 'invalid link clearance data')
             if view.penetrating is not None:
-                return self._brake(ControlStatus.HALT_FOR_COLLISION, 'penetration', min(view.clearance),
+                return self._brake(ControlStatus.HALT_FOR_COLLISION, 'penetration', view.min_clearance,
                                    {'sensors': view.penetrating})
         target = None
         if twist is not None:
@@ -186,7 +196,18 @@ class Controller:
                 statuses.append(term.status)
             if requested < target_scale:
                 target_scale = requested
-        s, s_dot = self._scale.follow(target_scale, dt)
+        # the stop zone: the current or the intended motion approaches an obstacle too closely
+        stop_at = None
+        if near is not None:
+            intended = target if manual else (target.twist if target is not None else None)
+            nominal = factor.solve(self._zeros, intended)[0] if intended is not None else None
+            stop_at = self._stop.check(state, nominal)
+        if stop_at is not None:
+            s, s_dot = self._scale.stop()
+            statuses.append(ControlStatus.PROTECTIVE_STOP)
+            info['protective_stop'] = near.indices[stop_at]
+        else:
+            s, s_dot = self._scale.follow(target_scale, dt)
         # the task
         if manual:
             self._tracking.reset()
@@ -194,6 +215,15 @@ class Controller:
         else:
             task = self._tracking.acceleration(state, target, s, s_dot)
             info['pos_error'], info['rot_error'] = task.pos_error, task.rot_error
+            if target is not None and stop_at is None:    # (a protective stop holds the clock on purpose)
+                lead = float(np.max(np.abs(self._reference.x[:12] - q)))
+                info['lead'] = lead
+                violated = self._path.update(task.pos_error, task.rot_error, lead, dt)
+                if violated is not None:      # controlled stop: the TCP brakes to rest and is held
+                    s, s_dot = self._scale.stop()
+                    task = self._tracking.acceleration(state, None, 0.0, 0.0)
+                    statuses.append(ControlStatus.PATH_TOLERANCE_VIOLATED)
+                    info['path_tolerance'] = violated
         # eq. 3 under the joint-limit box
         p = self._p_terms.assemble(state)
         lo, hi, interior = self._box.bounds(self._reference.x, dt)
@@ -206,7 +236,7 @@ class Controller:
         info.update(sigma_min=factor.sigma_min, damping=sol.damping, scale_time=s, scale_time_rate=s_dot,
                     scale_limits=sol.scale, saturated=saturated, clamped=sol.clamped, iterations=sol.iterations,
                     task_residual=sol.residual)
-        min_dist = min(view.clearance) if view is not None else None
+        min_dist = view.min_clearance if view is not None else None
         status = most_severe((task.status, *statuses)) if statuses else task.status
         return self._command(status, sol.qdd, lo, hi, min_dist, s * sol.scale, info)
 

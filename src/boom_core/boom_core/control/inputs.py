@@ -60,12 +60,26 @@ def sensor_flags(x: Any, n: int) -> np.ndarray | None:
 class SensorView:
     """One checked proximity reading: ``clearance`` (ns,) [m]; ``near`` indices of the sensors within
     reach of the repulsion or the slow-down with a non-zero vector, ``normals`` their unit vectors
-    :math:`n_i` obstacle -> sensor; ``penetrating`` None or the sensors in collision."""
+    :math:`n_i` obstacle -> sensor; ``penetrating`` None or the sensors in collision (ns + l: the
+    capsule of link l). The link capsules' closest points (when given): ``link_clearance`` (n_links,)
+    [m], ``link_near`` the near links in the order sensor-less links first (they carry the
+    repulsion, ``link_repel`` of them), ``link_normals`` and ``link_points`` (world, at the reading)."""
 
     clearance: list[float]
     near: list[int]
     normals: list[tuple[float, float, float]]
     penetrating: list[int] | None
+    link_clearance: list[float] | None = None
+    link_near: list[int] | None = None
+    link_normals: list[tuple[float, float, float]] | None = None
+    link_points: list[tuple[float, float, float]] | None = None
+    link_repel: int = 0
+
+    @property
+    def min_clearance(self) -> float:
+        """The smallest clearance of the sensors and the link capsules [m]."""
+        c = min(self.clearance) if self.clearance else math.inf
+        return min(c, min(self.link_clearance)) if self.link_clearance else c
 
 
 class SensorParser:
@@ -76,10 +90,64 @@ class SensorParser:
         radius = dict(zip(model.link_names, model.link_radii))
         radii = [radius[s.link] for s in model.sensors] if params.use_link_radius else [0.0] * self.n
         self._radius = [float(r) for r in radii]
+        self.n_links = len(model.link_names)
+        #: capsule clearance = axis distance - link radius (always: the capsule is the link's surface)
+        self._link_radius = [float(r) for r in model.link_radii]
+        covered = {s.link for s in model.sensors}
+        #: the links without a sensor (wrist, tool: their capsule points carry the repulsion), first
+        self._link_order = ([i for i, n in enumerate(model.link_names) if n not in covered]
+                            + [i for i, n in enumerate(model.link_names) if n in covered])
+        self._n_uncovered = sum(1 for n in model.link_names if n not in covered)
         self._collision = params.collision_distance
         self._d0 = params.influence_distance
         #: clearance below which a sensor enters the repulsion or the slow-down
         self._reach = max(params.influence_distance, params.slow_distance)
+
+    def _scan(self, d, vec, flags, radius, offset: int):
+        """(clearance, near, normals, penetrating) of one block of rows (indices + ``offset``)."""
+        collision, d0, reach = self._collision, self._d0, self._reach
+        clear, near, normals, pen = [], [], [], []
+        for i, (di, ri, fi) in enumerate(zip(d.tolist(), radius, flags.tolist())):
+            c = di - ri
+            if fi & _NO_OBSTACLE:
+                if fi & _PENETRATION:
+                    pen.append(i + offset)
+                clear.append(c if c > d0 else d0)
+                continue
+            if fi & _PENETRATION or c <= collision:
+                pen.append(i + offset)
+            clear.append(c)
+            if c < reach:
+                x, y, z = vec[i].tolist()
+                norm = math.sqrt(x * x + y * y + z * z)
+                if norm > 1e-12:
+                    f = (1.0 if di < 0.0 else -1.0) / norm
+                    near.append(i)
+                    normals.append((x * f, y * f, z * f))
+        return clear, near, normals, pen
+
+    def parse_links(self, view: SensorView, links: Any) -> bool:
+        """Add the link capsules' closest points ``links`` (a :class:`SensorDistances` with one row
+        per link and ``points``) to ``view``; False when malformed / non-finite."""
+        nl = self.n_links
+        if not isinstance(links, SensorDistances):
+            return False
+        d, vec = finite_or_none(links.distance, (nl,)), finite_or_none(links.vector, (nl, 3))
+        pts = finite_or_none(links.points, (nl, 3)) if links.points is not None else None
+        flags = sensor_flags(links.flags, nl)
+        if d is None or vec is None or flags is None or pts is None:
+            return False
+        clear, near, normals, pen = self._scan(d, vec, flags, self._link_radius, self.n)
+        view.link_clearance = clear
+        if pen:
+            view.penetrating = (view.penetrating or []) + pen
+        rank = {lk: k for k, lk in enumerate(self._link_order)}
+        order = sorted(range(len(near)), key=lambda j: rank[near[j]])
+        view.link_near = [near[j] for j in order]
+        view.link_normals = [normals[j] for j in order]
+        view.link_points = [tuple(pts[near[j]].tolist()) for j in order]
+        view.link_repel = sum(1 for lk in view.link_near if rank[lk] < self._n_uncovered)
+        return True
 
     def parse(self, s: Any) -> SensorView | None:
         """The view of ``s``, or None when malformed / non-finite.
@@ -98,32 +166,30 @@ class SensorParser:
         flags = sensor_flags(s.flags, ns)
         if d is None or vec is None or flags is None:
             return None
-        collision, d0, reach = self._collision, self._d0, self._reach
-        clear, near, normals, pen = [], [], [], []
-        for i, (di, ri, fi) in enumerate(zip(d.tolist(), self._radius, flags.tolist())):
-            c = di - ri
-            if fi & _NO_OBSTACLE:
-                if fi & _PENETRATION:
-                    pen.append(i)
-                clear.append(c if c > d0 else d0)
-                continue
-            if fi & _PENETRATION or c <= collision:
-                pen.append(i)
-            clear.append(c)
-            if c < reach:
-                x, y, z = vec[i].tolist()
-                norm = math.sqrt(x * x + y * y + z * z)
-                if norm > 1e-12:
-                    f = (1.0 if di < 0.0 else -1.0) / norm
-                    near.append(i)
-                    normals.append((x * f, y * f, z * f))
+        clear, near, normals, pen = self._scan(d, vec, flags, self._radius, 0)
         return SensorView(clear, near, normals, pen or None)
 
 
 def near_sensors(kin: Kinematics, view: SensorView | None, qd: np.ndarray) -> NearSensors | None:
-    """The :class:`NearSensors` of ``view`` at the kinematics' configuration: rows :math:`n_i^T J_i`
-    (k, 12) and the clearance rates rows @ qd [m/s]; None without near sensors."""
-    if view is None or not view.near:
+    """The :class:`NearSensors` of ``view`` at the kinematics' configuration: the near sensors, then
+    the near link capsule points (each projected on its capsule axis at this configuration,
+    :meth:`Kinematics.link_point_rows`); rows :math:`n_i^T J_i` (k, 12) and the clearance rates
+    rows @ qd [m/s]; None without near points."""
+    if view is None:
         return None
-    rows = kin.sensor_normal_rows(view.near, view.normals)
-    return NearSensors(view.near, [view.clearance[i] for i in view.near], rows, (rows @ qd).tolist())
+    links = view.link_near
+    if not links:
+        if not view.near:
+            return None
+        rows = kin.sensor_normal_rows(view.near, view.normals)
+        return NearSensors(view.near, [view.clearance[i] for i in view.near], rows, (rows @ qd).tolist())
+    link_rows = kin.link_point_rows(links, view.link_points, view.link_normals)
+    ns = len(view.clearance)
+    clearance = [view.link_clearance[lk] for lk in links]
+    if view.near:
+        rows = np.vstack((kin.sensor_normal_rows(view.near, view.normals), link_rows))
+        clearance = [view.clearance[i] for i in view.near] + clearance
+    else:
+        rows = link_rows
+    indices = view.near + [ns + lk for lk in links]
+    return NearSensors(indices, clearance, rows, (rows @ qd).tolist(), len(view.near) + view.link_repel)

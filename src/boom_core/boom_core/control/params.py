@@ -42,6 +42,12 @@ class ControllerParams:
     slow_distance: float
     stop_distance: float
     approach_speed_min: float
+    protective_stop_distance: float
+    protective_stop_time: float
+    path_tolerance_position: float
+    path_tolerance_orientation: float
+    path_tolerance_joint: float
+    path_tolerance_time: float
     collision_distance: float
     use_link_radius: bool
     require_sensors: bool

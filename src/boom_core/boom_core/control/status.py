@@ -14,6 +14,8 @@ class ControlStatus(enum.Enum):
     DECELERATE_NEAR_SINGULARITY = 'DECELERATE_NEAR_SINGULARITY'
     JOINT_LIMIT = 'JOINT_LIMIT'
     DECELERATE_NEAR_OBSTACLE = 'DECELERATE_NEAR_OBSTACLE'
+    PATH_TOLERANCE_VIOLATED = 'PATH_TOLERANCE_VIOLATED'  # the trajectory cannot be followed: stopped
+    PROTECTIVE_STOP = 'PROTECTIVE_STOP'              # a link in the stop zone, approaching: stopped
     HALT_FOR_COLLISION = 'HALT_FOR_COLLISION'
     STALE_INPUT = 'STALE_INPUT'
     INVALID_INPUT = 'INVALID_INPUT'
@@ -27,7 +29,8 @@ def most_severe(statuses: Iterable[ControlStatus]) -> ControlStatus:
 
     The step reports its task's status (OK or HOLD) together with the status of every term that is
     active (a scale term that slows the task, the limit box when it saturates), and this rule picks
-    one: obstacle slow-down > joint limit > singularity slow-down > HOLD > OK.
+    one: protective stop > path tolerance stop > obstacle slow-down > joint limit > singularity
+    slow-down > HOLD > OK.
     """
     worst, rank = ControlStatus.OK, 0
     for status in statuses:

@@ -125,6 +125,13 @@ class TimeScale:
         self.s = s
         return s, (s - prev) / dt
 
+    def stop(self) -> tuple[float, float]:
+        """A stop at once (protective stop, path tolerance): s = 0 in this step, fed forward as
+        :math:`\\dot s = 0` (the reference's own velocity is not braked by a feed-forward jump);
+        it ramps up again at ``rate`` afterwards."""
+        self.s = 0.0
+        return 0.0, 0.0
+
     def decay(self, dt: float) -> None:
         """During a brake (the trajectory clock stops) s decays at its rate limit: a brief brake resumes
         at almost full speed, a long one (the boom at rest) ramps up from 0."""

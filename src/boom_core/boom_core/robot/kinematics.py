@@ -291,6 +291,26 @@ class Kinematics:
         rows = np.matmul(np.asarray(normals, dtype=float)[:, None, :], jac)[:, 0]    # (k, 12) chain order
         return rows.take(self.chain_of_actuator, axis=1) * self._scale
 
+    def link_point_rows(self, links, points, normals) -> np.ndarray:
+        """Directional Jacobians :math:`n_i^T J_i` (len(links), 12) of points on the capsule axes of the
+        chain links ``links`` (indices into ``model.link_names``): each of ``points`` (world, e.g. the
+        closest point of a proximity reading taken at a slightly older configuration) is projected on
+        its link's capsule axis at this configuration, :math:`J_i = (J_v - [p_i]_\\times J_\\omega) M_i`
+        with the link's support mask :math:`M_i`, along the unit vectors ``normals`` (len(links), 3)."""
+        pts = np.empty((len(links), 3))
+        oMi = self.data.oMi
+        for k, (lk, p) in enumerate(zip(links, points)):
+            m = oMi[lk + 1]
+            rot, o = m.rotation, m.translation
+            a = rot @ self._caps_from[lk] + o
+            ab = rot @ self._caps_to[lk] + o - a
+            den = float(ab @ ab)
+            t = float((np.asarray(p) - a) @ ab) / den if den > 0.0 else 0.0
+            pts[k] = a + min(max(t, 0.0), 1.0) * ab
+        jv, jw = self._world_jacobian()
+        jac = (jv[None] - _cross_columns(pts, jw)) * self._support[np.asarray(links) + 1][:, None, :]
+        return np.matmul(np.asarray(normals, dtype=float)[:, None, :], jac)[:, 0]
+
     def link_capsules(self) -> tuple[np.ndarray, np.ndarray]:
         """Collision capsules in world: (segments (n_links, 2, 3) [m], radii (n_links,) [m])."""
         h = np.array([m.homogeneous for m in self.data.oMi[1:]])

@@ -8,8 +8,9 @@ repeatable. Data flow per controller tick (``dt_c = 1 / controller_rate``):
 1. the obstacle publisher's world: :func:`boom_core.world.scenario.obstacles_at` at
    ``obstacle_rate``;
 2. ``/joint_states``: the drive state, sampled every ``1 / joint_state_rate``;
-3. ``/proximity``: :meth:`ProximityWorld.sensor_distances` of the sensor points
-   of the last joint state, every ``1 / proximity_rate``;
+3. ``/proximity`` and ``/proximity/links``: :meth:`ProximityWorld.sensor_distances` of the sensor
+   points and :meth:`ProximityWorld.link_distances` of the link capsules of the last joint state
+   (the scenario's allowed contacts removed), every ``1 / proximity_rate``;
 4. ``/tcp/trajectory``: :meth:`Planner.update` every ``1 / planner_rate``;
 5. ``/drive/command``: :meth:`Controller.step` with the latest of each, the setpoint
    from :class:`~boom_core.planning.tcp_trajectory.PlanFollower` (switches at each trajectory's
@@ -160,10 +161,11 @@ def run_scenario(model: BoomModel, scenario: Scenario, controller_params: Contro
     inverse = InverseDynamics(model, payload_estimate or truth) if inverse_dynamics else None
     pending = sorted(faults, key=lambda item: item[0])
     state = plant.measure()
-    proximity = ProximityWorld()
+    proximity = ProximityWorld(allowed=scenario.allowed_contacts, sensor_links=[s.link for s in model.sensors],
+                               link_names=model.link_names)
     log = RunLog(scenario=scenario.name)
     meas_q, meas_qd = np.array(state.q), np.array(state.qd)
-    sensors = None
+    sensors = links = None
     follower = PlanFollower()
     setpoint = None
     world = None
@@ -185,6 +187,7 @@ def run_scenario(model: BoomModel, scenario: Scenario, controller_params: Contro
         if k % every_prox == 0:
             kin.update(meas_q)
             sensors = proximity.sensor_distances(kin.sensor_points(), config.sensing_range)
+            links = proximity.link_distances(*kin.link_capsules(), config.sensing_range)
         if k % every_plan == 0:
             update = planner.update(t, world)
             if update.trajectory is not None:
@@ -194,7 +197,7 @@ def run_scenario(model: BoomModel, scenario: Scenario, controller_params: Contro
                 log.bands.append((t, np.array(update.band_nodes)))
             log.add_status(t, 'planner', f'{update.status.name}: {update.reason}')
         setpoint = follower.sample()
-        out = controller.step(meas_q, meas_qd, setpoint, sensors, dt)
+        out = controller.step(meas_q, meas_qd, setpoint, sensors, dt, links)
         follower.advance(out.task_scale * dt)
         if k % every_log == 0:
             log.add_state(t, meas_q, meas_qd)

@@ -4,7 +4,9 @@ Definitions (all in "world", SI units; angles reported in degrees):
 
 * boom clearance :math:`c(t) = \\min_{l,k} sd_k(\\text{capsule}_l(q(t)))` (signed,
   :func:`boom_core.world.distances.capsule_clearance`), sampled at ``clearance_rate``;
-  a collision is a sample with :math:`c < ` the scenario's safety margin;
+  a collision is a sample with :math:`c < ` the scenario's safety margin, for every link including
+  the tool; allowed contacts (:mod:`boom_core.world.allowed_contacts`, e.g. the turret on the
+  ground) do not count;
 * TCP tracking error :math:`e(t) = \\|p(q(t)) - p_{sp}(t)\\|` against the setpoint of
   the trajectory the controller followed at t; orientation error
   :math:`\\angle(R_{sp}^T R)`; both over the motion window;
@@ -22,7 +24,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from boom_core.world.distances import capsule_clearance
+from boom_core.world.allowed_contacts import AllowedContacts, default_allowed_contacts
+from boom_core.world.distances import capsule_clearance, pack_obstacles
 from boom_core.robot.kinematics import Kinematics
 from boom_core.robot.model import BoomModel
 from boom_core.geometry.orientation import log_so3
@@ -83,8 +86,11 @@ def rotation_angle(r_a: np.ndarray, r_b: np.ndarray) -> float:
     return float(np.linalg.norm(log_so3(r_a.T @ r_b)))
 
 
-def boom_clearance_series(model: BoomModel, log: RunLog, rate: float) -> tuple[np.ndarray, np.ndarray, list]:
-    """Whole-boom clearance sampled at ``rate`` [Hz]: (times, clearance, (link, obstacle) per sample)."""
+def boom_clearance_series(model: BoomModel, log: RunLog, rate: float,
+                          allowed: AllowedContacts | None = None) -> tuple[np.ndarray, np.ndarray, list]:
+    """Whole-boom clearance sampled at ``rate`` [Hz]: (times, clearance, (link, obstacle) per sample);
+    the pairs of ``allowed`` (None: the default allowed contacts) do not count."""
+    allowed = allowed or default_allowed_contacts()
     t, q, _ = log.arrays()
     if not len(t):
         return np.zeros(0), np.zeros(0), []
@@ -95,7 +101,8 @@ def boom_clearance_series(model: BoomModel, log: RunLog, rate: float) -> tuple[n
     for j, i in enumerate(idx):
         kin.update(q[i])
         seg, radii = kin.link_capsules()
-        c = capsule_clearance(seg, radii, log.obstacles_at(t[i]))
+        packed = pack_obstacles(log.obstacles_at(t[i]))
+        c = capsule_clearance(seg, radii, packed, counts=allowed.mask(model.link_names, packed.groups))
         out[j] = c.minimum
         where.append((model.link_names[c.link] if c.link >= 0 else '', c.obstacle_id))
     return t[idx], out, where
@@ -125,8 +132,10 @@ def optimal_duration(model: BoomModel, positions: np.ndarray, angle: float, spac
 
 def summarize(model: BoomModel, log: RunLog, goal_position: np.ndarray, goal_rotation: np.ndarray,
               safety_margin: float, clearance_rate: float = 10.0, goal_tol_m: float = 1e-3,
-              goal_tol_deg: float = 0.1, rest_speed: float = 1e-3) -> RunSummary:
-    """Compute the :class:`RunSummary` of ``log`` against the goal pose."""
+              goal_tol_deg: float = 0.1, rest_speed: float = 1e-3,
+              allowed_contacts: AllowedContacts | None = None) -> RunSummary:
+    """Compute the :class:`RunSummary` of ``log`` against the goal pose; ``allowed_contacts`` (None:
+    the default, the turret on the ground) do not count in the clearance."""
     t, q, qd = log.arrays()
     pos, rot, speeds = tcp_poses(model, q, qd)
     pos_err = np.linalg.norm(pos - goal_position, axis=1)
@@ -154,7 +163,7 @@ def summarize(model: BoomModel, log: RunLog, goal_position: np.ndarray, goal_rot
         e_ang.append(np.degrees(rotation_angle(r_sp, rot[i])))
     e_pos, e_ang = np.asarray(e_pos), np.asarray(e_ang)
 
-    ct, clr, where = boom_clearance_series(model, log, clearance_rate)
+    ct, clr, where = boom_clearance_series(model, log, clearance_rate, allowed_contacts)
     k = int(np.argmin(clr)) if len(clr) else -1
     if len(sp_pos) >= 2 and len(t):
         angle = rotation_angle(rot[0], goal_rotation)

@@ -56,6 +56,7 @@ class PackedObstacles:
     planes), see :func:`aabb_half_extents`. ``plane_normal`` (P,3) / ``plane_offset`` (P,)
     of the plane columns: ``sd = p . n - offset``. ``box_half`` (K,3), ``rounding`` (K,):
     every solid as a rounded box for :func:`nearest_within` (see :func:`_rounded_box_sd`).
+    ``groups`` (K,) the primitives' groups.
     """
 
     ids: np.ndarray
@@ -73,6 +74,8 @@ class PackedObstacles:
     plane_offset: np.ndarray
     box_half: np.ndarray
     rounding: np.ndarray
+    #: the ``group`` of each column's primitive (allowed contacts, :mod:`boom_core.world.allowed_contacts`)
+    groups: tuple[str, ...] = ()
 
     @property
     def count(self) -> int:
@@ -119,7 +122,7 @@ def pack_obstacles(obstacles: ObstacleSet | Iterable[Primitive] | PackedObstacle
         bounding_radius=_ro(radius), aabb_half=_ro(aabb),
         plane_normal=_ro(rotation[cols[3], :, 2]),
         plane_offset=_ro(np.einsum('ki,ki->k', rotation[cols[3], :, 2], position[cols[3]])),
-        box_half=_ro(box_half), rounding=_ro(rounding))
+        box_half=_ro(box_half), rounding=_ro(rounding), groups=tuple(p.group for p in prims))
 
 
 def aabb_half_extents(rotation: np.ndarray, cols: tuple[slice, ...], size: tuple[np.ndarray, ...]) -> np.ndarray:
@@ -415,9 +418,10 @@ def nearest_surface_points(points: np.ndarray, dist: np.ndarray, normal: np.ndar
 class CapsuleClearance:
     """Signed clearance [m] between link capsules (n) and obstacles (K); < 0 = penetration.
 
-    ``per_pair`` (n,K); ``per_link`` (n,) min over obstacles (+inf with no obstacles);
-    ``nearest_obstacle`` (n,) obstacle id of that minimum (-1 with none); ``minimum``
-    over all links, ``link`` its index (-1 with none), ``obstacle_id`` its obstacle.
+    ``per_pair`` (n,K) (+inf for a pair that does not count: an allowed contact); ``per_link`` (n,)
+    min over obstacles (+inf with none); ``nearest_obstacle`` (n,) obstacle id of that minimum (-1
+    with none); ``minimum`` over all links, ``link`` its index (-1 with none), ``obstacle_id`` its
+    obstacle.
     """
 
     per_pair: np.ndarray
@@ -429,20 +433,110 @@ class CapsuleClearance:
 
 
 _GOLDEN = (np.sqrt(5.0) - 1.0) / 2.0
+_SPHERE, _PLANE = KIND_CODES['sphere'], KIND_CODES['plane']
+
+
+def _grid_minima(a: np.ndarray, ab: np.ndarray, pairs: ObstaclePairs, stages: int) -> tuple[np.ndarray, np.ndarray]:
+    """Minimum of the convex sd of pair m along its segment by nested grids: :data:`_GRID` samples
+    over the bracket, then the bracket shrinks to the two grid steps around the best sample
+    (a convex function has its minimum there); ``stages`` rounds, step 1/(G-1) * (2/(G-1))^(stages-1)."""
+    m = a.shape[0]
+    g = np.linspace(0.0, 1.0, _GRID)
+    lo, width = np.zeros(m), np.ones(m)
+    rows = np.arange(m)
+    best_t, best_f = np.zeros(m), np.full(m, np.inf)
+    for _ in range(stages):
+        x = lo[:, None] + width[:, None] * g                        # (m, G)
+        pts = a[:, None, :] + x[..., None] * ab[:, None, :]
+        q = np.matmul(pts - pairs.position[:, None, :], pairs.rotation)
+        f = np.empty((m, _GRID))
+        for code, sel, size in pairs.kinds:
+            qs = q if sel is None else q[sel]
+            f_k = _solid_sd_only(code, qs, size)
+            if sel is None:
+                f = f_k
+            else:
+                f[sel] = f_k
+        k = np.argmin(f, axis=1)
+        best_t, best_f = x[rows, k], f[rows, k]
+        step = width / (_GRID - 1)
+        lo = np.clip(best_t - step, 0.0, 1.0)
+        width = np.minimum(best_t + step, 1.0) - lo
+    return best_t, best_f
+
+
+def _solid_sd_only(code: int, q: np.ndarray, size: np.ndarray) -> np.ndarray:
+    """Signed distance only (no normal) of local points ``q`` (m, G, 3) to m boxes (``size`` (m, 3)
+    half extents) or cylinders (``size`` (m, 2) radius, half height): the formulas of
+    :func:`box_sd_local` / :func:`cylinder_sd_local`."""
+    if code == KIND_CODES['box']:
+        a = np.abs(q) - size[:, None, :]
+    else:
+        a = np.stack((np.hypot(q[..., 0], q[..., 1]) - size[:, None, 0], np.abs(q[..., 2]) - size[:, None, 1]), axis=-1)
+    out = np.maximum(a, 0.0)
+    d = np.sqrt(np.einsum('...i,...i->...', out, out))
+    return np.where(d > 0.0, d, a.max(axis=-1))
+
+
+#: samples per stage of :func:`_grid_minima`
+_GRID = 9
+
+
+def segment_minima(a: np.ndarray, ab: np.ndarray, packed: PackedObstacles, cols: np.ndarray,
+                   stages: int = 8) -> tuple[np.ndarray, np.ndarray]:
+    """Closest parameter ``t`` (M,) in [0, 1] and signed distance ``sd`` (M,) [m] of segment m
+    (``a`` (M,3) + t ``ab`` (M,3)) to obstacle column ``cols[m]``:
+    :math:`t^* = \\arg\\min_t sd_k(a + t\\,ab)`.
+
+    Closed forms for spheres (the projection of the centre, clipped) and planes (the endpoint with
+    the smaller signed distance; sd is linear along the segment); boxes and cylinders by nested grids
+    on the convex sd along the segment (:func:`_grid_minima`: 9 samples per stage, the bracket
+    shrinks by 4 per stage; ``stages`` = 8 resolves 1/8 * 4^-7 = 7.6e-6 of the segment length, 4
+    (the controller's) 1.95e-3, i.e. 12 mm on the 6 m arm1, 0.7 mm on the 0.35 m brush; the error
+    of the minimum is at most that step times the slope of sd, <= 1, and second order at a smooth
+    minimum).
+    """
+    m = cols.shape[0]
+    t, sd = np.zeros(m), np.full(m, np.inf)
+    if m == 0:
+        return t, sd
+    kind = packed.kind[cols]
+    sph = np.flatnonzero(kind == _SPHERE)
+    if sph.size:
+        c = packed.position[cols[sph]] - a[sph]
+        v = ab[sph]
+        den = np.einsum('mi,mi->m', v, v)
+        ts = np.clip(np.einsum('mi,mi->m', c, v) / np.where(den > 0.0, den, 1.0), 0.0, 1.0)
+        t[sph] = ts
+        sd[sph] = np.linalg.norm(a[sph] + ts[:, None] * v - packed.position[cols[sph]], axis=1) \
+            - packed.size[_SPHERE][cols[sph] - packed.cols[_SPHERE].start, 0]
+    pl = np.flatnonzero(kind == _PLANE)
+    if pl.size:
+        j = cols[pl] - packed.cols[_PLANE].start
+        nrm, off = packed.plane_normal[j], packed.plane_offset[j]
+        d0 = np.einsum('mi,mi->m', a[pl], nrm) - off
+        d1 = d0 + np.einsum('mi,mi->m', ab[pl], nrm)
+        t[pl] = d1 < d0
+        sd[pl] = np.minimum(d0, d1)
+    rest = np.flatnonzero((kind != _SPHERE) & (kind != _PLANE))
+    if rest.size:
+        t[rest], sd[rest] = _grid_minima(a[rest], ab[rest], obstacle_pairs(packed, cols[rest]), stages)
+    return t, sd
 
 
 def capsule_clearance(segments: np.ndarray, radii: np.ndarray, obstacles,
-                      iterations: int = 48) -> CapsuleClearance:
+                      iterations: int = 8, counts: np.ndarray | None = None) -> CapsuleClearance:
     """Minimum signed distance between every capsule and every obstacle.
 
     .. math:: c_{lk} = \\min_{t \\in [0,1]} sd_k(a_l + t (b_l - a_l)) - \\rho_l
 
-    found by golden-section search (``sd_k`` is convex along the segment), vectorized
-    over all (link, obstacle) pairs; the bracket shrinks to 0.618^iterations of the
-    segment length.
+    (:func:`segment_minima`: closed forms for spheres and planes, nested grids on the convex sd for
+    boxes and cylinders with ``iterations`` stages), vectorized over all (link, obstacle) pairs.
 
     :param segments: (n,2,3) [m] world endpoints a_l, b_l (Kinematics.link_capsules()).
     :param radii: (n,) [m] capsule radii rho_l.
+    :param counts: (n,K) bool, the pairs that count (None: all), e.g.
+        :meth:`boom_core.world.allowed_contacts.AllowedContacts.mask`; the others are +inf.
     """
     packed = pack_obstacles(obstacles)
     seg = np.asarray(segments, dtype=float).reshape(-1, 2, 3)
@@ -451,28 +545,82 @@ def capsule_clearance(segments: np.ndarray, radii: np.ndarray, obstacles,
     if k == 0 or n == 0:
         return CapsuleClearance(np.zeros((n, k)), np.full(n, np.inf), np.full(n, -1, dtype=int),
                                 float('inf'), -1, -1)
-    a = np.repeat(seg[:, 0], k, axis=0)
-    ab = np.repeat(seg[:, 1] - seg[:, 0], k, axis=0)
-    cols = np.tile(np.arange(k), n)
-
-    def f(t):
-        return paired_point_distances(a + t[:, None] * ab, packed, cols)[0]
-
-    lo, hi = np.zeros(n * k), np.ones(n * k)
-    x1, x2 = hi - _GOLDEN * (hi - lo), lo + _GOLDEN * (hi - lo)
-    f1, f2 = f(x1), f(x2)
-    for _ in range(iterations):
-        left = f1 <= f2
-        hi = np.where(left, x2, hi)
-        lo = np.where(left, lo, x1)
-        x_new = np.where(left, hi - _GOLDEN * (hi - lo), lo + _GOLDEN * (hi - lo))
-        f_new = f(x_new)
-        x1, x2 = np.where(left, x_new, x2), np.where(left, x1, x_new)
-        f1, f2 = np.where(left, f_new, f2), np.where(left, f1, f_new)
-    best = np.minimum.reduce([f1, f2, f(np.zeros(n * k)), f(np.ones(n * k))])
-    per_pair = best.reshape(n, k) - rad[:, None]
+    use = np.ones(n * k, dtype=bool) if counts is None else np.asarray(counts, dtype=bool).reshape(-1)
+    sel = np.flatnonzero(use)
+    rows, cols = sel // k, sel % k
+    _, sd = segment_minima(seg[rows, 0], seg[rows, 1] - seg[rows, 0], packed, cols, iterations)
+    per_pair = np.full(n * k, np.inf)
+    per_pair[sel] = sd - rad[rows]
+    per_pair = per_pair.reshape(n, k)
     j = np.argmin(per_pair, axis=1)
     per_link = per_pair[np.arange(n), j]
     link = int(np.argmin(per_link))
-    return CapsuleClearance(per_pair, per_link, packed.ids[j], float(per_link[link]), link,
-                            int(packed.ids[j[link]]))
+    ids = np.where(np.isfinite(per_link), packed.ids[j], -1)
+    if not np.isfinite(per_link[link]):
+        return CapsuleClearance(per_pair, per_link, ids, float('inf'), -1, -1)
+    return CapsuleClearance(per_pair, per_link, ids, float(per_link[link]), link, int(packed.ids[j[link]]))
+
+
+@dataclass(frozen=True)
+class LinkNearest:
+    """The closest point of each link capsule to the obstacles that count for it (within a reach).
+
+    ``clearance`` (n,) [m] signed capsule clearance (+inf: nothing within the reach); ``t`` (n,) the
+    parameter of the closest point on the capsule axis a + t (b - a); ``point`` (n,3) [m] that axis
+    point (world); ``normal`` (n,3) unit gradient of the obstacle's signed distance at that point
+    (away from the obstacle; zeros when nothing is near); ``obstacle_id`` (n,) (-1: none).
+    """
+
+    clearance: np.ndarray
+    t: np.ndarray
+    point: np.ndarray
+    normal: np.ndarray
+    obstacle_id: np.ndarray
+
+
+def link_nearest(segments: np.ndarray, radii: np.ndarray, obstacles, reach: float,
+                 counts: np.ndarray | None = None, stages: int = 4) -> LinkNearest:
+    """:class:`LinkNearest` of every capsule (``segments`` (n,2,3), ``radii`` (n,)) among the obstacle
+    pairs that count (``counts`` (n,K) bool, None: all) and may lie within ``reach`` [m].
+
+    Pairs are pruned first by a lower bound of the capsule clearance: for planes the exact one (the
+    smaller endpoint distance), for solids the distance from the obstacle's centre to the segment
+    minus the obstacle's ``bounding_radius``, minus the capsule radius; the remaining pairs go through :func:`segment_minima`.
+    """
+    packed = pack_obstacles(obstacles)
+    seg = np.asarray(segments, dtype=float).reshape(-1, 2, 3)
+    rad = np.asarray(radii, dtype=float).reshape(-1)
+    n, k = seg.shape[0], packed.count
+    clear, t = np.full(n, np.inf), np.zeros(n)
+    point, normal, ids = seg[:, 0].copy(), np.zeros((n, 3)), np.full(n, -1, dtype=int)
+    if k == 0 or n == 0:
+        return LinkNearest(clear, t, point, normal, ids)
+    a, ab = seg[:, 0], seg[:, 1] - seg[:, 0]
+    # solids: distance from the obstacle's centre to the segment minus its bounding radius
+    c = packed.position[None] - a[:, None, :]                                   # (n, K, 3)
+    den = np.einsum('ni,ni->n', ab, ab)
+    u = np.clip(np.einsum('nki,ni->nk', c, ab) / np.where(den > 0.0, den, 1.0)[:, None], 0.0, 1.0)
+    gap = c - u[..., None] * ab[:, None, :]
+    lb = np.sqrt(np.einsum('nki,nki->nk', gap, gap)) \
+        - np.where(np.isfinite(packed.bounding_radius), packed.bounding_radius, 0.0)[None]
+    planes = packed.cols[_PLANE]
+    if planes.stop > planes.start:
+        lb[:, planes] = np.minimum(a @ packed.plane_normal.T, seg[:, 1] @ packed.plane_normal.T) - packed.plane_offset
+    lb -= rad[:, None]
+    near = lb < reach
+    if counts is not None:
+        near &= np.asarray(counts, dtype=bool)
+    rows, cols = np.nonzero(near)
+    if rows.size == 0:
+        return LinkNearest(clear, t, point, normal, ids)
+    tp, sd = segment_minima(a[rows], ab[rows], packed, cols, stages)
+    c = sd - rad[rows]
+    order = np.lexsort((c, rows))                      # by link, then clearance
+    first = order[np.r_[True, rows[order][1:] != rows[order][:-1]]]
+    links, cols_best = rows[first], cols[first]
+    clear[links], t[links] = c[first], tp[first]
+    point[links] = a[links] + tp[first, None] * ab[links]
+    _, nb = pair_distances(point[links], obstacle_pairs(packed, cols_best))
+    normal[links] = nb
+    ids[links] = packed.ids[cols_best]
+    return LinkNearest(clear, t, point, normal, ids)

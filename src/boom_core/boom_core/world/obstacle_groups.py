@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from boom_core.world.allowed_contacts import GROUND_GROUP
 from boom_core.world.obstacles import (
     Box,
     Cylinder,
@@ -58,7 +59,9 @@ def building(first_id: int, footprint_center, size, yaw: float = 0.0, group: str
              ground: bool = True) -> tuple[Primitive, ...]:
     """A building: box of ``size`` (3,) [m] standing on ``footprint_center`` (3,) rotated by
     ``yaw`` [rad] about world z, plus (``ground``) the half-space below the footprint
-    height. Ids first_id (box), first_id+1 (ground plane)."""
+    height. Ids first_id (box, ``group``), first_id+1 (ground plane, group
+    :data:`boom_core.world.allowed_contacts.GROUND_GROUP`: the turret stands on it, an allowed
+    contact by default)."""
     c = as_vector3(footprint_center, f'building id {first_id}: footprint_center')
     s = np.asarray(size, dtype=float)
     cy, sy = np.cos(yaw), np.sin(yaw)
@@ -67,7 +70,7 @@ def building(first_id: int, footprint_center, size, yaw: float = 0.0, group: str
               pose=Pose(c + [0.0, 0.0, 0.5 * float(s.reshape(-1)[-1])], rot))
     if not ground:
         return (box,)
-    return box, Plane(id=first_id + 1, group=group, pose=Pose(c))
+    return box, Plane(id=first_id + 1, group=GROUND_GROUP, pose=Pose(c))
 
 
 def power_line(obstacle_id: int, start, end, radius: float, group: str = 'power_line') -> Cylinder:

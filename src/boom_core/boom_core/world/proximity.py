@@ -31,14 +31,15 @@ outside it points at the obstacle, inside (penetration) towards the nearest surf
 from __future__ import annotations
 
 import enum
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
 import fcl
 import numpy as np
 
 from boom_core.config.schema import load_schema
-from boom_core.world.distances import nearest_within, pack_obstacles, point_distances
+from boom_core.world.allowed_contacts import AllowedContacts, default_allowed_contacts
+from boom_core.world.distances import link_nearest, nearest_within, pack_obstacles, point_distances
 from boom_core.world.obstacles import ObstacleError, ObstacleSet, Primitive
 
 
@@ -64,6 +65,10 @@ class SensorDistances:
     vector: np.ndarray
     obstacle_id: np.ndarray
     flags: np.ndarray
+    #: (ns,3) [m] the query points (world) when known: for link capsules
+    #: (:meth:`ProximityWorld.link_distances`) the closest point on each capsule axis, which moves
+    #: along the link; None for the fixed sensors (their points follow from the kinematics)
+    points: np.ndarray | None = None
 
 
 
@@ -116,7 +121,14 @@ class ProximityWorld:
     a :meth:`sync`, so a world that is only queried in closed form never pays for them.
     """
 
-    def __init__(self, obstacles: ObstacleSet | Iterable[Primitive] = ()):
+    def __init__(self, obstacles: ObstacleSet | Iterable[Primitive] = (), allowed: AllowedContacts | None = None,
+                 sensor_links: Sequence[str] = (), link_names: Sequence[str] = ()):
+        """``allowed``: the allowed contacts (None: the default, the turret on the ground);
+        ``sensor_links`` the link of each sensor (its allowed groups are ignored by that sensor),
+        ``link_names`` the links of :meth:`link_distances` (model order)."""
+        self._allowed = allowed or default_allowed_contacts()
+        self._sensor_links = list(sensor_links)
+        self._link_names = list(link_names)
         self._request = fcl.DistanceRequest(enable_nearest_points=True)
         self._manager = fcl.DynamicAABBTreeCollisionManager()
         self._entries: dict[int, tuple[Primitive, fcl.CollisionObject]] = {}
@@ -141,6 +153,43 @@ class ProximityWorld:
         self._all = pack_obstacles(self._prims)
         self._fcl_current = False
         self._revision = revision
+        self._update_exclusions()
+
+    def _update_exclusions(self) -> None:
+        """Per group of sensors whose link may touch obstacle groups present in the world: those
+        sensors (rows) and the world without those groups (closed form, :meth:`sensor_distances`)."""
+        present = set(self._all.groups)
+        by_groups: dict[frozenset, list[int]] = {}
+        for i, link in enumerate(self._sensor_links):
+            groups = self._allowed.groups_of(link) & present
+            if groups:
+                by_groups.setdefault(frozenset(groups), []).append(i)
+        self._exclusions = [(np.array(rows), pack_obstacles([p for p in self._prims if p.group not in groups]))
+                            for groups, rows in by_groups.items()]
+        self._link_counts = self._allowed.mask(self._link_names, self._all.groups) if self._link_names else None
+
+    def link_distances(self, segments: np.ndarray, radii: np.ndarray, sensing_range: float,
+                       stages: int = 4) -> SensorDistances:
+        """The closest point of every link capsule (``segments`` (n,2,3), ``radii`` (n,), the links of
+        ``link_names``) to the obstacles that count for it (allowed contacts removed), as a
+        :class:`SensorDistances` row per link: ``points`` the closest point on the capsule axis,
+        ``distance`` the signed distance of that point (the capsule clearance is ``distance - radius``,
+        like a sensor's), ``vector`` to the nearest obstacle point; PENETRATION when the capsule
+        penetrates (clearance < 0); NO_OBSTACLE_IN_RANGE when no
+        obstacle is within ``sensing_range`` of the capsule surface
+        (:func:`boom_core.world.distances.link_nearest`)."""
+        rad = np.asarray(radii, dtype=float).reshape(-1)
+        counts = self._link_counts if self._link_counts is not None and len(self._link_counts) == rad.size else None
+        near = link_nearest(segments, rad, self._all, sensing_range, counts, stages)
+        dist = near.clearance + rad
+        far = ~(near.clearance <= sensing_range)
+        dist[far] = sensing_range + rad[far]
+        vector = -dist[:, None] * near.normal
+        vector[far] = 0.0
+        flags = np.where(near.clearance < 0.0, int(ProximityFlag.PENETRATION), 0)   # the capsule penetrates
+        flags[far] |= int(ProximityFlag.NO_OBSTACLE_IN_RANGE)
+        ids = np.where(far, -1, near.obstacle_id)
+        return SensorDistances(dist, vector, ids, flags.astype(int), near.point)
 
     def _sync_fcl(self) -> None:
         """Bring the fcl objects in line with the current primitives: new ones are
@@ -229,6 +278,12 @@ class ProximityWorld:
             nearest = pts - np.where(np.isfinite(dist), dist, 0.0)[:, None] * normal
         else:
             dist, nearest, ids = self._fcl_query(pts, sensing_range, method == 'fcl_loop')
+        for rows, packed in self._exclusions:        # allowed contacts: those sensors ignore those groups
+            if rows.size and rows[-1] < pts.shape[0]:
+                d, n, c = nearest_within(pts[rows], packed, sensing_range)
+                dist[rows] = d
+                nearest[rows] = pts[rows] - np.where(np.isfinite(d), d, 0.0)[:, None] * n
+                ids[rows] = np.where(c >= 0, packed.ids[np.maximum(c, 0)] if packed.count else -1, -1)
         vector = nearest - pts
         flags = np.where(dist < 0.0, int(ProximityFlag.PENETRATION), 0)
         far = ~(dist <= sensing_range)

@@ -17,6 +17,9 @@ A scenario YAML file (``config/scenarios/<name>.yaml``) has the keys
   ``{t, op: clear}``: every obstacle disappears.
 ``payload`` (optional): ``{mass: kg, com: [3] m in the TCP link frame}``, the load carried in this
   task (default: ``payload`` of config/boom.yaml)
+``allowed_contacts`` (optional): ``[{link: <link name>, group: <obstacle group>}, ...]``, pairs that
+  never count as a collision, added to the default (the turret on the ``ground`` group;
+  :mod:`boom_core.world.allowed_contacts`)
 ``expect`` (optional): ``reach_goal: true|false`` (false: the goal is unreachable and
   the task must end in a safe stop).
 
@@ -37,6 +40,7 @@ import yaml
 from boom_core.config.checks import finite_array, finite_number
 from boom_core.config.paths import default_config_dir
 from boom_core.robot.model import BoomModel, ModelError, Payload, payload_from_dict
+from boom_core.world.allowed_contacts import AllowedContacts, allowed_contacts_from_config, default_allowed_contacts
 from boom_core.world.obstacle_groups import obstacles_from_config, primitives_from_entry
 from boom_core.world.obstacles import ObstacleError, ObstacleSet, Pose
 
@@ -80,6 +84,8 @@ class Scenario:
     raw: dict = field(default_factory=dict, repr=False)
     #: the payload of this task (None: the robot description's)
     payload: Payload | None = None
+    #: the (link, obstacle group) pairs that never count as a collision (default: turret on the ground)
+    allowed_contacts: AllowedContacts = field(default_factory=default_allowed_contacts)
 
 
 def _floats(value: Any, n: int, where: str) -> np.ndarray:
@@ -183,6 +189,10 @@ def scenario_from_dict(doc: Any, model: BoomModel, source: str = '<dict>') -> Sc
     for ev in timeline:
         if ev.action in ('move', 'remove') and ev.obstacle_id not in known:
             raise ScenarioError(f'obstacle_timeline: {ev.action} of unknown obstacle id {ev.obstacle_id}')
+    try:
+        allowed = allowed_contacts_from_config(doc.get('allowed_contacts'), model.link_names)
+    except ObstacleError as exc:
+        raise ScenarioError(str(exc)) from None
     expect = doc.get('expect') or {}
     payload = None
     if doc.get('payload') is not None:
@@ -196,7 +206,7 @@ def scenario_from_dict(doc: Any, model: BoomModel, source: str = '<dict>') -> Sc
         q_start=q_start, q_goal=q_goal, goal_position=goal_p, goal_orientation=goal_r,
         safety_margin=_number(doc, 'safety_margin', 'scenario', default=0.1),
         obstacles=obstacles, timeline=timeline, reach_goal=bool(expect.get('reach_goal', True)),
-        source=source, raw=dict(doc), payload=payload)
+        source=source, raw=dict(doc), payload=payload, allowed_contacts=allowed)
 
 
 def scenario_path(name_or_path: str | os.PathLike) -> pathlib.Path:

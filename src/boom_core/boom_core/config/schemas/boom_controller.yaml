@@ -177,6 +177,42 @@ boom_controller:
     unit: m/s
     description: a sensor counts as approaching when its clearance decreases faster than this
     validation: {bounds<>: [0.0, 10.0]}
+  protective_stop_distance:
+    type: double
+    default_value: 0.15
+    unit: m
+    description: 'protective stop zone: a sensor or link capsule closer than this (plus the time-to-collision distance) whose clearance the current or the intended motion decreases stops the task at once (PROTECTIVE_STOP); motion away stays allowed (0: no stop zone)'
+    validation: {bounds<>: [0.0, 100.0]}
+  protective_stop_time:
+    type: double
+    default_value: 0.3
+    unit: s
+    description: 'time-to-collision horizon of the protective stop: the stop zone grows by this time times the approach speed'
+    validation: {bounds<>: [0.0, 10.0]}
+  path_tolerance_position:
+    type: double
+    default_value: 0.1
+    unit: m
+    description: 'TCP position error beyond which the trajectory counts as not followed (0: not checked)'
+    validation: {bounds<>: [0.0, 100.0]}
+  path_tolerance_orientation:
+    type: double
+    default_value: 0.2
+    unit: rad
+    description: 'TCP orientation error beyond which the trajectory counts as not followed (0: not checked)'
+    validation: {bounds<>: [0.0, 3.2]}
+  path_tolerance_joint:
+    type: double
+    default_value: 0.045
+    unit: m or rad
+    description: 'largest |reference - measurement| of any coordinate beyond which the trajectory counts as not followed (0: not checked; the reference keeps within max_lead of the measurement)'
+    validation: {bounds<>: [0.0, 10.0]}
+  path_tolerance_time:
+    type: double
+    default_value: 1.0
+    unit: s
+    description: 'a path tolerance exceeded for longer than this without the error halving stops the boom (PATH_TOLERANCE_VIOLATED, latched until a setpoint within the tolerances; 0: never)'
+    validation: {bounds<>: [0.0, 60.0]}
   collision_distance:
     type: double
     default_value: 0.0
@@ -240,6 +276,9 @@ boom_controller:
     description: saturation-in-the-nullspace (SNS) iterations
     validation: {bounds<>: [1, 12]}
 cross_checks:
+  - rule: path_tolerance_joint < max_lead
+    unless: path_tolerance_joint <= 0.0
+    description: the reference keeps within max_lead of the measurement, a larger joint tolerance could never be exceeded
   - rule: stop_distance < slow_distance
     unless: slow_distance <= 0.0
     description: the task scale ramps from 1 at slow_distance down to 0 at stop_distance

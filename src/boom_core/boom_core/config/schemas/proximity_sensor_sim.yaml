@@ -18,6 +18,11 @@ proximity_sensor_sim:
     unit: m
     description: obstacles farther than this are reported as "no obstacle in range" (distance = range)
     validation: {bounds<>: [0.01, 50.0]}
+  allowed_contacts:
+    type: string
+    default_value: ''
+    description: 'allowed contacts beyond the default (the turret on the ground group): "link:group, ..." pairs whose obstacles the sensors and capsules of that link ignore'
+    read_only: true
   joint_state_timeout:
     type: double
     default_value: 0.1

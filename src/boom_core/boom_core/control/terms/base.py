@@ -29,15 +29,24 @@ from boom_core.robot.model import BoomModel
 
 @dataclass(slots=True)
 class NearSensors:
-    """The sensors close to an obstacle in one step: ``indices`` (k,) into the sensor list,
-    ``clearance`` (k,) [m], ``rows`` (k, 12) their directional Jacobians :math:`n_i^T J_i`
-    (:math:`n_i` the unit vector obstacle -> sensor) and ``rate`` (k,) [m/s] = rows @ qd, the rate of
-    change of each clearance (< 0: approaching)."""
+    """The points close to an obstacle in one step: the proximity sensors, then the closest points of
+    the link capsules (:meth:`boom_core.world.proximity.ProximityWorld.link_distances`).
+    ``indices`` (k,): a sensor index i < ns, or ns + l for the capsule of link l; ``clearance`` (k,)
+    [m], ``rows`` (k, 12) their directional Jacobians :math:`n_i^T J_i` (:math:`n_i` the unit vector
+    obstacle -> point) and ``rate`` (k,) [m/s] = rows @ qd, the rate of change of each clearance
+    (< 0: approaching). The first ``repel`` entries (the sensors, then the capsule points of the links
+    without a sensor: wrist and tool) carry eq. 4's repulsion; every entry counts for the slow-down
+    and the protective stop."""
 
     indices: list[int]
     clearance: list[float]
     rows: np.ndarray
     rate: list[float]
+    repel: int = -1
+
+    def __post_init__(self):
+        if self.repel < 0:
+            self.repel = len(self.indices)
 
 
 @dataclass(slots=True)

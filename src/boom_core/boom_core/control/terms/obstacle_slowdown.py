@@ -20,17 +20,20 @@ def obstacle_scale(clearance: float, rate: float, slow: float, stop: float, appr
 
 
 class ObstacleSlowdown(ScaleTerm):
-    """The smallest :func:`obstacle_scale` over the near sensors (1 without any)."""
+    """The slow-down zone: the smallest :func:`obstacle_scale` over the near sensors and link capsule
+    points (1 without any); the stop zone is :class:`~.protective_stop.ProtectiveStop`."""
 
     name = 'obstacle'
     status = ControlStatus.DECELERATE_NEAR_OBSTACLE
 
-    def __init__(self, n_sensors: int, slow: float, stop: float, approach_speed: float):
-        self._args = ((slow,) * n_sensors, (stop,) * n_sensors, (approach_speed,) * n_sensors)
+    def __init__(self, n_points: int, slow: float, stop: float, approach_speed: float):
+        self._args = ((slow,) * n_points, (stop,) * n_points, (approach_speed,) * n_points)
 
     @classmethod
     def build(cls, model: BoomModel, params: ControllerParams) -> ObstacleSlowdown:
-        return cls(len(model.sensors), params.slow_distance, params.stop_distance, params.approach_speed_min)
+        # every sensor and every link capsule may be near
+        return cls(len(model.sensors) + len(model.link_names), params.slow_distance, params.stop_distance,
+                   params.approach_speed_min)
 
     def scale(self, state: StepState) -> float:
         near = state.near

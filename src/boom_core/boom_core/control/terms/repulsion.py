@@ -47,8 +47,9 @@ def repulsion_term(rows: np.ndarray, d: np.ndarray, d0: float, gain: float, d_mi
 
 
 class ObstacleRepulsion(NullspaceTerm):
-    """:math:`p_{ext} = \\sum_i \\kappa_i (n_i^T J_i)` over the near sensors (:func:`repulsion_term`),
-    added to p as a generalised force."""
+    """:math:`p_{ext} = \\sum_i \\kappa_i (n_i^T J_i)` over the near sensors and the closest capsule
+    points of the links without a sensor (``NearSensors.repel``; :func:`repulsion_term`), added to p
+    as a generalised force."""
 
     name = 'repulsion'
     kind = 'force'
@@ -62,6 +63,9 @@ class ObstacleRepulsion(NullspaceTerm):
 
     def evaluate(self, state: StepState) -> np.ndarray | None:
         near = state.near
-        if near is None:
+        if near is None or near.repel == 0:
             return None
-        return repulsion_term(near.rows, near.clearance, self.d0, self.gain, self.d_min)
+        k = near.repel
+        if k == len(near.indices):
+            return repulsion_term(near.rows, near.clearance, self.d0, self.gain, self.d_min)
+        return repulsion_term(near.rows[:k], near.clearance[:k], self.d0, self.gain, self.d_min)

@@ -27,7 +27,7 @@ def main(names):
         scenario = load_scenario(name, model)
         result = run_scenario(model, scenario, **setup)
         gp, gr = goal_pose(model, scenario, Kinematics(model))
-        s = summarize(model, result.log, gp, gr, scenario.safety_margin)
+        s = summarize(model, result.log, gp, gr, scenario.safety_margin, allowed_contacts=scenario.allowed_contacts)
         print(f'{name:<18s} {str(s.goal_reached):>5s} {1e3 * s.final_position_error_m:7.3f}mm '
               f'{s.final_orientation_error_deg:7.4f}dg {s.min_boom_clearance_m:7.3f}m {1e3 * s.tracking_rms_m:8.2f}mm '
               f'{1e3 * s.tracking_max_m:8.2f}mm {s.orientation_tracking_max_deg:6.3f}dg {s.duration_s:8.2f}s '

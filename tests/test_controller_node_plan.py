@@ -31,11 +31,15 @@ LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 class EchoDrive:
-    """Publishes /joint_states = the last /drive/command (every 4 ms) and an empty /proximity."""
+    """Publishes /joint_states = the last /drive/command, position and velocity (every 4 ms), and an
+    empty /proximity. (A drive reporting zero velocity while it moves made the controller lag the
+    plan by up to 0.25 m on a loaded machine: its damping and drift correction acted on a false
+    standstill, and the path tolerances stop such a chase.)"""
 
     def __init__(self, node, model):
         self.node, self.kin = node, Kinematics(model)
         self.q = np.array(model.q_home)
+        self.qd = np.zeros(12)
         self.free = no_obstacles(len(model.sensors))
         self._lock = threading.Lock()
         self._stop = threading.Event()
@@ -50,9 +54,10 @@ class EchoDrive:
                 last = self.commands.items[-1].msg if self.commands.items else None
             with self._lock:
                 if last is not None:
-                    self.q = np.array(command_from_msg(last).q)
-                q = self.q.copy()
-            self.node.publish('/joint_states', joint_state_to_msg(t, q, np.zeros(12)))
+                    cmd = command_from_msg(last)
+                    self.q, self.qd = np.array(cmd.q), np.array(cmd.qd)
+                q, qd = self.q.copy(), self.qd.copy()
+            self.node.publish('/joint_states', joint_state_to_msg(t, q, qd))
             self.kin.update(q)
             self.node.publish('/proximity', proximity_to_msg(t, self.kin.sensor_points(), self.free))
 

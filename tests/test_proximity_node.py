@@ -232,6 +232,7 @@ def sim(launch_nodes_module, ros_node_module, model, home_points):  # noqa: F811
     node = ros_node_module
     proc = launch_nodes_module(MODULE, params_file=PARAMS_FILE)
     prox = node.subscribe('/proximity', PointCloud2, qos=10)
+    links = node.subscribe('/proximity/links', PointCloud2, qos=10)
     diag = node.subscribe('/diagnostics', DiagnosticArray, qos=10)
     viz = node.subscribe('/visualization', MarkerArray, qos=10)
     node.wait_for_subscribers('/joint_states', 1, timeout=20.0)
@@ -241,7 +242,7 @@ def sim(launch_nodes_module, ros_node_module, model, home_points):  # noqa: F811
     stream.start()
     prox.wait(1, timeout=20.0)
     yield {'proc': proc, 'node': node, 'prox': prox, 'diag': diag, 'viz': viz,
-           'stream': stream, 'centre': centre}
+           'stream': stream, 'centre': centre, 'links': links}
     stream.stop()
 
 
@@ -264,6 +265,32 @@ def test_distances_equal_the_closed_form_sphere_distance_at_the_sensor_points(si
     np.testing.assert_allclose(r.vector, want_v, atol=1e-6)
     assert r.stamp in sim['stream'].stamps
     assert items[-1].msg.header.frame_id == 'world'
+
+
+def test_link_capsules_closest_points_equal_the_closed_form_sphere_distance(sim, model):
+    """/proximity/links: one point per link, on its capsule axis, distance = the closed-form distance
+    of the capsule axis (segment) to the sphere centre minus the radius, flags as /proximity's."""
+    kin = Kinematics(model)
+    kin.update(np.asarray(model.q_home))
+    seg, radii = kin.link_capsules()
+    c = sim['centre']
+    ab = seg[:, 1] - seg[:, 0]
+    t = np.clip(np.einsum('ni,ni->n', c - seg[:, 0], ab) / np.einsum('ni,ni->n', ab, ab), 0.0, 1.0)
+    closest = seg[:, 0] + t[:, None] * ab
+    want = np.linalg.norm(c - closest, axis=1) - RADIUS
+    near = want - radii <= RANGE
+    assert near.any() and not near.all()
+
+    def seen(items):
+        return any(((proximity_from_msg(i.msg, len(model.link_names)).flags & 1) == 0).sum() == near.sum()
+                   for i in items[-5:])
+
+    items = sim['links'].wait(seen, timeout=10.0)
+    r = proximity_from_msg(items[-1].msg, len(model.link_names))
+    np.testing.assert_allclose(r.distance[near], want[near], atol=1e-9)
+    np.testing.assert_allclose(r.points[near], closest[near], atol=1e-9)
+    np.testing.assert_array_equal(r.flags[~near] & 1, 1)
+    assert r.stamp in sim['stream'].stamps
 
 
 def test_invalid_markers_are_rejected_by_id_while_the_valid_sphere_counts(sim):

@@ -315,6 +315,9 @@ class ControllerNode(Node):
         if status is not self.status:
             self.status = status
             self.pub_status.publish(String(data=status.value))
+            if status in (ControlStatus.PROTECTIVE_STOP, ControlStatus.PATH_TOLERANCE_VIOLATED):
+                why = out.info.get('path_tolerance') or f'point {out.info.get("protective_stop")} in the stop zone'
+                self._warn(status.value, f'{status.value}: {why}')
         self._ticks_since_slow += 1
         if self._ticks_since_slow >= self._slow_every:
             self._ticks_since_slow = 0

@@ -14,6 +14,7 @@ import numpy as np
 from boom_core.config.checks import finite_or_none
 from boom_core.control.params import ControllerParams
 from boom_core.control.terms.base import NearSensors
+from boom_core.control.terms.protective_stop import ProtectiveStop
 from boom_core.robot.kinematics import Kinematics
 from boom_core.robot.model import BoomModel
 from boom_core.world.proximity import ProximityFlag, SensorDistances
@@ -72,7 +73,7 @@ class SensorView:
     link_clearance: list[float] | None = None
     link_near: list[int] | None = None
     link_normals: list[tuple[float, float, float]] | None = None
-    link_points: list[tuple[float, float, float]] | None = None
+    link_points: list[np.ndarray] | None = None
     link_repel: int = 0
 
     @property
@@ -102,12 +103,19 @@ class SensorParser:
         self._d0 = params.influence_distance
         #: clearance below which a sensor enters the repulsion or the slow-down
         self._reach = max(params.influence_distance, params.slow_distance)
+        self._reaches = [self._reach] * self.n
+        # a link with a sensor needs its capsule point only in the slow-down and stop zones (no
+        # repulsion there): below the larger of slow_distance and the stop zone's reach
+        zone = max(params.slow_distance, ProtectiveStop.build(model, params).reach)
+        self._link_reaches = [zone if n in covered else self._reach for n in model.link_names]
+        self._rank = {lk: k for k, lk in enumerate(self._link_order)}
 
-    def _scan(self, d, vec, flags, radius, offset: int):
-        """(clearance, near, normals, penetrating) of one block of rows (indices + ``offset``)."""
-        collision, d0, reach = self._collision, self._d0, self._reach
+    def _scan(self, d, vec, flags, radius, offset: int, reaches):
+        """(clearance, near, normals, penetrating) of one block of rows (indices + ``offset``); row i
+        is near below ``reaches[i]``."""
+        collision, d0 = self._collision, self._d0
         clear, near, normals, pen = [], [], [], []
-        for i, (di, ri, fi) in enumerate(zip(d.tolist(), radius, flags.tolist())):
+        for i, (di, ri, fi, reach) in enumerate(zip(d.tolist(), radius, flags.tolist(), reaches)):
             c = di - ri
             if fi & _NO_OBSTACLE:
                 if fi & _PENETRATION:
@@ -137,15 +145,15 @@ class SensorParser:
         flags = sensor_flags(links.flags, nl)
         if d is None or vec is None or flags is None or pts is None:
             return False
-        clear, near, normals, pen = self._scan(d, vec, flags, self._link_radius, self.n)
+        clear, near, normals, pen = self._scan(d, vec, flags, self._link_radius, self.n, self._link_reaches)
         view.link_clearance = clear
         if pen:
             view.penetrating = (view.penetrating or []) + pen
-        rank = {lk: k for k, lk in enumerate(self._link_order)}
+        rank = self._rank
         order = sorted(range(len(near)), key=lambda j: rank[near[j]])
         view.link_near = [near[j] for j in order]
         view.link_normals = [normals[j] for j in order]
-        view.link_points = [tuple(pts[near[j]].tolist()) for j in order]
+        view.link_points = [pts[near[j]] for j in order]
         view.link_repel = sum(1 for lk in view.link_near if rank[lk] < self._n_uncovered)
         return True
 
@@ -166,7 +174,7 @@ class SensorParser:
         flags = sensor_flags(s.flags, ns)
         if d is None or vec is None or flags is None:
             return None
-        clear, near, normals, pen = self._scan(d, vec, flags, self._radius, 0)
+        clear, near, normals, pen = self._scan(d, vec, flags, self._radius, 0, self._reaches)
         return SensorView(clear, near, normals, pen or None)
 
 

@@ -177,6 +177,7 @@ class Kinematics:
         pin.computeJointJacobians(pm, data)
         self._jac_world = None                         # extracted on demand
         self._tcp_pose = None
+        self._segs = None
         # TCP: frame Jacobian (world-aligned axes) and classical acceleration at qdd = 0
         self._j_tcp = self._frame_jacobian(self._tcp_frame)
         self._b_tcp = pin.getFrameClassicalAcceleration(pm, data, self._tcp_frame, _WORLD_ALIGNED).vector
@@ -297,19 +298,21 @@ class Kinematics:
         closest point of a proximity reading taken at a slightly older configuration) is projected on
         its link's capsule axis at this configuration, :math:`J_i = (J_v - [p_i]_\\times J_\\omega) M_i`
         with the link's support mask :math:`M_i`, along the unit vectors ``normals`` (len(links), 3)."""
-        pts = np.empty((len(links), 3))
-        oMi = self.data.oMi
-        for k, (lk, p) in enumerate(zip(links, points)):
-            m = oMi[lk + 1]
-            rot, o = m.rotation, m.translation
-            a = rot @ self._caps_from[lk] + o
-            ab = rot @ self._caps_to[lk] + o - a
-            den = float(ab @ ab)
-            t = float((np.asarray(p) - a) @ ab) / den if den > 0.0 else 0.0
-            pts[k] = a + min(max(t, 0.0), 1.0) * ab
+        idx = np.asarray(links)
+        seg = self._segments()[idx]
+        a, ab = seg[:, 0], seg[:, 1] - seg[:, 0]
+        den = np.einsum('ki,ki->k', ab, ab)
+        t = np.einsum('ki,ki->k', np.asarray(points, dtype=float) - a, ab) / np.where(den > 0.0, den, 1.0)
+        pts = a + np.minimum(np.maximum(t, 0.0), 1.0)[:, None] * ab
         jv, jw = self._world_jacobian()
-        jac = (jv[None] - _cross_columns(pts, jw)) * self._support[np.asarray(links) + 1][:, None, :]
+        jac = (jv[None] - _cross_columns(pts, jw)) * self._support[idx + 1][:, None, :]
         return np.matmul(np.asarray(normals, dtype=float)[:, None, :], jac)[:, 0]
+
+    def _segments(self) -> np.ndarray:
+        """The capsule segments (n_links, 2, 3) of this update (computed once, read-only use)."""
+        if self._segs is None:
+            self._segs = self.link_capsules()[0]
+        return self._segs
 
     def link_capsules(self) -> tuple[np.ndarray, np.ndarray]:
         """Collision capsules in world: (segments (n_links, 2, 3) [m], radii (n_links,) [m])."""

@@ -177,6 +177,7 @@ class Kinematics:
         pin.computeJointJacobians(pm, data)
         self._jac_world = None                         # extracted on demand
         self._tcp_pose = None
+        self._segs = None
         # TCP: frame Jacobian (world-aligned axes) and classical acceleration at qdd = 0
         self._j_tcp = self._frame_jacobian(self._tcp_frame)
         self._b_tcp = pin.getFrameClassicalAcceleration(pm, data, self._tcp_frame, _WORLD_ALIGNED).vector
@@ -290,6 +291,28 @@ class Kinematics:
                         for i in index]).reshape(-1, 3, 12)
         rows = np.matmul(np.asarray(normals, dtype=float)[:, None, :], jac)[:, 0]    # (k, 12) chain order
         return rows.take(self.chain_of_actuator, axis=1) * self._scale
+
+    def link_point_rows(self, links, points, normals) -> np.ndarray:
+        """Directional Jacobians :math:`n_i^T J_i` (len(links), 12) of points on the capsule axes of the
+        chain links ``links`` (indices into ``model.link_names``): each of ``points`` (world, e.g. the
+        closest point of a proximity reading taken at a slightly older configuration) is projected on
+        its link's capsule axis at this configuration, :math:`J_i = (J_v - [p_i]_\\times J_\\omega) M_i`
+        with the link's support mask :math:`M_i`, along the unit vectors ``normals`` (len(links), 3)."""
+        idx = np.asarray(links)
+        seg = self._segments()[idx]
+        a, ab = seg[:, 0], seg[:, 1] - seg[:, 0]
+        den = np.einsum('ki,ki->k', ab, ab)
+        t = np.einsum('ki,ki->k', np.asarray(points, dtype=float) - a, ab) / np.where(den > 0.0, den, 1.0)
+        pts = a + np.minimum(np.maximum(t, 0.0), 1.0)[:, None] * ab
+        jv, jw = self._world_jacobian()
+        jac = (jv[None] - _cross_columns(pts, jw)) * self._support[idx + 1][:, None, :]
+        return np.matmul(np.asarray(normals, dtype=float)[:, None, :], jac)[:, 0]
+
+    def _segments(self) -> np.ndarray:
+        """The capsule segments (n_links, 2, 3) of this update (computed once, read-only use)."""
+        if self._segs is None:
+            self._segs = self.link_capsules()[0]
+        return self._segs
 
     def link_capsules(self) -> tuple[np.ndarray, np.ndarray]:
         """Collision capsules in world: (segments (n_links, 2, 3) [m], radii (n_links,) [m])."""

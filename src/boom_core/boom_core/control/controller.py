@@ -56,7 +56,7 @@ class ControlOutput:
     builds one per step and a frozen one costs a microsecond more).
 
     ``status``; drive command ``q_cmd``, ``qd_cmd``, ``qdd_cmd`` (12,) each, finite and within the
-    model limits; ``min_distance`` the smallest sensor clearance [m] (None: no sensor data);
+    model limits; ``min_distance`` the smallest clearance of the sensors and link capsules [m] (None: no sensor data);
     ``task_scale`` in [0, 1] (advance the trajectory clock by task_scale * dt); ``placeholder``:
     no valid joint state was ever seen, the command is the home pose at rest and must not be sent
     to a drive; ``info`` diagnostics only (sigma_min, damping, scales, saturated axes, tracking

@@ -97,7 +97,7 @@ def test_the_recorded_paper_run_is_collision_free_reaches_the_goal_and_tracks(re
     log = read_mcap(bag, 'paper')
     assert log.setpoints and log.obstacles and log.trajectories
     gp, gr = goal_pose(model, scenario, Kinematics(model))
-    s = summarize(model, log, gp, gr, scenario.safety_margin)
+    s = summarize(model, log, gp, gr, scenario.safety_margin, allowed_contacts=scenario.allowed_contacts)
     assert s.collision_samples == 0 and s.min_boom_clearance_m >= scenario.safety_margin, s
     assert s.goal_reached, s
     # the recording holds the whole motion: joint states from before its start to after the goal

@@ -125,7 +125,7 @@ def test_an_unreachable_goal_on_the_graph_is_reported_before_any_motion_and_noth
     kin.update(scenario.q_start)
     assert np.linalg.norm(pos - kin.tcp_position(), axis=1).max() <= 5e-3      # held at the start
     gp, gr = goal_pose(model, scenario, kin)
-    s = summarize(model, log, gp, gr, scenario.safety_margin)
+    s = summarize(model, log, gp, gr, scenario.safety_margin, allowed_contacts=scenario.allowed_contacts)
     assert s.collision_samples == 0 and not s.goal_reached and s.trajectories_received == 0, s
 
 
@@ -137,7 +137,7 @@ def test_a_half_turn_in_place_on_the_graph_turns_about_one_axis_and_the_tcp_stay
     scenario = load_scenario('rotate_in_place', model)
     log = read_mcap(bag, 'rotate_in_place')
     gp, gr = goal_pose(model, scenario, Kinematics(model))
-    s = summarize(model, log, gp, gr, scenario.safety_margin)
+    s = summarize(model, log, gp, gr, scenario.safety_margin, allowed_contacts=scenario.allowed_contacts)
     assert s.collision_samples == 0 and s.goal_reached, s
     # quiet graph run: 0.13 deg; a loaded machine (load 8, 9 STALE_INPUT brakes of the controller) 6.4 deg
     assert s.orientation_tracking_max_deg <= 10.0, s
@@ -167,7 +167,7 @@ def test_holding_the_start_pose_on_the_graph_the_boom_dodges_a_descending_sphere
     log = read_mcap(bag, 'hold_dodge')
     kin = Kinematics(model)
     gp, gr = goal_pose(model, scenario, kin)
-    s = summarize(model, log, gp, gr, scenario.safety_margin)
+    s = summarize(model, log, gp, gr, scenario.safety_margin, allowed_contacts=scenario.allowed_contacts)
     assert s.collision_samples == 0 and s.goal_reached, s
     t, q, qd = log.arrays()
     pos, _, _ = tcp_poses(model, q, qd)

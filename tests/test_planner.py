@@ -438,3 +438,26 @@ def test_a_goal_trajectory_into_a_new_obstacle_is_not_kept_when_the_clear_band_c
     a, b = active.state_at(stop.t0), stop.state_at(stop.t0)
     np.testing.assert_allclose(b.p, a.p, atol=1e-6)
     np.testing.assert_allclose(b.v, a.v, atol=1e-6)
+
+
+def test_a_group_the_tcp_link_may_touch_is_ignored_by_the_band_and_others_are_not(model, task):
+    """Allowed contacts (boom_core.world.allowed_contacts): a sphere of group 'facade' on the path
+    deforms the band unless the task allows the TCP link on the facade; then the path stays straight."""
+    from boom_core.world.allowed_contacts import default_allowed_contacts
+    start, goal = task
+    mid = 0.5 * (start.position + goal.position)
+    obstacles = ObstacleSet([Sphere(id=4, pose=Pose(mid + [0.0, 0.0, 0.2]), radius=0.7, group='facade')])
+    straight = np.linalg.norm(goal.position - start.position)
+
+    def path_length(planner):
+        _, published, last = _run(planner, obstacles)
+        pts = _dense_positions(published[-1].trajectory)
+        return np.linalg.norm(np.diff(pts, axis=0), axis=1).sum(), last
+
+    counted, last = path_length(_planner(model, task))
+    assert counted > straight + 0.1 and math.isfinite(last.clearance)
+    allowed = Planner(model, PlannerParams.from_dict({}, model),
+                      allowed=default_allowed_contacts().with_pairs([(model.tcp_link, 'facade')]))
+    allowed.set_task(start, goal, np.vstack([start.position, goal.position]))
+    ignored, last = path_length(allowed)
+    assert ignored == pytest.approx(straight, abs=1e-3) and last.clearance == math.inf and last.status is PlanStatus.OK

@@ -135,6 +135,6 @@ def test_the_paper_scenario_runs_with_the_drive_on_another_host(two_hosts, tmp_p
     scenario = load_scenario('paper', model)
     log = read_mcap(bag, 'paper')
     gp, gr = goal_pose(model, scenario, Kinematics(model))
-    s = summarize(model, log, gp, gr, scenario.safety_margin)
+    s = summarize(model, log, gp, gr, scenario.safety_margin, allowed_contacts=scenario.allowed_contacts)
     assert s.collision_samples == 0 and s.min_boom_clearance_m >= scenario.safety_margin, s
     assert s.goal_reached, s

@@ -117,7 +117,7 @@ def lockstep_summary(model, name: str) -> dict:
     scenario = load_scenario(name, model)
     result = run_scenario(model, scenario, **default_sim_setup(model))
     gp, gr = goal_pose(model, scenario, Kinematics(model))
-    s = summarize(model, result.log, gp, gr, scenario.safety_margin)
+    s = summarize(model, result.log, gp, gr, scenario.safety_margin, allowed_contacts=scenario.allowed_contacts)
     return {k: (v if isinstance(v, (int, float, str, bool, type(None))) else str(v))
             for k, v in dataclasses.asdict(s).items()}
 

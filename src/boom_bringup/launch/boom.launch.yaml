@@ -45,6 +45,8 @@ launch:
     respawn_delay: 1.0
     param:
     - from: $(find-pkg-share proximity_sensor_sim)/config/proximity_sensor_sim.yaml
+    - name: scenario_file
+      value: $(var scenario_file)
 - node:
     pkg: boom_controller_node
     exec: controller_node

@@ -115,6 +115,7 @@ class PlannerNode(Node):
         self.last_status_text = ''
         self.last_band = None
         self.counts = {'trajectories': 0, 'refused': 0}
+        self.allowed = None         # the scenario's allowed contacts (None: the default)
         if self.p['scenario']:
             self._load_scenario(self.p['scenario'])
 
@@ -151,6 +152,7 @@ class PlannerNode(Node):
             sc = load_scenario(name, self.model)
         except ScenarioError as exc:
             raise ConfigError(f'scenario: {exc}') from exc
+        self.allowed = sc.allowed_contacts
         self.q_start = np.array(sc.q_start)
         self.start_pose = Pose(*forward_tcp(self.model, self.q_start))
         if sc.q_goal is not None:
@@ -269,7 +271,7 @@ class PlannerNode(Node):
                                                      self.p['joint_line_nodes'])
             else:
                 nodes = np.vstack([self.start_pose.position, self.goal_pose.position])
-            self.planner = Planner(self.model, self._planner_params())
+            self.planner = Planner(self.model, self._planner_params(), allowed=self.allowed)
             self.planner.set_task(self.start_pose, self.goal_pose, nodes,
                                   seeds=[q for q in (self.q_start, self.q_goal) if q is not None])
         except PlannerError as exc:

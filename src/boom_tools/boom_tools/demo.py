@@ -214,7 +214,7 @@ def run_sim(scenario_name: str, out_dir: pathlib.Path) -> dict:
                           progress=lambda t, s: print(f'[sim] t={t:5.1f} s  {s}', flush=True)
                           if int(t) % 10 == 0 else None)
     gp, gr = goal_pose(model, scenario)
-    summary = summarize(model, result.log, gp, gr, scenario.safety_margin)
+    summary = summarize(model, result.log, gp, gr, scenario.safety_margin, allowed_contacts=scenario.allowed_contacts)
     print(format_summary(summary))
     print(f'[sim] {result.simulated_s:.1f} s simulated in {result.wall_time_s:.1f} s wall '
           f'({result.simulated_s / result.wall_time_s:.1f}x real time)')

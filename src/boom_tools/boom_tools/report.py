@@ -401,7 +401,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f'{path}: no /joint_states in the recording', file=sys.stderr)
         return 1
     gp, gr = goal_pose(model, scenario)
-    summary = summarize(model, log, gp, gr, scenario.safety_margin)
+    summary = summarize(model, log, gp, gr, scenario.safety_margin, allowed_contacts=scenario.allowed_contacts)
     out = draw_report(model, log, scenario, summary, args.output or path.with_suffix('.png'))
     print(format_summary(summary))
     print(f'report: {out}')

@@ -28,7 +28,8 @@ Thin wrapper: kinematics (:class:`boom_core.robot.kinematics.Kinematics`), dista
   distance - link radius) and vector (:meth:`boom_core.world.proximity.ProximityWorld.link_distances`);
   stale like ``/proximity``; the controller's capsule protection and protective stop read it;
 * allowed contacts (:mod:`boom_core.world.allowed_contacts`: the turret on the ground, plus the
-  ``allowed_contacts`` parameter, "link:group, ..."): a sensor or capsule ignores the obstacle groups
+  ``allowed_contacts`` parameter, "link:group, ...", plus those of the ``scenario_file`` parameter's
+  scenario): a sensor or capsule ignores the obstacle groups
   its link may touch;
 * ``/visualization`` (MarkerArray: sensor points, distance arrows) at ``visualization_rate``;
 * ``/diagnostics`` at ``diagnostics_rate``: obstacle count, min distance, stale flag,
@@ -45,6 +46,7 @@ import numpy as np
 from boom_core.robot.kinematics import Kinematics
 from boom_core.robot.model import ModelError, load_model
 from boom_core.world.allowed_contacts import allowed_contacts_from_config
+from boom_core.world.scenario import ScenarioError, load_scenario
 from boom_core.world.obstacles import ObstacleError, ObstacleSet
 from boom_core.world.proximity import ProximityFlag, ProximityWorld
 from boom_ros.joint_msgs import JointMsgError, joint_state_from_bytes
@@ -110,7 +112,9 @@ class ProximitySensorSim(Node):
             raise ConfigError(str(exc)) from exc
         try:
             allowed = parse_allowed_contacts(self.p['allowed_contacts'], self.model.link_names)
-        except ObstacleError as exc:
+            if self.p['scenario_file']:
+                allowed = allowed.with_pairs(load_scenario(self.p['scenario_file'], self.model).allowed_contacts.pairs)
+        except (ObstacleError, ScenarioError) as exc:
             raise ConfigError(str(exc)) from exc
         self.n_links = len(self.model.link_names)
         self.world = ProximityWorld(allowed=allowed, sensor_links=[s.link for s in self.model.sensors],

@@ -62,6 +62,7 @@ from boom_core.config.schema import load_schema
 from boom_core.world.distances import pack_obstacles, point_distances
 from boom_core.robot.kinematics import Kinematics
 from boom_core.robot.model import BoomModel
+from boom_core.world.allowed_contacts import AllowedContacts, default_allowed_contacts
 from boom_core.world.obstacles import ObstacleSet, Pose
 from boom_core.geometry.orientation import Geodesic
 from boom_core.planning.reachability import Reachability, check_reachable
@@ -331,9 +332,13 @@ def join_angular_velocity(traj: TcpTrajectory, omega: np.ndarray, params: Planne
 class Planner:
     """Stateful planner of one task; see the module docstring. ``update`` never raises."""
 
-    def __init__(self, model: BoomModel, params: PlannerParams):
+    def __init__(self, model: BoomModel, params: PlannerParams, allowed: AllowedContacts | None = None):
+        """``allowed``: the task's allowed contacts (None: the default); the band and every clearance
+        of the TCP path ignore the obstacle groups the TCP link may touch
+        (:meth:`boom_core.world.allowed_contacts.AllowedContacts.obstacles_for_link`)."""
         self.model = model
         self.params = params
+        self.allowed = allowed or default_allowed_contacts()
         self._band_params = params.band_params()
         self._task = None
 
@@ -371,6 +376,13 @@ class Planner:
         self._stop_fastest = False       # the active stop brakes as fast as the limits allow
         return reach
 
+    def _counted(self, obstacles):
+        """The obstacles that count for the TCP path: ``obstacles`` without the groups the TCP link
+        may touch (unchanged when it may touch none)."""
+        if not self.allowed.groups_of(self.model.tcp_link):
+            return obstacles
+        return self.allowed.obstacles_for_link(obstacles, self.model.tcp_link)
+
     @property
     def band_nodes(self) -> np.ndarray:
         """Current band nodes (m,3) [m] (empty (0,3) without a task)."""
@@ -392,7 +404,7 @@ class Planner:
         if self._task is None:
             return PlanUpdate(PlanStatus.PLANNING, self.band_nodes, None, float('inf'), 'no task set')
         try:
-            packed = pack_obstacles(obstacles)
+            packed = pack_obstacles(self._counted(obstacles))
         except (ValueError, TypeError) as exc:
             return self._result(PlanStatus.PLANNING, float('nan'), f'bad obstacle set: {exc}')
         if not self._reach.reachable:

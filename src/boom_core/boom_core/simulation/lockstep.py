@@ -143,7 +143,7 @@ def run_scenario(model: BoomModel, scenario: Scenario, controller_params: Contro
 
     kin = Kinematics(model)
     controller = Controller(model, controller_params)
-    planner = Planner(model, planner_params)
+    planner = Planner(model, planner_params, allowed=scenario.allowed_contacts)
     goal_p, goal_r = goal_pose(model, scenario, kin)
     kin.update(scenario.q_start)
     start_p, start_r = kin.tcp_position(), kin.tcp_rotation()

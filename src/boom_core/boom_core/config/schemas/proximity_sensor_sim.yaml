@@ -21,7 +21,12 @@ proximity_sensor_sim:
   allowed_contacts:
     type: string
     default_value: ''
-    description: 'allowed contacts beyond the default (the turret on the ground group): "link:group, ..." pairs whose obstacles the sensors and capsules of that link ignore'
+    description: 'allowed contacts beyond the default (the turret on the ground group) and the scenario_file''s: "link:group, ..." pairs whose obstacles the sensors and capsules of that link ignore'
+    read_only: true
+  scenario_file:
+    type: string
+    default_value: ''
+    description: 'scenario YAML (boom_core.world.scenario) whose allowed_contacts the sensors use too (empty: none)'
     read_only: true
   joint_state_timeout:
     type: double

@@ -28,7 +28,8 @@ def run(model, name, mass=0.0):
         scenario = load_scenario(name, model)
         result = run_scenario(model, scenario, **default_sim_setup(model), payload=Payload(mass, model.tcp_offset))
         gp, gr = goal_pose(model, scenario, Kinematics(model))
-        _RUNS[name, mass] = (scenario, result, summarize(model, result.log, gp, gr, scenario.safety_margin, allowed_contacts=scenario.allowed_contacts))
+        _RUNS[name, mass] = (scenario, result, summarize(model, result.log, gp, gr, scenario.safety_margin,
+                                                         allowed_contacts=scenario.allowed_contacts))
         print(f'{name} {mass:g} kg: {_RUNS[name, mass][2]} (wall {result.wall_time_s:.1f} s)')   # the figures, with -rA
     return _RUNS[name, mass]
 

@@ -14,7 +14,7 @@ export RMW_IMPLEMENTATION ?= rmw_fastrtps_cpp
 export PYTHONUNBUFFERED := 1
 ARGS ?=
 
-.PHONY: demo test bench install lint clean
+.PHONY: demo test bench faults install lint clean
 demo: $(VENV)/.installed
 	$(VPY) -m boom_tools.demo $(ARGS)
 
@@ -23,6 +23,10 @@ test: $(VENV)/.installed
 
 bench: $(VENV)/.installed
 	$(VPY) benchmarks/run_all.py $(ARGS)
+
+# The fault suite (docs/reliability.md): many minutes of live graphs, not part of `make test`.
+faults: $(VENV)/.installed
+	$(VPY) -m boom_tools.faults.runner $(ARGS)
 
 lint: $(VENV)/.installed
 	$(VENV)/bin/ruff check src tests benchmarks tools docs

@@ -1,6 +1,6 @@
 """Latency across the processes: an obstacle appears next to the boom -> the first drive command that reacts.
 
-Run: .venv/bin/python benchmarks/bench_obstacle_latency.py [--trials N]
+Run: .venv/bin/python benchmarks/bench_obstacle_latency.py [--trials N]  (ROS_DOMAIN_ID: kept when set, else random)
 
 Starts the drive, the proximity sensors and the controller (``boom launch --only drive,proximity,controller
 --no-record``, the shipped params files; no planner: the controller holds the boom at home) in a fresh ROS
@@ -34,7 +34,7 @@ def main(argv=None) -> dict:
     ap.add_argument('--trials', type=int, default=60)
     a = ap.parse_args(argv)
     print(machine_line())
-    os.environ['ROS_DOMAIN_ID'] = str(random.randint(100, 200))
+    os.environ.setdefault('ROS_DOMAIN_ID', str(random.randint(100, 200)))   # a set one is kept (shared machines)
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     import rclpy
     from boom_core.robot.kinematics import Kinematics

@@ -79,17 +79,27 @@ def _trajectory(model, t0):
     return TcpTrajectory.from_plan(spline, law, geo, 0.1)
 
 
-def test_controller_tracks_a_published_trajectory_and_ends_at_its_final_pose(launch_nodes, ros_node, model):  # noqa: F811
+def _holding_controller(launch_nodes, ros_node, model):  # noqa: F811
+    """The controller node with the echo drive running, once it reports HOLD: (process, drive, status)."""
     proc = launch_nodes('boom_controller_node.controller_node', params_file=PARAMS_FILE)
     ros_node.publisher('/joint_states', JointState)
     ros_node.publisher('/proximity', PointCloud2)
     drive = EchoDrive(ros_node, model)
-    setpoints = ros_node.subscribe('/boom_controller/setpoint', PoseStamped, qos=10)
     status = ros_node.subscribe('/boom_controller/status', String, qos=LATCHED)
     ros_node.wait_for_subscribers('/joint_states', timeout=20.0)
     drive.start()
     try:
         status.wait(lambda items: bool(items) and items[-1].msg.data == 'HOLD', 20.0)
+    except BaseException:
+        drive.stop()
+        raise
+    return proc, drive, status
+
+
+def test_controller_tracks_a_published_trajectory_and_ends_at_its_final_pose(launch_nodes, ros_node, model):  # noqa: F811
+    setpoints = ros_node.subscribe('/boom_controller/setpoint', PoseStamped, qos=10)
+    proc, drive, status = _holding_controller(launch_nodes, ros_node, model)
+    try:
         now = ros_node.node.get_clock().now().nanoseconds * 1e-9
         traj = _trajectory(model, now + 0.5)
         ros_node.publish('/tcp/trajectory', trajectory_to_msg(traj), qos=LATCHED, wait_for_subscribers=1)
@@ -112,3 +122,38 @@ def test_controller_tracks_a_published_trajectory_and_ends_at_its_final_pose(lau
     finally:
         drive.stop()
     assert proc.stop() == 0
+
+
+def _shifted_trajectory(model, t0, offset):
+    """:func:`_trajectory` moved by ``offset`` [m]: it does not start at the TCP."""
+    kin = Kinematics(model)
+    kin.update(model.q_home)
+    nodes = kin.tcp_position() + np.asarray(offset) + np.outer(np.linspace(0.0, 1.0, 6), [0.0, 0.3, 0.6])
+    spline = BezierSpline.from_nodes(nodes)
+    geo = Geodesic.between(kin.tcp_rotation(), kin.tcp_rotation())
+    law = plan_time_law(spline, TcpLimits.from_norm_limits(0.3, 0.2, 0.2, 0.2), geo.angle, t0=t0)
+    return TcpTrajectory.from_plan(spline, law, geo, 0.1)
+
+
+def test_a_first_trajectory_that_does_not_start_at_the_tcp_is_refused_and_the_boom_holds(
+        launch_nodes, ros_node, model):  # noqa: F811
+    """A restarted controller gets its predecessor's latched plan, which starts where the boom was
+    long ago: following it would pull the boom back along the path. Refused beyond max_start_offset
+    (0.1 m): HOLD, counted; a plan that starts at the TCP is then followed."""
+    proc, drive, status = _holding_controller(launch_nodes, ros_node, model)
+    try:
+        now = ros_node.node.get_clock().now().nanoseconds * 1e-9
+        far = _shifted_trajectory(model, now + 0.2, [1.0, 0.0, 0.0])
+        ros_node.publish('/tcp/trajectory', trajectory_to_msg(far), qos=LATCHED, wait_for_subscribers=1)
+        drive._stop.wait(1.5)
+        assert [r.msg.data for r in status.items][-1] == 'HOLD'
+        with drive._lock:
+            q_held = drive.q.copy()
+        np.testing.assert_allclose(q_held, model.q_home, atol=1e-3)   # it did not move towards it
+        now = ros_node.node.get_clock().now().nanoseconds * 1e-9
+        ros_node.publish('/tcp/trajectory', trajectory_to_msg(_trajectory(model, now + 0.2)), qos=LATCHED)
+        status.wait(lambda items: bool(items) and items[-1].msg.data == 'OK', 20.0)
+    finally:
+        drive.stop()
+    assert proc.stop() == 0
+    assert 'refused (holding): it starts 1.000 m from the measured TCP' in proc.output

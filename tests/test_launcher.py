@@ -207,6 +207,8 @@ def test_a_killed_respawning_node_comes_back_with_the_same_command_until_its_ret
     assert again.group(2) == first.group(2) and again.group(1) != first.group(1)
     out = proc.output
     assert -1 < out.find('joy exited with code -9') < out.find('joy: respawning in 0.5 s') < out.find('respawned')
+    # its shared memory stays while the graph runs (removing it cut the respawned process off its peers)
+    assert re.search(r'joy: its [1-9]\d* shared-memory segments are removed when the graph stops', out), out
     ros_node.wait_for_nodes(['joy_teleop'])
     proc.wait_for_output(r'joy: tracking \d+ shared-memory segments', start=again.end())
     os.kill(int(again.group(1)), signal.SIGKILL)
@@ -215,6 +217,7 @@ def test_a_killed_respawning_node_comes_back_with_the_same_command_until_its_ret
     assert proc.stop() == 1, proc.tail()           # the last joy process died with -9
     assert 'respawned (start 3)' not in proc.output
     assert re.search(r'joy exit code -9', proc.output)
+    assert len(re.findall(r'joy: removed [1-9]\d* stale shared-memory files', proc.output)) == 2, proc.output
 
 
 def _pid_of(proc, label: str) -> int:

@@ -217,3 +217,22 @@ def test_typed_topics_are_subscribed_before_their_publishers_exist_and_recorded_
                               ('/t_early_latched', DurabilityPolicy.TRANSIENT_LOCAL)):
         (qos,) = profiles_from_yaml(channels[topic].metadata['offered_qos_profiles'])
         assert (qos.reliability, qos.durability) == (ReliabilityPolicy.RELIABLE, durability)
+
+
+def test_a_full_disk_stops_the_recording_with_one_message_and_no_exception(capsys):
+    """/dev/full refuses every write with ENOSPC, as a full disk does: the sink reports it once on
+    stderr, keeps the reason and refuses later writes with ValueError (which the recorder counts as
+    not written) instead of raising OSError in the recording thread."""
+    from boom_tools.recorder import McapSink
+    sink = McapSink('/dev/full', chunk_size=1024, flush_period=0.0)
+    cid = sink.add_channel('/x', 'std_msgs/msg/String')
+    with pytest.raises(ValueError, match='No space left'):
+        for i in range(1000):            # the first chunk flush hits the full disk
+            sink.write(cid, b'\0' * 200, i, i)
+    assert sink.closed and 'No space left on device' in sink.error
+    with pytest.raises(ValueError):
+        sink.write(cid, b'\0', 0, 0)
+    sink.maybe_flush()
+    sink.close()
+    assert sink.add_channel('/y', 'std_msgs/msg/String') == -1
+    assert capsys.readouterr().err.count('recording stopped') == 1

@@ -166,3 +166,27 @@ def test_fixed_rate_loop_keeps_its_period_skips_missed_deadlines_and_reports_a_r
     boom = FixedRateLoop(0.01, lambda: 1 / 0).start()
     time.sleep(0.05)
     assert isinstance(boom.error, ZeroDivisionError) and not boom.running
+
+
+def test_enforced_security_is_refused_with_one_sentence():
+    """DDS Security is compiled out of the wheels' Fast DDS: Enforce must refuse, not run open."""
+    from boom_ros.node_utils import security_refusal
+    assert security_refusal({}) is None
+    assert security_refusal({'ROS_SECURITY_ENABLE': 'false', 'ROS_SECURITY_STRATEGY': 'Enforce'}) is None
+    assert security_refusal({'ROS_SECURITY_ENABLE': 'true', 'ROS_SECURITY_STRATEGY': 'Permissive'}) is None
+    why = security_refusal({'ROS_SECURITY_ENABLE': 'true', 'ROS_SECURITY_STRATEGY': 'Enforce'})
+    assert 'DDS Security is compiled out' in why and '\n' not in why
+
+
+def test_a_node_under_enforced_security_exits_1_with_one_line(tmp_path):
+    """run_node refuses before rclpy.init (which would fail with an RCLError traceback)."""
+    import os
+    import subprocess
+    import sys
+    code = ('import sys\nfrom boom_ros.node_utils import run_node\n'
+            'sys.exit(run_node(lambda: (_ for _ in ()).throw(AssertionError("built")), []))\n')
+    env = {**os.environ, 'ROS_SECURITY_ENABLE': 'true', 'ROS_SECURITY_STRATEGY': 'Enforce'}
+    p = subprocess.run([sys.executable, '-c', code], env=env, capture_output=True, text=True, timeout=60)
+    assert p.returncode == 1
+    lines = [ln for ln in (p.stdout + p.stderr).splitlines() if ln.strip()]
+    assert len(lines) == 1 and 'refusing to start' in lines[0], lines

@@ -113,3 +113,22 @@ def test_inconsistent_parameters_exit_1_with_the_reason(launch_nodes, scenario):
                         params={'scenario': str(path), 'safety_margin': 2.0, 'd0': 1.0})
     assert proc.wait_for_exit(timeout=20.0) == 1
     assert 'safety_margin' in proc.output
+
+
+def test_a_restarted_planner_lets_the_active_trajectory_finish_then_plans_from_the_measured_state():
+    """resume_decision: fresh start (no status, HOLD) plans as usual; a controller that follows a
+    trajectory this process did not make is waited for; once it is done (or holds without it), DONE at
+    the goal, else a plan from where the boom is."""
+    from boom_planner_node.planner_node import AT_GOAL, resume_decision
+    goal = np.array([10.0, 0.0, 5.0])
+    assert resume_decision(None, False, False, None, goal) == 'normal'
+    assert resume_decision('HOLD', False, False, goal, goal) == 'normal'
+    assert resume_decision('OK', True, False, goal, goal) == 'normal'          # its own trajectory
+    assert resume_decision('OK', False, False, goal, goal) == 'wait'
+    assert resume_decision('DECELERATE_NEAR_OBSTACLE', False, True, goal, goal) == 'wait'
+    assert resume_decision('TRAJECTORY_DONE', False, True, None, goal) == 'wait'  # no joint state yet
+    assert resume_decision('TRAJECTORY_DONE', False, True, goal + [0.5 * AT_GOAL, 0, 0], goal) == 'done'
+    assert resume_decision('TRAJECTORY_DONE', False, True, goal + [2 * AT_GOAL, 0, 0], goal) == 'plan'
+    # a restarted controller holds without the plan: plan again from where the boom is
+    assert resume_decision('HOLD', False, True, goal + [1.0, 0, 0], goal) == 'plan'
+    assert resume_decision('STALE_INPUT', False, True, goal + [1.0, 0, 0], goal) == 'wait'

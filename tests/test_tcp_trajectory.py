@@ -247,3 +247,10 @@ def test_a_newer_trajectory_supersedes_queued_ones_that_start_later():
     assert follower.done
     follower.clear()
     assert follower.sample() is None
+
+
+def test_start_offset_is_the_distance_to_the_first_position():
+    from boom_core.planning.tcp_trajectory import start_offset
+    traj = type('T', (), {'positions': np.array([[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]])})()
+    assert start_offset(traj, [1.0, 2.0, 3.0]) == 0.0
+    assert abs(start_offset(traj, [4.0, 6.0, 3.0]) - 5.0) < 1e-12      # 3-4-5

@@ -6,7 +6,7 @@ PACKAGE = 'boom_tools'
 setup(
     name=PACKAGE,
     version='0.1.0',
-    packages=[PACKAGE],
+    packages=[PACKAGE, PACKAGE + '.faults'],
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
         ('share/' + PACKAGE, ['package.xml']),

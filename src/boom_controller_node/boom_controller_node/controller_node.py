@@ -35,6 +35,10 @@ Inputs and safety:
 * a malformed or non-finite message is refused (logged, counted) and the next steps report
   INVALID_INPUT (brake) until a valid one arrives; nothing non-finite is ever published
   (the core guarantees finite in-limit commands, joint_msgs refuses non-finite values);
+* a trajectory received while none is active must start at the measured TCP (within
+  ``max_start_offset``): a restarted controller does not follow the
+  latched plan of its predecessor from its beginning (a jump back along the path), it holds and
+  the planner replans from the measured state; one received before the first joint state waits for it;
 * the trajectory is a plan, not a stream: it has no timeout. Before any trajectory the core holds
   the TCP pose (HOLD). :class:`boom_core.planning.tcp_trajectory.PlanFollower` keeps the trajectory clock
   (started at the first reception, advanced by ``task_scale * dt`` per step: the core's time
@@ -61,7 +65,8 @@ from boom_core.control.status import ControlStatus
 from boom_core.geometry.tcp_state import TcpState
 from boom_core.robot.model import ModelError, load_model
 from boom_core.geometry.orientation import matrix_to_quat
-from boom_core.planning.tcp_trajectory import PlanFollower
+from boom_core.planning.tcp_trajectory import PlanFollower, start_offset
+from boom_core.robot.kinematics import forward_tcp
 from boom_core.world.proximity import ProximityFlag
 from boom_ros.joint_msgs import JointMsgError, command_bytes, joint_state_from_bytes, sec_to_stamp
 from boom_ros.node_utils import (
@@ -123,6 +128,7 @@ class ControllerNode(Node):
         self.prox = None                    # (receive time, ProximityReading | 'invalid')
         self.joy = None                     # (receive time, twist | None)
         self.follower = PlanFollower()      # trajectories and the trajectory clock
+        self._pending = None                # a trajectory received before any valid joint state
         self.setpoint = None                # TcpState of the last step
         self._setpoint_every = max(1, round(self.p['rate'] / self.p['setpoint_rate']))
         self._ticks_since_setpoint = self._setpoint_every
@@ -223,7 +229,23 @@ class ControllerNode(Node):
             self._warn('trajectory', f'/tcp/trajectory refused (previous plan kept): {exc}')
             return
         with self._lock:
-            self.follower.push(traj, self._now())
+            self._offer(traj)
+
+    def _offer(self, traj) -> None:
+        """Follow ``traj`` (lock held), unless none is active and it does not start at the measured TCP
+        (``max_start_offset``); before the first valid joint state it waits for one (``_pending``)."""
+        if self.follower.active is None:
+            joint = self.joint
+            if joint is None or joint[1] is None:
+                self._pending = traj
+                return
+            offset = start_offset(traj, forward_tcp(self.model, joint[1])[0])
+            if offset > self.p['max_start_offset']:
+                self.counts['trajectory_refused'] += 1
+                self._warn('trajectory', f'/tcp/trajectory refused (holding): it starts {offset:.3f} m from the '
+                                         f'measured TCP (max_start_offset {self.p["max_start_offset"]} m)')
+                return
+        self.follower.push(traj, self._now())
         self.counts['trajectories'] += 1
 
     def _on_joy(self, msg: Joy) -> None:
@@ -255,6 +277,9 @@ class ControllerNode(Node):
     def _step(self) -> None:
         now = self._now()
         self._take_inputs(now)
+        if self._pending is not None and self.joint is not None and self.joint[1] is not None:
+            traj, self._pending = self._pending, None
+            self._offer(traj)
         dt = self.period if self.last_tick is None else min(max(now - self.last_tick, 0.25 * self.period),
                                                              4.0 * self.period)
         self.last_tick = now

@@ -70,6 +70,8 @@ NODE_NAME = 'boom_planner'
 LOG_THROTTLE = 2.0  # [s]
 #: controller states in which it cannot follow a trajectory (no valid joint state or sensor data)
 _NOT_READY = ('STALE_INPUT', 'INVALID_INPUT')
+#: [m] a TCP this close to the goal position stands at it (a finished trajectory ends within ~0.1 mm)
+AT_GOAL = 0.005
 #: largest age [s] by which a /<controller>/progress message is extrapolated (it comes at 50 Hz)
 PROGRESS_EXTRAPOLATION = 0.1
 
@@ -93,6 +95,26 @@ def path_positions(msg: Path) -> np.ndarray:
     return pts
 
 
+def resume_decision(controller_status: str | None, planned: bool, resuming: bool, tcp, goal) -> str:
+    """What a planner does about a trajectory it did not make (it was restarted mid-motion):
+
+    * ``'normal'``: it has planned already, or the controller follows nothing (no status yet, HOLD):
+      a fresh start, plan from the task's start;
+    * ``'wait'``: the controller follows a trajectory of an earlier planner process (any other status
+      before this one planned): let it finish (TRAJECTORY_DONE) or drop it (HOLD: a restarted
+      controller) with the measured TCP known;
+    * ``'done'``: it stopped with the TCP position ``tcp`` within :data:`AT_GOAL` of ``goal``;
+    * ``'plan'``: it stopped elsewhere: plan from the measured state.
+    ``resuming``: a previous call said ``'wait'``, or the controller dropped this planner's plan."""
+    if planned or not (resuming or controller_status not in (None, 'HOLD')):
+        return 'normal'
+    if controller_status not in ('TRAJECTORY_DONE', 'HOLD') or tcp is None:
+        return 'wait'
+    if goal is not None and float(np.linalg.norm(np.asarray(tcp) - np.asarray(goal))) <= AT_GOAL:
+        return 'done'
+    return 'plan'
+
+
 class PlannerNode(Node):
     """Timer-driven wrapper; all decisions are made in :class:`boom_core.planning.planner.Planner`."""
 
@@ -114,7 +136,7 @@ class PlannerNode(Node):
         self.last = None            # last PlanUpdate
         self.last_status_text = ''
         self.last_band = None
-        self.counts = {'trajectories': 0, 'refused': 0}
+        self.counts = {'trajectories': 0, 'refused': 0, 'ticks': 0}   # ticks: timer calls (its real rate)
         if self.p['scenario']:
             self._load_scenario(self.p['scenario'])
 
@@ -126,10 +148,12 @@ class PlannerNode(Node):
         self.create_subscription(MarkerArray, '/obstacles', self._on_obstacles, LATCHED_QOS)
         self.create_subscription(PoseStamped, '/planner/goal', self._on_goal, 10)
         self.create_subscription(Path, '/planner/global_path', self._on_path, 10)
-        # the start comes from the first joint state only without a scenario; the subscription ends then
-        self._js_sub = (self.create_subscription(JointState, '/joint_states', self._on_joint_states, 10)
-                        if self.start_pose is None else None)
+        # the start comes from the first joint state without a scenario; with one, the measured state is
+        # kept until the task is set (a restarted planner plans from it); the subscription ends then
+        self.q_measured = None
+        self._js_sub = self.create_subscription(JointState, '/joint_states', self._on_joint_states, 10)
         self.controller_status: str | None = None
+        self._resuming = False      # restarted while a trajectory was active (_resume)
         self.progress: tuple[float, float] | None = None   # (trajectory clock, its step time) [s]
         if self.p['wait_for_controller']:
             self._controller_status_topic = f'/{self.p["wait_for_controller"]}/status'
@@ -225,20 +249,50 @@ class PlannerNode(Node):
             self.task_set = False                                  # re-plan along the new path
 
     def _on_joint_states(self, msg: JointState) -> None:
-        if self.start_pose is not None:
-            return
         try:
             sample = joint_state_from_msg(msg, JOINT_NAMES, require_velocity=False)
         except JointMsgError as exc:
             self._refuse(f'/joint_states refused: {exc}')
             return
-        self.q_start = sample.q
-        self.start_pose = Pose(*forward_tcp(self.model, sample.q))
-        if self._js_sub is not None:            # the start is known: no more joint states needed
+        self.q_measured = sample.q
+        if self.start_pose is None:
+            self.q_start = sample.q
+            self.start_pose = Pose(*forward_tcp(self.model, sample.q))
+
+    def _end_joint_states(self) -> None:
+        if self._js_sub is not None:            # the task is set: no more joint states needed
             self.destroy_subscription(self._js_sub)
             self._js_sub = None
 
+    def _resume(self) -> bool:
+        """:func:`resume_decision` applied; True while this planner waits or is done."""
+        tcp = None if self.q_measured is None else forward_tcp(self.model, self.q_measured)[0]
+        goal = None if self.goal_pose is None else self.goal_pose.position
+        what = resume_decision(self.controller_status, self.task_set, self._resuming, tcp, goal)
+        self._resuming = what in ('wait', 'done')
+        if what == 'wait':
+            self._status_text(f'PLANNING: waiting for {self.p["wait_for_controller"]} to finish the active '
+                              'trajectory (this planner was restarted)')
+        elif what == 'done':
+            self._end_joint_states()
+            self._status_text('DONE: goal reached (by the trajectory active when this planner started)')
+        elif what == 'plan':
+            self.q_start = self.q_measured
+            self.start_pose = Pose(*forward_tcp(self.model, self.q_measured))
+        return self._resuming
+
     def _on_controller_status(self, msg: String) -> None:
+        if msg.data == 'HOLD' and self.controller_status != 'HOLD' and self.task_set \
+                and self.counts['trajectories'] and not self.last_status_text.startswith(('DONE', 'BLOCKED')):
+            # HOLD = no trajectory: the controller was restarted and refused the plan it did not start
+            # (max_start_offset): plan again, from where the boom is (_resume)
+            self.get_logger().warning('the controller holds without a trajectory (restarted?): replanning '
+                                      'from the measured state')
+            self.task_set = False
+            self._resuming = True
+            self.q_measured = None
+            if self._js_sub is None:
+                self._js_sub = self.create_subscription(JointState, '/joint_states', self._on_joint_states, 10)
         self.controller_status = msg.data
 
     def _controller_waiting(self) -> str | None:
@@ -276,9 +330,11 @@ class PlannerNode(Node):
             self.goal_pose = None
             return False
         self.task_set = True
+        self._end_joint_states()
         return True
 
     def _tick(self) -> None:
+        self.counts['ticks'] += 1
         if self.p['wait_for_obstacles'] and not self.have_obstacles:
             return
         if self.p['wait_for_controller'] and not self.task_set:
@@ -286,6 +342,8 @@ class PlannerNode(Node):
             if waiting is not None:
                 self._status_text(f'PLANNING: waiting for {waiting}')
                 return
+        if self.p['wait_for_controller'] and self._resume():
+            return
         if not self.task_set and not self._set_task():
             return
         t_now = self._plan_time()

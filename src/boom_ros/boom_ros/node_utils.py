@@ -314,6 +314,24 @@ def input_node(node: Node) -> Node:
     return companion
 
 
+def security_refusal(environ=None) -> str | None:
+    """Why no node may start in this environment, or None.
+
+    ``ROS_SECURITY_ENABLE=true`` asks for SROS2 (authenticated, encrypted DDS); the Fast DDS of the
+    PyPI wheels is built without its security plugins, so a participant could only run unsecured.
+    With ``ROS_SECURITY_STRATEGY=Enforce`` that must not happen: every node and tool refuses to start
+    (one sentence, exit 1) instead of running open. Permissive (or unset) strategy: rcl's own rule
+    (run unsecured when no keystore matches) applies."""
+    env = os.environ if environ is None else environ
+    if env.get('ROS_SECURITY_ENABLE', '').strip().lower() != 'true':
+        return None
+    if env.get('ROS_SECURITY_STRATEGY', '').strip() != 'Enforce':
+        return None
+    return ('ROS_SECURITY_ENABLE=true with ROS_SECURITY_STRATEGY=Enforce, but DDS Security is compiled '
+            'out of this Fast DDS (the PyPI wheels): refusing to start rather than run unsecured; '
+            'unset ROS_SECURITY_ENABLE or use a ROS 2 install built with security')
+
+
 def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None) -> int:
     """Jazzy ``main`` body: init, build the node, spin, shut down; returns the exit code.
 
@@ -331,6 +349,10 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None) -> 
     threads get one priority below them (:func:`middleware_threads_fifo`).
     """
     from rclpy.signals import SignalHandlerOptions
+    refusal = security_refusal()
+    if refusal:
+        print(f'[ERROR] {refusal}', file=sys.stderr, flush=True)
+        return 1
     rclpy.init(args=args if args is not None else sys.argv,
                signal_handler_options=SignalHandlerOptions.NO)
     stop = []

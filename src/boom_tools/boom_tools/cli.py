@@ -188,6 +188,9 @@ PASS_THROUGH = {'report': 'analyse a recording; --foxglove writes a Foxglove-rea
 COMMANDS = {'launch': cmd_launch, 'run': cmd_run, 'record': cmd_record, 'salvage': cmd_salvage,
             'replay': cmd_replay, 'urdf': cmd_urdf, **{k: _lazy(f'boom_tools.{k}') for k in PASS_THROUGH}}
 
+#: subcommands that join the ROS graph (refused under enforced DDS security: boom_ros.node_utils.security_refusal)
+ROS_COMMANDS = ('launch', 'record', 'replay', 'view', 'demo')
+
 
 def ros_environment_problem(environ=None, prefix: str | None = None) -> str:
     """Set ``AMENT_PREFIX_PATH`` to the interpreter's prefix when it is unset and that prefix holds the
@@ -211,6 +214,12 @@ def main(argv: list[str] | None = None) -> int:
     if problem:
         print(problem, file=sys.stderr)
         return 2
+    if argv and argv[0] in ROS_COMMANDS:
+        from boom_ros.node_utils import security_refusal
+        refusal = security_refusal()
+        if refusal:
+            print(f'boom {argv[0]}: {refusal}', file=sys.stderr)
+            return 1
     if argv and argv[0] in PASS_THROUGH:  # pass everything through, including -h
         return importlib.import_module(f'boom_tools.{argv[0]}').main(argv[1:])
     a = _parser().parse_args(argv)

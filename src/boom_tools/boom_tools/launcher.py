@@ -11,7 +11,9 @@ exits is started again with the same command after ``respawn_delay`` s (at most
 SIGINT/SIGTERM of the launcher, or after ``duration`` s, every node gets
 SIGINT, then SIGTERM after ``sigterm_timeout`` s, then SIGKILL after
 ``sigkill_timeout`` s (the node's own ``sigterm_timeout`` / ``sigkill_timeout``
-attributes win; shared memory of killed nodes is cleaned up). The exit code is
+attributes win). Shared memory of killed nodes is cleaned up: at once when a required node died
+(the graph stops), else when the graph stops (live peers still use it: removed at once, a
+respawned planner and every participant started later received nothing). The exit code is
 0 only if every node's last process exited with 0 (a node that died and was
 respawned does not count against it).
 
@@ -173,6 +175,7 @@ class Launcher:
         self.shutdown_event = threading.Event()
         self.reason = ''
         self._print_lock = threading.Lock()
+        self._stale: list[tuple[str, set, int]] = []   # (label, shm segments, pid) of killed processes
         self._width = max((len(n.label) for n in self.nodes), default=1)
 
     def log(self, text: str) -> None:
@@ -223,10 +226,16 @@ class Launcher:
     def _on_exit(self, c: Child, code: int) -> None:
         """A node's process exited while the graph runs: clean up, then respawn, shut down or note it."""
         self.log(f'{c.spec.label} exited with code {code}')
-        if code < 0 and c.segments:
-            removed = remove_shm_segments(c.segments, c.proc.pid)
-            self.log(f'{c.spec.label}: removed {len(removed)} stale shared-memory files')
         spec = c.spec
+        if code < 0 and c.segments:
+            if spec.required:          # the graph stops now
+                removed = remove_shm_segments(c.segments, c.proc.pid)
+                self.log(f'{c.spec.label}: removed {len(removed)} stale shared-memory files')
+            else:
+                # the graph goes on: removing them now cut the live peers off a respawned process (a
+                # respawned planner received no /obstacles at all); they go when the graph stops
+                self._stale.append((spec.label, set(c.segments), c.proc.pid))
+                self.log(f'{c.spec.label}: its {len(c.segments)} shared-memory segments are removed when the graph stops')
         if spec.respawn and (spec.respawn_max_retries < 0 or c.starts <= spec.respawn_max_retries):
             c.respawn_at = time.monotonic() + spec.respawn_delay
             self.log(f'{spec.label}: respawning in {spec.respawn_delay:g} s')
@@ -278,6 +287,9 @@ class Launcher:
         for c in self.children:
             for t in c.readers:
                 t.join(timeout=2.0)
+        for label, segments, pid in self._stale:
+            removed = remove_shm_segments(segments, pid)
+            self.log(f'{label}: removed {len(removed)} stale shared-memory files')
         return results
 
     def exit_code(self, codes: dict[str, int]) -> int:

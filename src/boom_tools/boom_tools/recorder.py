@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import sys
 import threading
 import time
 from collections import Counter
@@ -82,12 +83,26 @@ class McapSink:
         self._last_flush = time.monotonic()
         self._pending = 0
         self.closed = False
+        self.error = ''     # why the file stopped being written (a full disk), '' while it is
+
+    def _failed(self, exc: OSError) -> None:
+        """The OS refused a write (ENOSPC: disk full, EIO ...): stop writing this file, say so once.
+        The messages written until the last flush stay readable with :func:`salvage`."""
+        self.closed = True
+        self.error = f'recording stopped: writing {self.path} failed: {exc}'
+        print(f'[recorder] {self.error}; the graph keeps running', file=sys.stderr, flush=True)
+        try:
+            self._stream.close()
+        except OSError:
+            pass
 
     def add_channel(self, topic: str, type_name: str, qos_yaml: str = '') -> int:
         """Register ``topic`` of ``type_name`` (``pkg/msg/Name``); its channel id."""
         with self._lock:
             if topic in self._channels:
                 return self._channels[topic]
+            if self.closed:
+                return -1       # nothing is written any more (write raises ValueError)
             if type_name not in self._schemas:
                 self._schemas[type_name] = self._writer.register_schema(
                     name=type_name, encoding='ros2msg',
@@ -103,16 +118,23 @@ class McapSink:
         with self._lock:
             if self.closed:
                 raise ValueError('write after close')
-            self._writer.add_message(channel_id=channel_id, log_time=log_time, data=data,
-                                     publish_time=publish_time, sequence=sequence)
-            self._pending += 1
-            self._maybe_flush_locked()
+            try:
+                self._writer.add_message(channel_id=channel_id, log_time=log_time, data=data,
+                                         publish_time=publish_time, sequence=sequence)
+                self._pending += 1
+                self._maybe_flush_locked()
+            except OSError as exc:
+                self._failed(exc)
+                raise ValueError(self.error) from exc
 
     def maybe_flush(self) -> None:
         """Close the open chunk if it is older than ``flush_period`` (call periodically)."""
         with self._lock:
             if not self.closed:
-                self._maybe_flush_locked()
+                try:
+                    self._maybe_flush_locked()
+                except OSError as exc:
+                    self._failed(exc)
 
     def _maybe_flush_locked(self) -> None:
         now = time.monotonic()
@@ -127,8 +149,11 @@ class McapSink:
             if self.closed:
                 return
             self.closed = True
-            self._writer.finish()
-            self._stream.close()
+            try:
+                self._writer.finish()
+                self._stream.close()
+            except OSError as exc:
+                self._failed(exc)
 
 
 def _never_called(_msg) -> None:  # pragma: no cover - the recorder takes its messages itself
@@ -324,6 +349,8 @@ class Recorder:
             self._node.destroy_node()
             self._context.try_shutdown()
         self.sink.close()
+        if self.sink.error:
+            self.errors.append(self.sink.error)
         self._stats = RecordStats(self.path, dict(self.received), dict(self.written),
                                   tuple(self.errors))
         return self._stats

@@ -284,6 +284,11 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(remove_ros_args(['boom_view', *argv])[1:])
     if not 0.1 <= args.rate <= 1000.0:
         parser.error(f'--rate {args.rate}: expected 0.1..1000 Hz')
+    from boom_ros.node_utils import security_refusal
+    refusal = security_refusal()
+    if refusal:
+        print(f'boom view: {refusal}', file=sys.stderr)
+        return 1
     done = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: done.set())

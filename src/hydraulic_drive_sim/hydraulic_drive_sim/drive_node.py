@@ -31,7 +31,10 @@ chosen by the ``plant`` parameter from :data:`boom_core.plant.registry.PLANT_KIN
   until ``~/resume``; commands are validated but not applied while stopped,
   after a resume the drives wait for the next command). In every state but RUNNING the valves close with the
   spool dynamics and the actuators hold position;
-* ``/diagnostics`` every ``diagnostics_period`` s.
+* ``/diagnostics`` every ``diagnostics_period`` s;
+* ``state_file`` (optional, :mod:`boom_core.plant.persist`): the simulated state is kept in this file
+  at every step; a drive (re)started within ``state_max_age`` s of the last save starts the boom
+  there instead of at the scenario start (a respawned drive: the physical boom stays where it was).
 """
 from __future__ import annotations
 
@@ -39,8 +42,10 @@ import enum
 import math
 import sys
 import threading
+import time
 
 import numpy as np
+from boom_core.plant.persist import StateFile, resume_state
 from boom_core.plant.base import CommandStatus, DriveCommand, PlantError, check_command
 from boom_core.plant.registry import make_plant
 from boom_core.robot.model import JOINT_NAMES, ModelError, load_model
@@ -57,7 +62,7 @@ from boom_ros.node_utils import (
     payload_from_params,
     run_node,
 )
-from boom_ros.plausibility import JointPlausibility
+from boom_ros.plausibility import POSITION_TOLERANCE, JointPlausibility
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
@@ -139,6 +144,14 @@ class DriveNode(Node):
             q0 = scenario_initial_q(self.p['scenario_file'], self.model)
         else:                                   # empty: the robot's home
             q0 = self.p['initial_positions'] or self.model.q_home
+        self.state_file = None
+        if self.p['state_file']:              # a restarted drive: the boom is where it was
+            q_saved, why = resume_state(self.p['state_file'], time.time(), self.p['state_max_age'],
+                                        self.model.q_min, self.model.q_max, POSITION_TOLERANCE)
+            self.get_logger().info(('resuming the saved state: ' if q_saved is not None
+                                    else 'not resuming a saved state: ') + why)
+            q0 = q0 if q_saved is None else q_saved
+            self.state_file = StateFile(self.p['state_file'])
         try:
             self.plant = make_plant(self.p['plant'], self.model, q0, self.p['drives_file'] or None)
         except (ModelError, PlantError) as exc:  # DriveConfigError is a ModelError
@@ -264,6 +277,8 @@ class DriveNode(Node):
         advanced = self.plant.advance(command, lag)
         if advanced > 0.0:
             self.state = self.plant.measure()
+            if self.state_file is not None:
+                self.state_file.save(time.time(), self.state.q)
         if advanced > 0.0 or self._published_t is None:
             # a tick that came early integrates no whole 1 kHz step: nothing new to publish
             self._published_t = self.state.t

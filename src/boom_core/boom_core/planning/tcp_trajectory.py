@@ -279,6 +279,12 @@ def blend_start_angular_velocity(traj: TcpTrajectory, omega_start: np.ndarray, b
                          angular_velocities=omega, angular_accelerations=omega_dot)
 
 
+def start_offset(trajectory: TcpTrajectory, position) -> float:
+    """Distance [m] from ``position`` (3,) to the trajectory's first position: how far the boom would
+    have to jump to start it."""
+    return float(np.linalg.norm(trajectory.positions[0] - np.asarray(position, dtype=float)))
+
+
 class PlanFollower:
     """The controller's side of the plan: a trajectory clock and the trajectories it switches between.
 

@@ -27,6 +27,12 @@ boom_controller:
     unit: s
     description: /proximity older than this is missing (STALE_INPUT, brake)
     validation: {bounds<>: [0.001, 10.0]}
+  max_start_offset:
+    type: double
+    default_value: 0.1
+    unit: m
+    description: 'a trajectory received while none is active is refused (HOLD) when its first position is farther than this from the measured TCP, or before any joint state: a plan for another state (e.g. latched from before this controller restarted)'
+    validation: {bounds<>: [0.001, 1000.0]}
   joy_timeout:
     type: double
     default_value: 0.5

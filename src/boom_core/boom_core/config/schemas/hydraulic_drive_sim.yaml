@@ -53,6 +53,18 @@ hydraulic_drive_sim:
     default_value: ''
     description: scenario YAML (boom_core.world.scenario) whose start.q (12 values, eq. 1 order) sets the initial configuration
     read_only: true
+  state_file:
+    type: string
+    default_value: ''
+    description: 'keep the simulated state in this file (boom_core.plant.persist; empty: off); a drive restarted within state_max_age resumes from it, where the boom was, instead of the scenario start'
+    read_only: true
+  state_max_age:
+    type: double
+    default_value: 10.0
+    unit: s
+    description: 'a state file older than this is not the boom''s state (an earlier run): ignored'
+    read_only: true
+    validation: {bounds<>: [0.0, 3600.0]}
   diagnostics_period:
     type: double
     default_value: 1.0

@@ -1,0 +1,457 @@
+"""The faults (issue 13's numbering): each one injects its fault into a live graph and judges the recording.
+
+A fault is a function ``(ctx) -> Result``; :data:`CATALOG` lists them in the order the suite runs them.
+"""
+from __future__ import annotations
+
+import os
+import pathlib
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from boom_tools.faults import judge
+from boom_tools.faults.graph import FaultNode, GraphRun, Random, Window
+
+#: s after the controller starts tracking before a fault is injected (the boom is moving)
+MID_MOTION = 8.0
+#: controller statuses that hold the boom where it is (no trajectory, or braking on missing inputs)
+HOLDING = ('HOLD', 'STALE_INPUT')
+#: s a faulted paper run may take until the task is finished (the scenario lasts 60 s)
+FINISH_TIMEOUT = 150.0
+
+
+@dataclass
+class Result:
+    fault: str
+    expected: str
+    observed: str
+    passed: bool | None          # None: not run (the reason is in observed)
+
+
+@dataclass
+class Context:
+    out_dir: pathlib.Path
+    domain: int
+    scenario_name: str = 'paper'
+
+    def next_domain(self) -> int:
+        self.domain = 30 + (self.domain - 29) % 10          # 30..39: this suite's range
+        return self.domain
+
+
+def _model():
+    from boom_core.robot.model import load_model
+    return load_model()
+
+
+def _controller_values() -> dict:
+    from boom_core.config.schema import node_values
+    return node_values('boom_controller', 'boom_controller.yaml')
+
+
+def _figs(figs: dict) -> str:
+    return ', '.join(f'{k} {v}' for k, v in figs.items())
+
+
+def _run(ctx: Context, name: str, inject, *, respawn=(), remaps=None, params=None,
+         finish: bool = True, duration: float = 160.0, setup=None, finish_timeout: float = FINISH_TIMEOUT):
+    """Start a graph (and ``setup()``, the fault's node that must be there from the start, e.g. a
+    relay), wait for motion, ``inject(graph)`` (returns what the judge needs), wait for the task to
+    finish, stop; ``(recording, injected, finished, graph, fault node)``."""
+    g = GraphRun(name, ctx.out_dir, ctx.next_domain(), ctx.scenario_name, respawn, remaps, params, duration).start()
+    fn = None
+    finished = False
+    try:
+        fn = setup() if setup else None
+        if not g.wait_motion(90.0):
+            raise RuntimeError(f'{name}: the controller never started tracking (log {g.log_path})')
+        time.sleep(MID_MOTION)
+        injected = inject(g)
+        if finish:
+            finished = g.wait_finished(finish_timeout)
+    finally:
+        if fn is not None:
+            fn.close()
+        g.stop()
+    return judge.load(g.bag, ctx.scenario_name), injected, finished, g, fn
+
+
+# ------------------------------------------------------------------ 13: enforced security
+
+def f13_security(ctx: Context) -> Result:
+    """Every node executable of the launch file and the ROS commands of ``boom`` refuse to start."""
+    from boom_tools.launch_file import read_launch_file
+    from boom_tools.launcher import default_launch_file, node_command, scenario_arguments
+    env = {**os.environ, 'ROS_SECURITY_ENABLE': 'true', 'ROS_SECURITY_STRATEGY': 'Enforce',
+           'ROS_DOMAIN_ID': str(ctx.next_domain())}
+    nodes = read_launch_file(default_launch_file()).evaluate({**scenario_arguments(ctx.scenario_name), 'view': 'true'})
+    commands = {n.label: node_command(n) for n in nodes}
+    boom = [sys.executable, '-m', 'boom_tools.cli']
+    commands.update({'boom launch': boom + ['launch', '--duration', '5', '--no-record'],
+                     'boom record': boom + ['record', '--duration', '5', '-o', str(ctx.out_dir / 'secure.mcap')]})
+    refused, bad = 0, []
+    for label, cmd in commands.items():
+        try:
+            p = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=60)
+            lines = [ln for ln in (p.stdout + p.stderr).splitlines() if ln.strip()]
+            ok = p.returncode != 0 and len(lines) == 1 and 'DDS Security is compiled out' in lines[0]
+        except subprocess.TimeoutExpired:
+            ok, lines = False, ['still running after 60 s (ran open)']
+        refused += ok
+        if not ok:
+            bad.append(f'{label}: {lines[:2]}')
+    return Result('13 ROS_SECURITY_ENABLE=true, Enforce',
+                  'every node and ROS command exits 1 with one clear line; nothing runs',
+                  f'{refused}/{len(commands)} refused with one line' + (f'; NOT: {"; ".join(bad)}' if bad else ''),
+                  not bad)
+
+
+# ------------------------------------------------------------------ 1: controller frozen
+
+def f1_controller_sigstop(ctx: Context) -> Result:
+    model = _model()
+
+    def inject(g):
+        pid = g.pid('controller')
+        t0 = time.time()
+        os.kill(pid, signal.SIGSTOP)
+        time.sleep(0.3)
+        os.kill(pid, signal.SIGCONT)
+        return t0
+    rec, t0, finished, _, _ = _run(ctx, 'f01_controller_sigstop', inject)
+    figs = judge.base_figures(rec)
+    late = rec.status_times('/hydraulic_drive_sim/status', 'LATE', t0, t0 + 1.0) + \
+        rec.status_times('/hydraulic_drive_sim/status', 'TIMEOUT', t0, t0 + 1.0)
+    ratio, _ = judge.step_ratio(rec.cmd_stamp, rec.cmd_q, model.qd_max)
+    ok = judge.base_ok(figs) and finished and bool(late) and ratio <= 1.2
+    return Result('1 controller SIGSTOP 0.3 s / SIGCONT',
+                  'drive LATE (brake, hold) during the freeze; command steps <= 1.2x velocity limit; '
+                  'collision free, goal',
+                  f'drive LATE/TIMEOUT {"after %.0f ms" % (1e3 * (min(late) - t0)) if late else "never"}; '
+                  f'max command step {ratio:.2f}x; {_figs(figs)}', ok)
+
+
+# ------------------------------------------------------------------ 2, 3: an input stream lost
+
+def _stream_lost(ctx: Context, name: str, label: str, topic: str, msg_type, duration: float,
+                 timeout_key: str) -> tuple[Result, dict]:
+    raw = f'/faults{topic}_raw'
+    window = Window()
+
+    def setup():
+        fn = FaultNode()
+        fn.relay(msg_type, raw, topic, window)
+        return fn
+    rec, t0, finished, _, _ = _run(ctx, name, lambda g: window.start(duration), remaps={label: [(topic, raw)]},
+                                   setup=setup)
+    cv = _controller_values()
+    bound = cv[timeout_key] + 1.0 / cv['rate']
+    stale = rec.status_times('/boom_controller/status', 'STALE_INPUT', t0, t0 + duration + 1.0)
+    resumed = rec.status_times('/boom_controller/status', 'OK', t0 + duration)
+    figs = judge.base_figures(rec)
+    react = (min(stale) - t0) if stale else float('nan')
+    # + 20 ms: the recorder's reception of the status (transport, its 10 ms take period)
+    ok = judge.base_ok(figs) and finished and bool(stale) and react <= bound + 0.02 and bool(resumed)
+    return (Result('', f'controller STALE_INPUT within {timeout_key} + 1 period = {1e3 * bound:.0f} ms '
+                       '(+20 ms recording), resumes; collision free, goal',
+                   f'STALE_INPUT after {1e3 * react:.0f} ms; resumed {"yes" if resumed else "no"}; {_figs(figs)}',
+                   ok), figs)
+
+
+def f2_joint_states_lost(ctx: Context) -> Result:
+    from sensor_msgs.msg import JointState
+    r, _ = _stream_lost(ctx, 'f02_joint_states_lost', 'drive', '/joint_states', JointState, 0.3,
+                        'joint_state_timeout')
+    r.fault = '2 /joint_states lost 0.3 s (relay)'
+    return r
+
+
+def f3_proximity_lost(ctx: Context) -> Result:
+    from sensor_msgs.msg import PointCloud2
+    r, _ = _stream_lost(ctx, 'f03_proximity_lost', 'proximity', '/proximity', PointCloud2, 0.5,
+                        'proximity_timeout')
+    r.fault = '3 /proximity lost 0.5 s (relay)'
+    return r
+
+
+# ------------------------------------------------------------------ 4, 5, 6: a node killed
+
+def _kill(label: str):
+    def inject(g):
+        t0 = time.time()
+        os.kill(g.pid(label), signal.SIGKILL)
+        g.wait(lambda: g.starts(label) >= 2, 30.0)
+        return t0
+    return inject
+
+
+def f4_planner_sigkill(ctx: Context) -> Result:
+    rec, t0, finished, g, _ = _run(ctx, 'f04_planner_sigkill', _kill('planner'), respawn=('planner',))
+    figs = judge.base_figures(rec)
+    after = [s for t, s in rec.statuses.get('/planner/status', ()) if t > t0]
+    done = bool(after) and after[-1].startswith('DONE')
+    ok = judge.base_ok(figs) and finished and g.starts('planner') >= 2 and done and figs['max_mm'] <= 100.0
+    return Result('4 planner SIGKILL mid-motion',
+                  'respawned; the active trajectory finishes, then DONE or a plan from the measured state; '
+                  'tracking max <= 100 mm (no setpoint jump); collision free, goal',
+                  f'planner starts {g.starts("planner")}; last planner status {after[-1][:40] if after else "none"!r}; '
+                  f'{_figs(figs)}', ok)
+
+
+def f5_controller_sigkill(ctx: Context) -> Result:
+    model = _model()
+    rec, t0, finished, g, _ = _run(ctx, 'f05_controller_sigkill', _kill('controller'), respawn=('controller',))
+    figs = judge.base_figures(rec)
+    timeout = rec.status_times('/hydraulic_drive_sim/status', 'TIMEOUT', t0, t0 + 5.0)
+    after = [s for t, s in rec.statuses.get('/boom_controller/status', ()) if t > t0 + 0.05]
+    ratio, _ = judge.step_ratio(rec.cmd_stamp, rec.cmd_q, model.qd_max)
+    # the respawned controller's first command against the joint state measured just before it
+    k = int(np.searchsorted(rec.cmd_t, t0 + 0.2))
+    j = int(np.searchsorted(rec.js_t, rec.cmd_t[k])) - 1 if k < len(rec.cmd_t) else -1
+    first = float(np.max(np.abs(rec.cmd_q[k] - rec.js_q[j]))) if k < len(rec.cmd_t) and j >= 0 else float('nan')
+    ok = (judge.base_ok(figs) and finished and bool(timeout) and bool(after) and after[0] in HOLDING
+          and ratio <= 1.2 and first <= 0.005 and figs['max_mm'] <= 100.0)
+    return Result('5 controller SIGKILL',
+                  'drive TIMEOUT (holds); respawned controller starts holding (HOLD, or STALE_INPUT until its '
+                  'inputs arrive) at the measured state (<= 5 mm | mrad); command steps <= 1.2x velocity limit; '
+                  'the planner replans: tracking max <= 100 mm; collision free, goal',
+                  f'drive TIMEOUT {"yes" if timeout else "no"}; controller starts {g.starts("controller")}, '
+                  f'first status {after[0] if after else "none"}, first command {1e3 * first:.2f} mm|mrad from '
+                  f'the measured state; max command step {ratio:.2f}x; {_figs(figs)}', ok)
+
+
+def f6_drive_sigkill(ctx: Context) -> Result:
+    state = ctx.out_dir / 'f06_drive.state'
+    rec, t0, finished, g, _ = _run(ctx, 'f06_drive_sigkill', _kill('drive'), respawn=('drive',),
+                                params={'drive': {'state_file': str(state)}})
+    figs = judge.base_figures(rec)
+    stale = rec.status_times('/boom_controller/status', 'STALE_INPUT', t0, t0 + 5.0)
+    change, gap = judge.largest_change(rec.js_t, rec.js_q, t0 - 1.0, t0 + 10.0)
+    ok = judge.base_ok(figs) and finished and bool(stale) and g.starts('drive') >= 2 and change <= 0.01
+    return Result('6 drive SIGKILL',
+                  'controller STALE_INPUT; respawned drive resumes where the boom was (|dq| <= 10 mm | mrad '
+                  'across the gap); collision free, goal',
+                  f'STALE_INPUT {"yes" if stale else "no"}; drive starts {g.starts("drive")}; joint states gap '
+                  f'{gap:.2f} s, |dq| across it {1e3 * change:.2f} mm|mrad; {_figs(figs)}', ok)
+
+
+# ------------------------------------------------------------------ 8: foreign plausible jumps
+
+def f8_foreign_command_jumps(ctx: Context) -> Result:
+    from boom_ros.joint_msgs import command_bytes
+    from sensor_msgs.msg import JointState
+    from trajectory_msgs.msg import JointTrajectory
+    from boom_ros.joint_msgs import joint_state_from_msg
+    model = _model()
+    sent = {'n': 0}
+
+    def inject(g):
+        fn = FaultNode('foreign_commander')
+        js = fn.latest(JointState, '/joint_states')
+        pub = fn.publisher(JointTrajectory, '/drive/command')
+        end = time.time() + 5.0
+        k = 0
+        while time.time() < end:
+            if 'msg' in js:
+                q = joint_state_from_msg(js['msg']).q.copy()
+                i = k % 12
+                q[i] += 1.0 if q[i] + 1.0 <= model.q_max[i] else -1.0     # 1 m | 1 rad, inside the limits
+                pub.publish(command_bytes(time.time(), q, np.zeros(12), np.zeros(12)))
+                sent['n'] += 1
+                k += 1
+            time.sleep(0.02)
+        fn.close()
+        return None
+    rec, _, finished, _, _ = _run(ctx, 'f08_foreign_command_jumps', inject)
+    figs = judge.base_figures(rec)
+    refused = max((int(v) for _, v in rec.diag_values('/hydraulic_drive_sim', 'commands_implausible')), default=0)
+    ratio, _ = judge.step_ratio(rec.js_t, rec.js_q, model.qd_max, min_dt=2e-3)
+    ok = judge.base_ok(figs) and finished and refused > 0 and ratio <= 1.5
+    return Result('8 foreign /drive/command jumps of 1 m / 1 rad (50 Hz, 5 s)',
+                  'drive refuses them (commands_implausible in /diagnostics); joint-state steps <= 1.5x '
+                  'velocity limit; collision free, goal',
+                  f'sent {sent["n"]}, refused {refused} (the others overwritten by the controller\'s before the '
+                  f'drive took them); max joint-state step {ratio:.2f}x; {_figs(figs)}', ok)
+
+
+# ------------------------------------------------------------------ 10: random loss
+
+def _loss(ctx: Context, p: float) -> Result:
+    from sensor_msgs.msg import JointState, PointCloud2
+    from trajectory_msgs.msg import JointTrajectory
+    topics = {'drive': ('/joint_states', JointState), 'proximity': ('/proximity', PointCloud2),
+              'controller': ('/drive/command', JointTrajectory)}
+
+    def setup():
+        fn = FaultNode()
+        for k, (topic, typ) in enumerate(topics.values()):
+            fn.relay(typ, f'/faults{topic}_raw', topic, Random(p, seed=k))
+        return fn
+    rec, _, finished, _, fn = _run(ctx, f'f10_loss_{int(100 * p)}', lambda g: None, setup=setup, duration=200.0,
+                                   remaps={label: [(topic, f'/faults{topic}_raw')] for label, (topic, _) in topics.items()},
+                                   finish_timeout=180.0)
+    figs = judge.base_figures(rec)
+    stale = len(rec.status_times('/boom_controller/status', 'STALE_INPUT'))
+    dur = rec.summary.duration_ratio if rec.summary else float('nan')
+    counts = fn.counts
+    lost = {t: f'{100 * d / max(1, d + n):.0f}%' for t, (n, d) in counts.items()}
+    return Result(f'10 random loss {int(100 * p)} % on /joint_states, /proximity, /drive/command',
+                  'collision free, goal',
+                  f'lost {lost}; STALE_INPUT episodes {stale}; duration {dur:.2f}x optimal; {_figs(figs)}',
+                  judge.base_ok(figs) and finished)
+
+
+def f10_loss(ctx: Context) -> list[Result]:
+    return [_loss(ctx, p) for p in (0.1, 0.3, 0.5)]
+
+
+# ------------------------------------------------------------------ 11: recorder killed, disk full
+
+def _count(path: pathlib.Path, topic: str, t0: float, t1: float) -> int:
+    from mcap.reader import make_reader
+    with open(path, 'rb') as fh:
+        return sum(1 for _, ch, m in make_reader(fh).iter_messages(topics=[topic])
+                   if t0 <= m.log_time * 1e-9 <= t1)
+
+
+def _last_time(path: pathlib.Path, topic: str) -> float:
+    from mcap.reader import make_reader
+    with open(path, 'rb') as fh:
+        return max((m.log_time * 1e-9 for _, _, m in make_reader(fh).iter_messages(topics=[topic])), default=0.0)
+
+
+def f11_recorder(ctx: Context) -> list[Result]:
+    from boom_tools.recorder import DEFAULT_FLUSH_PERIOD, salvage
+    boom = [sys.executable, '-m', 'boom_tools.cli']
+    tmpfs = ctx.out_dir / 'tmpfs'
+    tmpfs.mkdir(exist_ok=True)
+    mount = subprocess.run(['mount', '-t', 'tmpfs', '-o', 'size=1m', 'tmpfs', str(tmpfs)],
+                           capture_output=True, text=True)
+    mount_error = '' if mount.returncode == 0 else (mount.stderr.strip() or f'exit {mount.returncode}')
+    victims = {}
+
+    def inject(g):
+        names = ['kill', 'term'] + ([] if mount_error else ['full'])
+        for n in names:
+            out = (tmpfs / 'full.mcap') if n == 'full' else ctx.out_dir / f'f11_{n}.mcap'
+            victims[n] = (out, subprocess.Popen(boom + ['record', '-o', str(out)], stdout=subprocess.PIPE,
+                                                stderr=subprocess.STDOUT, text=True))
+        time.sleep(15.0)
+        t = {}
+        t['kill'] = time.time()
+        victims['kill'][1].send_signal(signal.SIGKILL)
+        t['term'] = time.time()
+        victims['term'][1].send_signal(signal.SIGTERM)
+        time.sleep(5.0)
+        t['end'] = time.time()
+        return t
+    try:
+        rec, t, _, g, _ = _run(ctx, 'f11_recorder', inject, finish=False, duration=60.0)
+    finally:
+        for _, p in victims.values():
+            if p.poll() is None:
+                p.send_signal(signal.SIGINT)
+        outputs = {n: p.communicate(timeout=30)[0] for n, (_, p) in victims.items()}
+        if not mount_error:
+            subprocess.run(['umount', str(tmpfs)], capture_output=True)
+    ref = g.bag
+    results = []
+    # SIGKILL: salvage, compare with the launcher's recording from 5 s after the start to the kill
+    kill_out = victims['kill'][0]
+    salvaged = kill_out.with_suffix('.salvaged.mcap')
+    n_salv = salvage(kill_out, salvaged)
+    t_first = t['kill'] - 10.0
+    lost = _count(ref, '/joint_states', t_first, t['kill'] - DEFAULT_FLUSH_PERIOD - 0.1) - \
+        _count(salvaged, '/joint_states', t_first, t['kill'] - DEFAULT_FLUSH_PERIOD - 0.1)
+    gap = t['kill'] - _last_time(salvaged, '/joint_states')
+    results.append(Result('11a recorder SIGKILL, boom salvage',
+                          f'everything but the last flush period ({DEFAULT_FLUSH_PERIOD} s) recovered',
+                          f'salvaged {n_salv} messages; /joint_states up to {DEFAULT_FLUSH_PERIOD} s + 0.1 s before the '
+                          f'kill: {lost} fewer than the launcher\'s recording; last one {gap:.2f} s before the kill',
+                          lost <= 1 and gap <= DEFAULT_FLUSH_PERIOD + 0.2))
+    term_out = victims['term'][0]
+    lost = _count(ref, '/joint_states', t_first, t['term'] - 0.05) - _count(term_out, '/joint_states', t_first,
+                                                                           t['term'] - 0.05)
+    results.append(Result('11b recorder SIGTERM', 'indexed file, nothing lost until the signal',
+                          f'/joint_states in the 10 s before the signal: {lost} fewer than the launcher\'s recording; '
+                          f'summary: {outputs["term"].strip().splitlines()[-1][:80] if outputs["term"].strip() else "-"}',
+                          lost <= 1))
+    if mount_error:
+        results.append(Result('11c disk full (1 MiB tmpfs)', 'recorder reports it, the graph keeps running',
+                              f'not run: mounting a tmpfs was refused ({mount_error})', None))
+    else:
+        said = 'recording stopped' in outputs.get('full', '') and 'No space left' in outputs.get('full', '')
+        alive = _count(ref, '/joint_states', t['end'] - 5.0, t['end']) > 100
+        results.append(Result('11c disk full (1 MiB tmpfs)', 'recorder reports it, the graph keeps running',
+                              f'recorder said {"ENOSPC, recording stopped" if said else "nothing"}; /joint_states '
+                              f'recorded by the launcher in the last 5 s: {"yes" if alive else "no"}',
+                              said and alive))
+    return results
+
+
+# ------------------------------------------------------------------ 12: obstacle burst
+
+def f12_obstacle_burst(ctx: Context) -> Result:
+    from boom_ros.node_utils import LATCHED_QOS
+    from rclpy.serialization import serialize_message
+    from visualization_msgs.msg import MarkerArray
+    sent = {'n': 0}
+
+    def inject(g):
+        fn = FaultNode('obstacle_burst')
+        latest = fn.latest(MarkerArray, '/obstacles', LATCHED_QOS)
+        pub = fn.publisher(MarkerArray, '/obstacles', LATCHED_QOS)
+        g.wait(lambda: 'msg' in latest, 10.0)
+        time.sleep(5.0)
+        msg = latest['msg']
+        t0 = time.time()
+        while time.time() < t0 + 5.0:
+            k = sent['n']
+            target = t0 + k / 1000.0
+            now = time.time()
+            if target > now:
+                time.sleep(target - now)
+            stamp = fn.node.get_clock().now().to_msg()
+            for m in msg.markers:
+                m.header.stamp = stamp
+            pub.publish(serialize_message(msg))
+            sent['n'] += 1
+        t1 = time.time()
+        fn.close()
+        return t0, t1
+    rec, (t0, t1), finished, _, _ = _run(ctx, 'f12_obstacle_burst', inject)
+    figs = judge.base_figures(rec)
+    ticks = [(t, int(v)) for t, v in rec.diag_values('/boom_planner', 'ticks')]
+    rates = [(b[1] - a[1]) / (b[0] - a[0]) for a, b in zip(ticks, ticks[1:]) if a[0] >= t0 and b[0] <= t1 + 0.5]
+    before = judge.period_p99(rec.cmd_stamp, t0 - 5.0, t0)
+    during = judge.period_p99(rec.cmd_stamp, t0, t1)
+    rate = min(rates) if rates else float('nan')
+    ok = judge.base_ok(figs) and finished and rate >= 19.5 and during <= 1.1 * before
+    return Result('12 1000 obstacle updates/s for 5 s',
+                  'planner >= 19.5 Hz (20 Hz timer, 1 s windows); controller period p99 <= 1.1x before; '
+                  'collision free, goal',
+                  f'sent {sent["n"]} in {t1 - t0:.1f} s; planner min {rate:.1f} Hz; controller period p99 '
+                  f'{1e3 * during:.2f} ms vs {1e3 * before:.2f} ms before ({during / before:.2f}x); {_figs(figs)}', ok)
+
+
+#: (id, function) in the order the suite runs them; ``make faults ARGS='--only 1,13'`` selects
+CATALOG = (
+    ('13', f13_security),
+    ('1', f1_controller_sigstop),
+    ('2', f2_joint_states_lost),
+    ('3', f3_proximity_lost),
+    ('4', f4_planner_sigkill),
+    ('5', f5_controller_sigkill),
+    ('6', f6_drive_sigkill),
+    ('8', f8_foreign_command_jumps),
+    ('10', f10_loss),
+    ('11', f11_recorder),
+    ('12', f12_obstacle_burst),
+    # '7' (hypothesis-generated malformed input on every topic) and '9' (protective stop, the
+    # tasks-and-safety issue) are not in the suite yet: docs/reliability.md lists them as not run
+)

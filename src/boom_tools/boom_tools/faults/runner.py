@@ -1,0 +1,103 @@
+"""``make faults``: run the fault catalog against the live graph, print the table, write docs/reliability.md.
+
+    python -m boom_tools.faults.runner [--only 1,13] [--out bags/faults] [--doc docs/reliability.md]
+
+Each fault starts its own graph (``boom launch`` of the paper scenario, recorded) in a ROS domain
+of 30-39, injects the fault, judges the recording (:mod:`boom_tools.faults.catalog`). Exit code 0
+only if every fault that ran passed.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import pathlib
+import platform
+import sys
+import time
+import traceback
+
+from boom_tools.faults.catalog import CATALOG, Context, Result
+
+NOT_IN_SUITE = (
+    Result('7 malformed input on every topic (hypothesis)', 'no crash, refused and counted, commands finite '
+           'and in limits', 'not in the suite yet', None),
+    Result('9 obstacle inside the protective distance', 'protective stop within one period',
+           'not in the suite: the protective stop is the tasks-and-safety issue\'s', None),
+)
+
+
+def verdict(r: Result) -> str:
+    return 'not run' if r.passed is None else ('PASS' if r.passed else 'FAIL')
+
+
+def table(results: list[Result]) -> str:
+    lines = ['| fault | expected | observed | verdict |', '|---|---|---|---|']
+    for r in results:
+        cells = [c.replace('|', '/').replace('\n', ' ') for c in (r.fault, r.expected, r.observed)]
+        lines.append(f'| {cells[0]} | {cells[1]} | {cells[2]} | {verdict(r)} |')
+    return '\n'.join(lines)
+
+
+def document(results: list[Result], command: str, started: str, minutes: float) -> str:
+    load = ' '.join(f'{x:.1f}' for x in os.getloadavg())
+    return f'''# Reliability: the fault suite
+
+`make faults` (`python -m boom_tools.faults.runner`, not part of `make test`) injects each fault
+into the live node graph of the paper scenario (`boom launch`, one process per node, recorded to
+MCAP), judges the recording with the metrics of `boom report` (collisions below the safety margin,
+goal reached, TCP tracking) plus the streams the fault concerns (statuses, commands, joint states,
+/diagnostics counters), and writes this file. How each fault is injected and judged:
+`src/boom_tools/boom_tools/faults/catalog.py`; recordings and launcher logs in `bags/faults/`.
+
+- Nodes killed with SIGKILL run with `respawn` instead of `on_exit: shutdown` (a copy of the launch
+  file, `bags/faults/<fault>.launch.yaml`); the drive of fault 6 keeps its state in a `state_file`.
+- Lost and lossy topics: the publisher is remapped to `/faults/<topic>_raw`, a relay in the runner
+  forwards it to the real topic and drops what the fault says.
+- "command step": the largest change between consecutive /drive/command set points relative to the
+  velocity limit in their stamp difference (1.0 = a joint at its limit; a jump is far above).
+
+Run `{command}` at {started} UTC, {minutes:.0f} min, {platform.node()}, {os.cpu_count()} cores, load
+average at the end {load} (other sessions share the machine: timing figures are noisy).
+
+{table(results)}
+'''
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument('--only', default='', help='comma-separated fault ids (default: all)')
+    ap.add_argument('--out', default='bags/faults', help='recordings and logs [bags/faults]')
+    ap.add_argument('--doc', default='docs/reliability.md', help="the document written ('' : none)")
+    a = ap.parse_args(argv)
+    only = {x.strip() for x in a.only.split(',') if x.strip()}
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    ctx = Context(pathlib.Path(a.out).resolve(), 29)
+    ctx.out_dir.mkdir(parents=True, exist_ok=True)
+    started = time.strftime('%Y-%m-%d %H:%M', time.gmtime())
+    t_start = time.monotonic()
+    results: list[Result] = []
+    for fid, fn in CATALOG:
+        if only and fid not in only:
+            continue
+        print(f'=== fault {fid}: {fn.__name__}', flush=True)
+        t = time.monotonic()
+        try:
+            got = fn(ctx)
+        except Exception as exc:   # noqa: BLE001 - a fault whose run broke is a FAIL row, the suite goes on
+            traceback.print_exc()
+            got = Result(f'{fid} {fn.__name__}', '-', f'the run broke: {type(exc).__name__}: {exc}', False)
+        for r in got if isinstance(got, list) else [got]:
+            results.append(r)
+            print(f'  {verdict(r)}: {r.fault}: {r.observed} ({time.monotonic() - t:.0f} s)', flush=True)
+    if not only:
+        results.extend(NOT_IN_SUITE)
+    print(table(results))
+    command = 'make faults' + (f" ARGS='--only {a.only}'" if only else '')
+    if a.doc:
+        pathlib.Path(a.doc).write_text(document(results, command, started, (time.monotonic() - t_start) / 60))
+        print(f'wrote {a.doc}')
+    return 0 if all(r.passed is not False for r in results) else 1
+
+
+if __name__ == '__main__':
+    sys.exit(main())

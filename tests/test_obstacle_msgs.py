@@ -245,3 +245,40 @@ def test_empty_frame_id_is_read_as_world_and_slightly_unnormalised_quaternion_is
 def test_box_in_a_plane_namespace_group_is_refused_on_encoding():
     with pytest.raises(ObstacleMsgError, match=r"obstacle id 4 \(box\): group 'plane/x' is reserved"):
         obstacles_to_marker_array([Box(id=4, pose=Pose([0, 0, 0]), size=[1, 1, 1], group='plane/x')], STAMP)
+
+
+def test_coalesced_arrays_apply_like_the_sequence_with_fewer_markers(rng):
+    """Random sequences of valid ADD / DELETE / DELETEALL over a few ids: one coalesced array gives the
+    obstacle set (and errors) of applying every array in order; repeated ADDs of an id collapse."""
+    from boom_ros.obstacle_msgs import coalesce_marker_arrays
+    for _ in range(200):
+        msgs, present = [], set()
+        for _ in range(int(rng.integers(1, 6))):
+            markers = []
+            for _ in range(int(rng.integers(1, 5))):
+                i = int(rng.integers(1, 4))
+                kind = rng.random()
+                if kind < 0.1:
+                    markers.append(Marker(action=Marker.DELETEALL))
+                    present = set()
+                elif kind < 0.3 and i in present:
+                    markers.append(_delete('g', i))
+                    present.discard(i)
+                else:
+                    markers.append(_marker(Marker.SPHERE, 'g', i, tuple(rng.uniform(-5, 5, 3)), scale=(1, 1, 1)))
+                    present.add(i)
+            msgs.append(MarkerArray(markers=markers))
+        seq, seq_errors = ObstacleSet(), []
+        for m in msgs:
+            seq, e = apply_marker_array(seq, m)
+            seq_errors += e
+        merged = coalesce_marker_arrays(msgs)
+        out, errors = apply_marker_array(ObstacleSet(), merged)
+        assert errors == seq_errors == []
+        assert sorted(out.ids) == sorted(seq.ids)      # the same set (insertion order may differ)
+        for i in out.ids:
+            assert out.get(i).pose.position.tolist() == seq.get(i).pose.position.tolist()
+        assert len(merged.markers) <= sum(len(m.markers) for m in msgs)
+    burst = [MarkerArray(markers=[_marker(Marker.SPHERE, 'g', 1, (k, 0, 0))]) for k in range(1000)]
+    (only,) = coalesce_marker_arrays(burst).markers
+    assert only.pose.position.x == 999

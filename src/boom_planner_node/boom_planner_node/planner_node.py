@@ -55,7 +55,7 @@ from boom_ros.node_utils import (
     diagnostic_array,
     run_node,
 )
-from boom_ros.obstacle_msgs import apply_marker_array
+from boom_ros.obstacle_msgs import apply_marker_array, coalesce_marker_arrays
 from boom_ros.trajectory_msgs import FRAME_ID, TrajectoryMsgError, trajectory_to_msg
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Point, PoseStamped
@@ -129,6 +129,7 @@ class PlannerNode(Node):
         self.obstacles = ObstacleSet()
         self._obstacles_time: float | None = None
         self.have_obstacles = False
+        self._obstacle_queue: list = []     # /obstacles received since the last tick
         self.q_start = self.q_goal = None
         self.start_pose = self.goal_pose = None
         self.global_path = None
@@ -195,6 +196,14 @@ class PlannerNode(Node):
 
     # -- inputs ----------------------------------------------------------
     def _on_obstacles(self, msg: MarkerArray) -> None:
+        """Queued; applied once per tick (:meth:`_apply_obstacles`): a burst costs one update per tick."""
+        self._obstacle_queue.append(msg)
+
+    def _apply_obstacles(self) -> None:
+        if not self._obstacle_queue:
+            return
+        msg = coalesce_marker_arrays(self._obstacle_queue)
+        self._obstacle_queue = []
         now = self._now()
         obstacles, errors = apply_marker_array(self.obstacles, msg)
         if self._obstacles_time is not None and now - self._obstacles_time > 1e-3:
@@ -335,6 +344,7 @@ class PlannerNode(Node):
 
     def _tick(self) -> None:
         self.counts['ticks'] += 1
+        self._apply_obstacles()
         if self.p['wait_for_obstacles'] and not self.have_obstacles:
             return
         if self.p['wait_for_controller'] and not self.task_set:

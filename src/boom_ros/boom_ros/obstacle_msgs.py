@@ -253,6 +253,32 @@ def apply_marker_array(current: ObstacleSet, msg: MarkerArray) -> tuple[Obstacle
     return out, errors
 
 
+def coalesce_marker_arrays(msgs) -> MarkerArray:
+    """One MarkerArray whose :func:`apply_marker_array` equals applying ``msgs`` in order (RViz
+    semantics), with fewer markers: an ADD of an id is dropped when a later ADD of the same id
+    follows with no DELETE of it in between (the later one replaces it), and everything before a
+    DELETEALL is dropped. Equal for valid markers; when the later ADD is refused (its error is still
+    reported), the obstacle keeps its state from before these messages instead of the earlier ADD.
+
+    A consumer that runs at its own rate (the planner's timer) applies what queued since its last
+    tick once: a burst of 1000 updates/s of a few obstacles costs it one small update per tick."""
+    out: list = []
+    last_add: dict = {}       # id -> index in out of its last ADD since its last DELETE
+    for msg in msgs:
+        for marker in msg.markers:
+            if marker.action == Marker.DELETEALL:
+                out, last_add = [marker], {}
+                continue
+            if marker.action == Marker.ADD:
+                if marker.id in last_add:
+                    out[last_add[marker.id]] = None
+                last_add[marker.id] = len(out)
+            elif marker.action == Marker.DELETE:
+                last_add.pop(marker.id, None)
+            out.append(marker)
+    return MarkerArray(markers=[m for m in out if m is not None])
+
+
 def obstacles_from_marker_array(msg: MarkerArray) -> tuple[ObstacleSet, list[str]]:
     """The obstacle set a complete array describes: :func:`apply_marker_array` on an empty set."""
     return apply_marker_array(ObstacleSet(), msg)

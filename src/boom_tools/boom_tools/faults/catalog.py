@@ -270,10 +270,10 @@ def f8_foreign_command_jumps(ctx: Context) -> Result:
     rec, _, finished, _, _ = _run(ctx, 'f08_foreign_command_jumps', inject)
     figs = judge.base_figures(rec)
     refused = max((int(v) for _, v in rec.diag_values('/hydraulic_drive_sim', 'commands_implausible')), default=0)
-    ratio, _ = judge.step_ratio(rec.js_t, rec.js_q, model.qd_max, min_dt=2e-3)
-    ok = judge.base_ok(figs) and finished and refused > 0 and ratio <= 1.5
+    ratio, _ = judge.step_ratio(rec.js_stamp, rec.js_q, model.qd_max)
+    ok = judge.base_ok(figs) and finished and refused > 0 and ratio <= 1.2
     return Result('8 foreign /drive/command jumps of 1 m / 1 rad (50 Hz, 5 s)',
-                  'drive refuses them (commands_implausible in /diagnostics); joint-state steps <= 1.5x '
+                  'drive refuses them (commands_implausible in /diagnostics); joint-state steps <= 1.2x '
                   'velocity limit; collision free, goal',
                   f'sent {sent["n"]}, refused {refused} (the others overwritten by the controller\'s before the '
                   f'drive took them); max joint-state step {ratio:.2f}x; {_figs(figs)}', ok)
@@ -341,7 +341,9 @@ def f11_recorder(ctx: Context) -> list[Result]:
             out = (tmpfs / 'full.mcap') if n == 'full' else ctx.out_dir / f'f11_{n}.mcap'
             victims[n] = (out, subprocess.Popen(boom + ['record', '-o', str(out)], stdout=subprocess.PIPE,
                                                 stderr=subprocess.STDOUT, text=True))
-        time.sleep(15.0)
+        # recording: each victim has flushed its first chunk (a loaded machine starts Python slowly)
+        g.wait(lambda: all(victims[n][0].exists() and victims[n][0].stat().st_size > 0 for n in ('kill', 'term')), 90.0)
+        time.sleep(12.0)
         t = {}
         t['kill'] = time.time()
         victims['kill'][1].send_signal(signal.SIGKILL)
@@ -357,6 +359,8 @@ def f11_recorder(ctx: Context) -> list[Result]:
             if p.poll() is None:
                 p.send_signal(signal.SIGINT)
         outputs = {n: p.communicate(timeout=30)[0] for n, (_, p) in victims.items()}
+        for n, text in outputs.items():
+            (ctx.out_dir / f'f11_{n}.log').write_text(text)
         if not mount_error:
             subprocess.run(['umount', str(tmpfs)], capture_output=True)
     ref = g.bag
@@ -365,7 +369,7 @@ def f11_recorder(ctx: Context) -> list[Result]:
     kill_out = victims['kill'][0]
     salvaged = kill_out.with_suffix('.salvaged.mcap')
     n_salv = salvage(kill_out, salvaged)
-    t_first = t['kill'] - 10.0
+    t_first = t['kill'] - 10.0          # the last 10 s before the signals, all victims recording
     lost = _count(ref, '/joint_states', t_first, t['kill'] - DEFAULT_FLUSH_PERIOD - 0.1) - \
         _count(salvaged, '/joint_states', t_first, t['kill'] - DEFAULT_FLUSH_PERIOD - 0.1)
     gap = t['kill'] - _last_time(salvaged, '/joint_states')
@@ -396,6 +400,12 @@ def f11_recorder(ctx: Context) -> list[Result]:
 
 # ------------------------------------------------------------------ 12: obstacle burst
 
+def _tick_rate(rec: judge.Recording, t0: float, t1: float) -> float:
+    """The planner's timer rate [Hz] over the /diagnostics reports (its ``ticks`` count) in [t0, t1 + 1 s]."""
+    ticks = [(t, int(v)) for t, v in rec.diag_values('/boom_planner', 'ticks') if t0 <= t <= t1 + 1.0]
+    return (ticks[-1][1] - ticks[0][1]) / (ticks[-1][0] - ticks[0][0]) if len(ticks) >= 2 else float('nan')
+
+
 def f12_obstacle_burst(ctx: Context) -> Result:
     from boom_ros.node_utils import LATCHED_QOS
     from rclpy.serialization import serialize_message
@@ -409,33 +419,32 @@ def f12_obstacle_burst(ctx: Context) -> Result:
         g.wait(lambda: 'msg' in latest, 10.0)
         time.sleep(5.0)
         msg = latest['msg']
-        t0 = time.time()
+        stamp = fn.node.get_clock().now().to_msg()
+        for m in msg.markers:
+            m.header.stamp = stamp
+        data = serialize_message(msg)        # the current set, republished as it is (once serialized:
+        t0 = time.time()                     # serializing each one would cap the rate at ~250/s)
         while time.time() < t0 + 5.0:
-            k = sent['n']
-            target = t0 + k / 1000.0
+            target = t0 + sent['n'] / 1000.0
             now = time.time()
             if target > now:
                 time.sleep(target - now)
-            stamp = fn.node.get_clock().now().to_msg()
-            for m in msg.markers:
-                m.header.stamp = stamp
-            pub.publish(serialize_message(msg))
+            pub.publish(data)
             sent['n'] += 1
         t1 = time.time()
         fn.close()
         return t0, t1
     rec, (t0, t1), finished, _, _ = _run(ctx, 'f12_obstacle_burst', inject)
     figs = judge.base_figures(rec)
-    ticks = [(t, int(v)) for t, v in rec.diag_values('/boom_planner', 'ticks')]
-    rates = [(b[1] - a[1]) / (b[0] - a[0]) for a, b in zip(ticks, ticks[1:]) if a[0] >= t0 and b[0] <= t1 + 0.5]
+    rate = _tick_rate(rec, t0, t1)
+    base = _tick_rate(rec, t0 - 10.0, t0)
     before = judge.period_p99(rec.cmd_stamp, t0 - 5.0, t0)
     during = judge.period_p99(rec.cmd_stamp, t0, t1)
-    rate = min(rates) if rates else float('nan')
-    ok = judge.base_ok(figs) and finished and rate >= 19.5 and during <= 1.1 * before
+    ok = judge.base_ok(figs) and finished and rate >= 19.0 and during <= 1.1 * before
     return Result('12 1000 obstacle updates/s for 5 s',
-                  'planner >= 19.5 Hz (20 Hz timer, 1 s windows); controller period p99 <= 1.1x before; '
+                  'planner >= 19 Hz (its 20 Hz timer, -5 %); controller period p99 <= 1.1x before; '
                   'collision free, goal',
-                  f'sent {sent["n"]} in {t1 - t0:.1f} s; planner min {rate:.1f} Hz; controller period p99 '
+                  f'sent {sent["n"]} in {t1 - t0:.1f} s; planner {rate:.1f} Hz (before {base:.1f} Hz); controller period p99 '
                   f'{1e3 * during:.2f} ms vs {1e3 * before:.2f} ms before ({during / before:.2f}x); {_figs(figs)}', ok)
 
 

@@ -73,6 +73,7 @@ class GraphRun:
         self.pids: dict[str, list[int]] = {}     # label -> pids in start order
         self.proc: subprocess.Popen | None = None
         self.monitor = None
+        self.killed = False          # the launcher had to be killed (stop)
         self._lines: list[str] = []
 
     def start(self) -> GraphRun:
@@ -143,10 +144,13 @@ class GraphRun:
         if self.proc.poll() is None:
             self.proc.send_signal(signal.SIGINT)
             try:
-                self.proc.wait(timeout=60)
-            except subprocess.TimeoutExpired:
+                self.proc.wait(timeout=120)
+            except subprocess.TimeoutExpired:      # the recording is then cut: judge.load salvages it
+                self.killed = True
                 os.killpg(self.proc.pid, signal.SIGKILL)
                 self.proc.wait()
+                with open(self.log_path, 'a', encoding='utf-8') as log:
+                    log.write('[faults] the launcher did not stop within 120 s of SIGINT: SIGKILL\n')
         time.sleep(0.2)
         return self.proc.returncode
 

@@ -26,10 +26,12 @@ class Recording:
     cmd_stamp: np.ndarray = None                # (n,) their stamps (the controller's step time)
     cmd_q: np.ndarray = None                    # (n, 12)
     cmd_bad: int = 0                            # non-finite or undecodable commands
-    js_t: np.ndarray = None
+    js_t: np.ndarray = None                     # receive times of /joint_states
+    js_stamp: np.ndarray = None                 # their stamps (the drive's simulated time)
     js_q: np.ndarray = None
     statuses: dict = field(default_factory=dict)   # topic -> [(t, text)]
     diagnostics: list = field(default_factory=list)  # (t, name, {key: value})
+    salvaged: bool = False                      # the file was cut short: read through boom salvage
 
     def status_times(self, topic: str, prefix: str, after: float = -np.inf, before: float = np.inf) -> list:
         return [t for t, s in self.statuses.get(topic, ()) if s.startswith(prefix) and after <= t <= before]
@@ -49,14 +51,24 @@ def load(path: pathlib.Path, scenario_name: str) -> Recording:
     from rclpy.serialization import deserialize_message
 
     from boom_tools.report import _message_class, read_mcap
+    from mcap.exceptions import McapError
+
+    from boom_tools.recorder import salvage
     model = load_model()
     scenario = load_scenario(scenario_name, model)
     rec = Recording(pathlib.Path(path))
+    try:
+        with open(path, 'rb') as fh:
+            make_reader(fh).get_summary()
+    except (McapError, EOFError):               # cut short (a killed launcher): what was flushed
+        path = pathlib.Path(path).with_suffix('.salvaged.mcap')
+        salvage(rec.path, path)
+        rec.salvaged = True
     log = read_mcap(path, scenario.name, model, skipped=rec.skipped)
     if log.t_state:
         gp, gr = goal_pose(model, scenario)
         rec.summary = summarize(model, log, gp, gr, scenario.safety_margin)
-    cmd_t, cmd_stamp, cmd_q, js_t, js_q = [], [], [], [], []
+    cmd_t, cmd_stamp, cmd_q, js_t, js_stamp, js_q = [], [], [], [], [], []
     with open(path, 'rb') as fh:
         for schema, channel, message in make_reader(fh).iter_messages(
                 topics=['/drive/command', '/joint_states', '/diagnostics', *STATUS_TOPICS], log_time_order=True):
@@ -76,6 +88,7 @@ def load(path: pathlib.Path, scenario_name: str) -> Recording:
                 except JointMsgError:
                     continue
                 js_t.append(t)
+                js_stamp.append(s.stamp)
                 js_q.append(s.q)
             elif channel.topic == '/diagnostics':
                 msg = deserialize_message(message.data, _message_class(schema.name))
@@ -86,16 +99,19 @@ def load(path: pathlib.Path, scenario_name: str) -> Recording:
                 rec.statuses.setdefault(channel.topic, []).append((t, msg.data))
     rec.cmd_t, rec.cmd_stamp = np.array(cmd_t), np.array(cmd_stamp)
     rec.cmd_q = np.array(cmd_q).reshape(-1, 12)
-    rec.js_t, rec.js_q = np.array(js_t), np.array(js_q).reshape(-1, 12)
+    rec.js_t, rec.js_stamp, rec.js_q = np.array(js_t), np.array(js_stamp), np.array(js_q).reshape(-1, 12)
     return rec
 
 
 def step_ratio(t: np.ndarray, q: np.ndarray, qd_max: np.ndarray, min_dt: float = 1e-3) -> tuple[float, float]:
     """``(ratio, t)``: the largest change between consecutive samples of ``q`` (n, 12) relative to what
     the velocity limit allows in their time difference, max_i |dq_i| / (qd_max_i max(dt, min_dt)), and
-    the time of the later sample. 1.0 = a joint at its velocity limit; a jump is far above it."""
+    the time of the later sample. 1.0 = a joint at its velocity limit; a jump is far above it.
+    Samples are taken in the order of ``t`` (stamps: reception order may differ)."""
     if len(t) < 2:
         return 0.0, float('nan')
+    order = np.argsort(t, kind='stable')
+    t, q = t[order], q[order]
     dt = np.maximum(np.diff(t), min_dt)[:, None]
     r = np.max(np.abs(np.diff(q, axis=0)) / (qd_max[None, :] * dt), axis=1)
     k = int(np.argmax(r))
@@ -131,7 +147,7 @@ def base_figures(rec: Recording) -> dict:
     s = rec.summary
     if s is None:
         return {'collisions': 'no data', 'goal': False}
-    return {'collisions': s.collision_samples, 'goal': s.goal_reached,
+    return {**({'recording': 'salvaged'} if rec.salvaged else {}),'collisions': s.collision_samples, 'goal': s.goal_reached,
             'rms_mm': round(1e3 * s.tracking_rms_m, 1), 'max_mm': round(1e3 * s.tracking_max_m, 1),
             'clearance_m': round(s.min_boom_clearance_m, 3)}
 

@@ -3,9 +3,10 @@
 Run: .venv/bin/python benchmarks/bench_obstacle_latency.py [--trials N]  (ROS_DOMAIN_ID: kept when set, else random)
 
 Starts the drive, the proximity sensors and the controller (``boom launch --only drive,proximity,controller
---no-record``, the shipped params files; no planner: the controller holds the boom at home) in a fresh ROS
+--no-record``, the shipped params files; no planner: the controller holds the boom at its start) in a fresh ROS
 domain. Each trial publishes on /obstacles (latched, as the obstacle publisher does) a sphere 0.35 m from
-the surface of a sensor's link, alternately next to arm3 and arm4, and waits for the first
+the surface of a sensor's link (at the configuration of the first /joint_states: the drive starts at the
+launch file's scenario start), alternately next to arm3 and arm4, and waits for the first
 /drive/command stamped after the publication whose acceleration differs from the hold's (|qdd| > 1e-3
 in some axis: the repulsion of paper eq. 4 acts); then it clears the obstacles and waits until the
 commands are back at rest. Latency = reception of that command here - the publication (both this
@@ -40,17 +41,16 @@ def main(argv=None) -> dict:
     from boom_core.robot.kinematics import Kinematics
     from boom_core.robot.model import load_model
     from boom_core.world.obstacles import Pose, Sphere
-    from boom_ros.joint_msgs import command_from_bytes
+    from boom_ros.joint_msgs import command_from_bytes, joint_state_from_bytes
     from boom_ros.node_utils import LATCHED_QOS
     from boom_ros.obstacle_msgs import obstacles_to_marker_array
     from rclpy.experimental import EventsExecutor
+    from sensor_msgs.msg import JointState
     from trajectory_msgs.msg import JointTrajectory
     from visualization_msgs.msg import MarkerArray
 
     model = load_model()
     kin = Kinematics(model)
-    kin.update(model.q_home)
-    points = kin.sensor_points()
     names = list(model.sensor_names)
     sensors = [names.index('arm3_b'), names.index('arm4_b')]
     radius = {s.name: float(model.link_radii[list(model.link_names).index(s.link)]) for s in model.sensors}
@@ -67,6 +67,12 @@ def main(argv=None) -> dict:
         got.append((time.time(), s.stamp, float(np.max(np.abs(s.qdd)))))
 
     node.create_subscription(JointTrajectory, '/drive/command', on_command, 100, raw=True)
+    measured: list = []          # the boom's configuration: the drive starts at the launch file's scenario start
+
+    def on_state(data: bytes) -> None:
+        if not measured:
+            measured.append(joint_state_from_bytes(data).q)
+    node.create_subscription(JointState, '/joint_states', on_state, 10, raw=True)
     ex = EventsExecutor()
     ex.add_node(node)
 
@@ -84,8 +90,10 @@ def main(argv=None) -> dict:
 
     lat, lat_stamp, missed = [], [], 0
     try:
-        if not spin_until(lambda: len(got) > 200 and at_rest(), 60.0):
+        if not spin_until(lambda: len(got) > 200 and at_rest() and measured, 60.0):
             raise RuntimeError('the controller does not command a resting boom')
+        kin.update(measured[0])
+        points = kin.sensor_points()
         for k in range(a.trials):
             i = sensors[k % 2]
             up = np.array([0.0, 0.0, 1.0])

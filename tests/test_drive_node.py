@@ -187,3 +187,29 @@ def test_initial_positions_outside_the_limits_exit_1_naming_the_coordinate(launc
                         expected_returncodes=(1,))
     assert proc.wait_for_exit(20.0) == 1
     assert 'beta1: 9.0' in proc.stream('stderr')
+
+
+def test_a_restarted_drive_resumes_the_boom_where_its_state_file_left_it(launch_nodes, model, tmp_path):  # noqa: F811
+    """state_file: the first drive holds q_a and keeps it in the file; a second one started with
+    initial_positions q_b resumes q_a (the physical boom stays where it was), and says so."""
+    import time as _time
+
+    from boom_core.plant.persist import resume_state
+    state = tmp_path / 'drive.state'
+    q_a = [float(v) for v in model.q_home]
+    q_a[JOINT_NAMES.index('beta1')] += 0.2
+    q_b = [float(v) for v in model.q_home]
+    first = launch_nodes(MODULE, name='drive_persist_a', params={'initial_positions': q_a, 'state_file': str(state)})
+    first.wait_for_output(r'drives ready')
+    deadline = _time.monotonic() + 20.0
+    while resume_state(state, _time.time(), 10.0, model.q_min, model.q_max, 0.05)[0] is None:
+        assert _time.monotonic() < deadline, 'no state saved'
+        _time.sleep(0.05)
+    assert first.stop() == 0
+    second = launch_nodes(MODULE, name='drive_persist_b', params={'initial_positions': q_b, 'state_file': str(state)})
+    second.wait_for_output(r'drives ready')
+    assert 'resuming the saved state' in second.output
+    _time.sleep(0.5)
+    q, _ = resume_state(state, _time.time(), 10.0, model.q_min, model.q_max, 0.05)
+    np.testing.assert_allclose(q, q_a, atol=1e-6)         # it holds q_a, not q_b
+    assert second.stop() == 0

@@ -9,7 +9,8 @@ Inputs
 * ``/planner/global_path`` (``nav_msgs/Path``): the initial band of the next task (default: the
   joint-space straight line when both configurations are known, else the straight TCP segment).
 * ``/obstacles`` (``visualization_msgs/MarkerArray``, reliable, transient local, depth 1, like
-  boom_teleop's publisher): applied with RViz semantics (:mod:`boom_ros.obstacle_msgs`).
+  boom_teleop's publisher): applied with RViz semantics (:mod:`boom_ros.obstacle_msgs`), what queued
+  since the last tick at once at the start of the tick (a burst costs one update per tick).
 
 Outputs
 
@@ -51,13 +52,16 @@ from boom_ros.joint_msgs import JointMsgError, joint_state_from_msg, stamp_to_se
 from boom_ros.node_utils import (
     LATCHED_QOS,
     ConfigError,
+    LatestInput,
     declare_parameters,
     diagnostic_array,
+    input_node,
     run_node,
 )
 from boom_ros.obstacle_msgs import apply_marker_array, coalesce_marker_arrays
 from boom_ros.trajectory_msgs import FRAME_ID, TrajectoryMsgError, trajectory_to_msg
 from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.serialization import deserialize_message
 from geometry_msgs.msg import Point, PoseStamped
 from nav_msgs.msg import Path
 from rclpy.node import Node
@@ -129,7 +133,6 @@ class PlannerNode(Node):
         self.obstacles = ObstacleSet()
         self._obstacles_time: float | None = None
         self.have_obstacles = False
-        self._obstacle_queue: list = []     # /obstacles received since the last tick
         self.q_start = self.q_goal = None
         self.start_pose = self.goal_pose = None
         self.global_path = None
@@ -146,7 +149,7 @@ class PlannerNode(Node):
         self.pub_status = self.create_publisher(String, '/planner/status', LATCHED_QOS)
         self.pub_viz = self.create_publisher(MarkerArray, '/visualization', 10)
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-        self.create_subscription(MarkerArray, '/obstacles', self._on_obstacles, LATCHED_QOS)
+        self.obstacles_in = LatestInput(input_node(self), MarkerArray, '/obstacles', LATCHED_QOS)
         self.create_subscription(PoseStamped, '/planner/goal', self._on_goal, 10)
         self.create_subscription(Path, '/planner/global_path', self._on_path, 10)
         # the start comes from the first joint state without a scenario; with one, the measured state is
@@ -195,15 +198,14 @@ class PlannerNode(Node):
             self.get_logger().info(f'planner parameters changed: {changed} (applied to the next task)')
 
     # -- inputs ----------------------------------------------------------
-    def _on_obstacles(self, msg: MarkerArray) -> None:
-        """Queued; applied once per tick (:meth:`_apply_obstacles`): a burst costs one update per tick."""
-        self._obstacle_queue.append(msg)
-
     def _apply_obstacles(self) -> None:
-        if not self._obstacle_queue:
+        """The /obstacles arrays queued since the last tick, taken (no callback per message, no
+        decoding in the executor) and applied at once (:func:`coalesce_marker_arrays`): a burst of
+        1000 updates/s costs one update per tick; the topic's depth 1 (latched) bounds the queue."""
+        raws = self.obstacles_in.take_all()
+        if not raws:
             return
-        msg = coalesce_marker_arrays(self._obstacle_queue)
-        self._obstacle_queue = []
+        msg = coalesce_marker_arrays([deserialize_message(r, MarkerArray) for r in raws])
         now = self._now()
         obstacles, errors = apply_marker_array(self.obstacles, msg)
         if self._obstacles_time is not None and now - self._obstacles_time > 1e-3:

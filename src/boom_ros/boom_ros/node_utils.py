@@ -299,6 +299,16 @@ class LatestInput:
                 self.taken += 1
         return newest
 
+    def take_all(self) -> list[bytes]:
+        """Serialized bytes of every message queued since the last call, oldest first (for a topic
+        whose messages are changes, not states: e.g. /obstacles, applied in order)."""
+        out = []
+        with self.sub.handle:
+            while (got := self.sub.handle.take_message(self.msg_type, True)) is not None:
+                out.append(got[0])
+        self.taken += len(out)
+        return out
+
 
 def _never_called(_msg) -> None:  # pragma: no cover - input nodes are never spun
     raise AssertionError('an input node must not be spun')

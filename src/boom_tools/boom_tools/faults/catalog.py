@@ -4,6 +4,7 @@ A fault is a function ``(ctx) -> Result``; :data:`CATALOG` lists them in the ord
 """
 from __future__ import annotations
 
+import math
 import os
 import pathlib
 import signal
@@ -59,7 +60,8 @@ def _figs(figs: dict) -> str:
 
 
 def _run(ctx: Context, name: str, inject, *, respawn=(), remaps=None, params=None,
-         finish: bool = True, duration: float = 160.0, setup=None, finish_timeout: float = FINISH_TIMEOUT):
+         finish: bool = True, duration: float = 160.0, setup=None, finish_timeout: float = FINISH_TIMEOUT,
+         command_topic: str = '/drive/command'):
     """Start a graph (and ``setup()``, the fault's node that must be there from the start, e.g. a
     relay), wait for motion, ``inject(graph)`` (returns what the judge needs), wait for the task to
     finish, stop; ``(recording, injected, finished, graph, fault node)``."""
@@ -78,7 +80,7 @@ def _run(ctx: Context, name: str, inject, *, respawn=(), remaps=None, params=Non
         if fn is not None:
             fn.close()
         g.stop()
-    return judge.load(g.bag, ctx.scenario_name), injected, finished, g, fn
+    return judge.load(g.bag, ctx.scenario_name, command_topic), injected, finished, g, fn
 
 
 # ------------------------------------------------------------------ 13: enforced security
@@ -319,6 +321,12 @@ def _count(path: pathlib.Path, topic: str, t0: float, t1: float) -> int:
                    if t0 <= m.log_time * 1e-9 <= t1)
 
 
+def _first_time(path: pathlib.Path, topic: str) -> float:
+    from mcap.reader import make_reader
+    with open(path, 'rb') as fh:
+        return min((m.log_time * 1e-9 for _, _, m in make_reader(fh).iter_messages(topics=[topic])), default=math.inf)
+
+
 def _last_time(path: pathlib.Path, topic: str) -> float:
     from mcap.reader import make_reader
     with open(path, 'rb') as fh:
@@ -369,22 +377,26 @@ def f11_recorder(ctx: Context) -> list[Result]:
     kill_out = victims['kill'][0]
     salvaged = kill_out.with_suffix('.salvaged.mcap')
     n_salv = salvage(kill_out, salvaged)
-    t_first = t['kill'] - 10.0          # the last 10 s before the signals, all victims recording
-    lost = _count(ref, '/joint_states', t_first, t['kill'] - DEFAULT_FLUSH_PERIOD - 0.1) - \
-        _count(salvaged, '/joint_states', t_first, t['kill'] - DEFAULT_FLUSH_PERIOD - 0.1)
+    # from the victims' first /joint_states (a loaded machine starts and subscribes them late) + 1 s
+    t_first = max(t['kill'] - 10.0, _first_time(salvaged, '/joint_states') + 1.0)
+    t_end = t['kill'] - DEFAULT_FLUSH_PERIOD - 0.1
+    lost = _count(ref, '/joint_states', t_first, t_end) - _count(salvaged, '/joint_states', t_first, t_end)
     gap = t['kill'] - _last_time(salvaged, '/joint_states')
     results.append(Result('11a recorder SIGKILL, boom salvage',
                           f'everything but the last flush period ({DEFAULT_FLUSH_PERIOD} s) recovered',
-                          f'salvaged {n_salv} messages; /joint_states up to {DEFAULT_FLUSH_PERIOD} s + 0.1 s before the '
-                          f'kill: {lost} fewer than the launcher\'s recording; last one {gap:.2f} s before the kill',
-                          lost <= 1 and gap <= DEFAULT_FLUSH_PERIOD + 0.2))
+                          f'salvaged {n_salv} messages; /joint_states in the {t_end - t_first:.1f} s up to '
+                          f'{DEFAULT_FLUSH_PERIOD} s + 0.1 s before the kill: {lost} fewer than the launcher\'s '
+                          f'recording; last one {gap:.2f} s before the kill',
+                          t_end - t_first >= 2.0 and lost <= 1 and gap <= DEFAULT_FLUSH_PERIOD + 0.2))
     term_out = victims['term'][0]
+    t_first = max(t['term'] - 10.0, _first_time(term_out, '/joint_states') + 1.0)
     lost = _count(ref, '/joint_states', t_first, t['term'] - 0.05) - _count(term_out, '/joint_states', t_first,
                                                                            t['term'] - 0.05)
     results.append(Result('11b recorder SIGTERM', 'indexed file, nothing lost until the signal',
-                          f'/joint_states in the 10 s before the signal: {lost} fewer than the launcher\'s recording; '
+                          f'/joint_states in the {t["term"] - t_first:.1f} s before the signal: {lost} fewer than the '
+                          f'launcher\'s recording; '
                           f'summary: {outputs["term"].strip().splitlines()[-1][:80] if outputs["term"].strip() else "-"}',
-                          lost <= 1))
+                          t['term'] - t_first >= 2.0 and lost <= 1))
     if mount_error:
         results.append(Result('11c disk full (1 MiB tmpfs)', 'recorder reports it, the graph keeps running',
                               f'not run: mounting a tmpfs was refused ({mount_error})', None))
@@ -448,6 +460,83 @@ def f12_obstacle_burst(ctx: Context) -> Result:
                   f'{1e3 * during:.2f} ms vs {1e3 * before:.2f} ms before ({during / before:.2f}x); {_figs(figs)}', ok)
 
 
+# ------------------------------------------------------------------ 7: malformed input everywhere
+
+#: hypothesis examples per topic (8 topics), each published REPEAT times (drawing one costs ~10-50 ms here)
+MALFORMED_EXAMPLES = 150
+REPEAT = 2
+
+
+def _exits(g: GraphRun) -> list[str]:
+    """Nodes that exited while the graph ran (before the launcher's shutdown)."""
+    import re
+    out = g.output().split('[launch] shutting down')[0]
+    return re.findall(r'\[launch\] (\S+) exited with code (-?\d+)', out)
+
+
+def _sender(pub, count: list, strategy):
+    """A hypothesis test that publishes every drawn message REPEAT times (count: published, refused by
+    rclpy itself: a value it cannot serialize never reaches a node)."""
+    from hypothesis import HealthCheck, given, settings
+
+    @settings(max_examples=MALFORMED_EXAMPLES, deadline=None, database=None, derandomize=True,
+              suppress_health_check=list(HealthCheck))
+    @given(strategy)
+    def send(msg):
+        for _ in range(REPEAT):
+            try:
+                pub.publish(msg)
+                count[0] += 1
+            except Exception:  # noqa: BLE001
+                count[1] += 1
+            time.sleep(0.001)
+    return send
+
+
+def f7_malformed(ctx: Context) -> Result:
+    from trajectory_msgs.msg import JointTrajectory
+
+    from boom_tools.faults import malformed
+    model = _model()
+    raw = '/faults/drive/command_raw'     # the controller's commands, told apart from the foreign ones
+    sent: dict = {}
+
+    def setup():
+        fn = FaultNode()
+        fn.relay(JointTrajectory, raw, '/drive/command', lambda: False)
+        return fn
+
+    def inject(g):
+        fn = FaultNode('malformed_publisher')
+        try:
+            for topic, (typ, qos, strategy) in malformed.topics().items():
+                pub = fn.publisher(typ, topic, qos)
+                count = sent.setdefault(topic, [0, 0])      # published, refused by rclpy itself
+
+                _sender(pub, count, strategy)()
+        finally:
+            fn.close()
+    rec, _, finished, g, _ = _run(ctx, 'f07_malformed', inject, setup=setup,
+                                  remaps={'controller': [('/drive/command', raw)]}, command_topic=raw)
+    figs = judge.base_figures(rec)
+    exits = _exits(g)
+    refused: dict = {}
+    for _, name, values in rec.diagnostics:
+        n = sum(int(v) for k, v in values.items() if ('refused' in k or 'implausible' in k) and v.lstrip('-').isdigit())
+        refused[name] = max(refused.get(name, 0), n)
+    total = sum(n for n, _ in sent.values())
+    finite = judge.in_limits(rec, model.q_min, model.q_max)
+    ok = (judge.base_ok(figs) and finished and not exits and finite
+          and all(refused.get(n, 0) > 0 for n in ('/boom_controller', '/hydraulic_drive_sim', '/boom_planner')))
+    return Result('7 malformed input on every subscribed topic (hypothesis, foreign node)',
+                  'no node exits; refusals counted in /diagnostics (controller, drive, planner); every '
+                  'controller command finite and in the limits; collision free, goal',
+                  f'{total} messages ({MALFORMED_EXAMPLES} drawn per topic, each sent {REPEAT}x) on {len(sent)} '
+                  f'topics ({sum(b for _, b in sent.values())} more refused by '
+                  f'rclpy); node exits {exits or "none"}; refused per node {refused}; commands finite and in '
+                  f'limits: {"yes" if finite else "NO"} ({len(rec.cmd_t)}); {_figs(figs)}', ok)
+
+
 #: (id, function) in the order the suite runs them; ``make faults ARGS='--only 1,13'`` selects
 CATALOG = (
     ('13', f13_security),
@@ -461,6 +550,7 @@ CATALOG = (
     ('10', f10_loss),
     ('11', f11_recorder),
     ('12', f12_obstacle_burst),
-    # '7' (hypothesis-generated malformed input on every topic) and '9' (protective stop, the
-    # tasks-and-safety issue) are not in the suite yet: docs/reliability.md lists them as not run
+    ('7', f7_malformed),
+    # '9' (protective stop, the tasks-and-safety issue) is not in the suite yet: docs/reliability.md
+    # lists it as not run
 )

@@ -40,8 +40,9 @@ class Recording:
         return [(t, v[key]) for t, n, v in self.diagnostics if n == name and key in v]
 
 
-def load(path: pathlib.Path, scenario_name: str) -> Recording:
-    """Decode the recording and summarize it as ``boom report`` does."""
+def load(path: pathlib.Path, scenario_name: str, command_topic: str = '/drive/command') -> Recording:
+    """Decode the recording and summarize it as ``boom report`` does; the commands are those of
+    ``command_topic`` (a remapped controller's, told apart from foreign ones)."""
     from boom_core.robot.model import load_model
     from boom_core.simulation.lockstep import goal_pose
     from boom_core.simulation.metrics import summarize
@@ -71,9 +72,9 @@ def load(path: pathlib.Path, scenario_name: str) -> Recording:
     cmd_t, cmd_stamp, cmd_q, js_t, js_stamp, js_q = [], [], [], [], [], []
     with open(path, 'rb') as fh:
         for schema, channel, message in make_reader(fh).iter_messages(
-                topics=['/drive/command', '/joint_states', '/diagnostics', *STATUS_TOPICS], log_time_order=True):
+                topics=[command_topic, '/joint_states', '/diagnostics', *STATUS_TOPICS], log_time_order=True):
             t = message.log_time * 1e-9
-            if channel.topic == '/drive/command':
+            if channel.topic == command_topic:
                 try:
                     s = command_from_bytes(message.data)
                 except JointMsgError:

@@ -19,8 +19,6 @@ import traceback
 from boom_tools.faults.catalog import CATALOG, Context, Result
 
 NOT_IN_SUITE = (
-    Result('7 malformed input on every topic (hypothesis)', 'no crash, refused and counted, commands finite '
-           'and in limits', 'not in the suite yet', None),
     Result('9 obstacle inside the protective distance', 'protective stop within one period',
            'not in the suite: the protective stop is the tasks-and-safety issue\'s', None),
 )
@@ -55,6 +53,25 @@ goal reached, TCP tracking) plus the streams the fault concerns (statuses, comma
   forwards it to the real topic and drops what the fault says.
 - "command step": the largest change between consecutive /drive/command set points relative to the
   velocity limit in their stamp difference (1.0 = a joint at its limit; a jump is far above).
+
+What the nodes do about these faults (each with its focused test):
+
+- enforced DDS security: every node (`boom_ros.node_utils.run_node`) and `boom launch/record/replay/view/demo`
+  refuse to start with one line (`security_refusal`; tests/test_node_utils.py);
+- a killed node: the launcher keeps its shared-memory segments until the graph stops (removed at
+  once, the live peers were cut off the respawned process; tests/test_launcher.py);
+- a restarted planner lets the controller finish the trajectory it follows, then reports DONE at the
+  goal or plans from the measured state; it replans when a restarted controller holds without its
+  plan (`resume_decision`; tests/test_planner_node.py);
+- a restarted controller refuses a first trajectory that does not start within `max_start_offset`
+  of the measured TCP (its predecessor's latched plan) and holds (tests/test_controller_node_plan.py);
+- the drive can keep its state in a memory-mapped `state_file` that a respawned drive resumes from
+  (`boom_core.plant.persist`; tests/test_state_file.py);
+- the recorder stops a file the OS refuses (ENOSPC) with one message and goes on (tests/test_mcap.py);
+- the planner applies the `/obstacles` arrays queued since its last tick at once
+  (`coalesce_marker_arrays`; tests/test_obstacle_msgs.py);
+- foreign /drive/command set points farther from the last accepted command than the actuators can
+  move in the time since are dropped and counted (`boom_ros.plausibility`, `commands_implausible`).
 
 Run `{command}` at {started} UTC, {minutes:.0f} min, {platform.node()}, {os.cpu_count()} cores, load
 average at the end {load} (other sessions share the machine: timing figures are noisy).

@@ -1,0 +1,36 @@
+"""The fault suite's own pieces (boom_tools.faults): launch variants and the judge's figures."""
+import numpy as np
+import pytest
+import yaml
+from boom_tools.faults.graph import launch_variant
+from boom_tools.faults.judge import largest_change, step_ratio
+from boom_tools.launch_file import read_launch_file
+from boom_tools.launcher import default_launch_file
+
+
+def test_a_launch_variant_respawns_remaps_and_adds_parameters_and_still_reads(tmp_path):
+    dst = launch_variant(default_launch_file(), tmp_path / 'v.launch.yaml', respawn=('planner',),
+                         remaps={'drive': [('/joint_states', '/faults/joint_states_raw')]},
+                         params={'drive': {'state_file': '/tmp/x.state'}})
+    nodes = {n.label: n for n in read_launch_file(dst).evaluate({})}
+    assert nodes['planner'].respawn and not nodes['planner'].required
+    assert ('/joint_states', '/faults/joint_states_raw') in nodes['drive'].remaps
+    assert any(getattr(p, 'name', '') == 'state_file' for p in nodes['drive'].params)
+    assert nodes['controller'].required                      # untouched
+    with pytest.raises(ValueError, match='no node'):
+        launch_variant(default_launch_file(), tmp_path / 'w.yaml', respawn=('nope',))
+    assert yaml.safe_load(dst.read_text())['launch']
+
+
+def test_step_ratio_and_largest_change_against_hand_computed_values():
+    t = np.array([0.0, 0.01, 0.02, 0.03])
+    q = np.zeros((4, 12))
+    q[1, 3] = 0.005                     # 0.5 m/s on joint 3
+    q[2, 3] = 0.005
+    q[3, 3] = 0.105                     # a 0.1 m jump in 10 ms
+    vmax = np.full(12, 0.5)
+    r, when = step_ratio(t[::-1], q[::-1], vmax)          # sorted by t first
+    assert r == pytest.approx(0.1 / (0.5 * 0.01)) and when == 0.03
+    t2 = np.array([0.0, 0.01, 2.0, 2.01])
+    change, gap = largest_change(t2, q, -1.0, 3.0)
+    assert gap == pytest.approx(1.99) and change == pytest.approx(0.0)

@@ -336,8 +336,8 @@ class PlannerNode(Node):
                 nodes = np.vstack([self.start_pose.position, self.goal_pose.position])
             self.planner = Planner(self.model, self._planner_params())
             self.planner.set_task(self.start_pose, self.goal_pose, nodes)
-        except PlannerError as exc:
-            self._status_text(f'PLANNING: task refused: {exc}')
+        except (PlannerError, ValueError, OverflowError) as exc:   # e.g. a global path of 1e308 m
+            self._status_text(f'PLANNING: task refused: {type(exc).__name__}: {exc}')
             self.goal_pose = None
             return False
         self.task_set = True

@@ -104,7 +104,9 @@ def obstacles(draw):
 @st.composite
 def joy(draw):
     from sensor_msgs.msg import Joy
-    axes = draw(st.lists(ANY, max_size=10).map(lambda xs: [*xs, math.nan]))
+    # every axis non-finite (or too few axes): with the deadman held and finite axes it is a valid
+    # manual command, which takes over from the trajectory as it should
+    axes = draw(st.lists(st.sampled_from([math.nan, math.inf, -math.inf]), max_size=10))
     return Joy(axes=axes, buttons=draw(st.lists(st.integers(-2**31, 2**31 - 1), max_size=12)))
 
 

@@ -9,7 +9,8 @@ Inputs
 * ``/planner/global_path`` (``nav_msgs/Path``): the initial band of the next task (default: the
   joint-space straight line when both configurations are known, else the straight TCP segment).
 * ``/obstacles`` (``visualization_msgs/MarkerArray``, reliable, transient local, depth 1, like
-  boom_teleop's publisher): applied with RViz semantics (:mod:`boom_ros.obstacle_msgs`).
+  boom_teleop's publisher): applied with RViz semantics (:mod:`boom_ros.obstacle_msgs`), what queued
+  since the last tick at once at the start of the tick (a burst costs one update per tick).
 
 Outputs
 
@@ -51,13 +52,16 @@ from boom_ros.joint_msgs import JointMsgError, joint_state_from_msg, stamp_to_se
 from boom_ros.node_utils import (
     LATCHED_QOS,
     ConfigError,
+    LatestInput,
     declare_parameters,
     diagnostic_array,
+    input_node,
     run_node,
 )
-from boom_ros.obstacle_msgs import apply_marker_array
+from boom_ros.obstacle_msgs import apply_marker_array, coalesce_marker_arrays
 from boom_ros.trajectory_msgs import FRAME_ID, TrajectoryMsgError, trajectory_to_msg
 from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.serialization import deserialize_message
 from geometry_msgs.msg import Point, PoseStamped
 from nav_msgs.msg import Path
 from rclpy.node import Node
@@ -70,6 +74,8 @@ NODE_NAME = 'boom_planner'
 LOG_THROTTLE = 2.0  # [s]
 #: controller states in which it cannot follow a trajectory (no valid joint state or sensor data)
 _NOT_READY = ('STALE_INPUT', 'INVALID_INPUT')
+#: [m] a TCP this close to the goal position stands at it (a finished trajectory ends within ~0.1 mm)
+AT_GOAL = 0.005
 #: largest age [s] by which a /<controller>/progress message is extrapolated (it comes at 50 Hz)
 PROGRESS_EXTRAPOLATION = 0.1
 
@@ -93,6 +99,26 @@ def path_positions(msg: Path) -> np.ndarray:
     return pts
 
 
+def resume_decision(controller_status: str | None, planned: bool, resuming: bool, tcp, goal) -> str:
+    """What a planner does about a trajectory it did not make (it was restarted mid-motion):
+
+    * ``'normal'``: it has planned already, or the controller follows nothing (no status yet, HOLD):
+      a fresh start, plan from the task's start;
+    * ``'wait'``: the controller follows a trajectory of an earlier planner process (any other status
+      before this one planned): let it finish (TRAJECTORY_DONE) or drop it (HOLD: a restarted
+      controller) with the measured TCP known;
+    * ``'done'``: it stopped with the TCP position ``tcp`` within :data:`AT_GOAL` of ``goal``;
+    * ``'plan'``: it stopped elsewhere: plan from the measured state.
+    ``resuming``: a previous call said ``'wait'``, or the controller dropped this planner's plan."""
+    if planned or not (resuming or controller_status not in (None, 'HOLD')):
+        return 'normal'
+    if controller_status not in ('TRAJECTORY_DONE', 'HOLD') or tcp is None:
+        return 'wait'
+    if goal is not None and float(np.linalg.norm(np.asarray(tcp) - np.asarray(goal))) <= AT_GOAL:
+        return 'done'
+    return 'plan'
+
+
 class PlannerNode(Node):
     """Timer-driven wrapper; all decisions are made in :class:`boom_core.planning.planner.Planner`."""
 
@@ -114,7 +140,7 @@ class PlannerNode(Node):
         self.last = None            # last PlanUpdate
         self.last_status_text = ''
         self.last_band = None
-        self.counts = {'trajectories': 0, 'refused': 0}
+        self.counts = {'trajectories': 0, 'refused': 0, 'ticks': 0}   # ticks: timer calls (its real rate)
         self.allowed = None         # the scenario's allowed contacts (None: the default)
         if self.p['scenario']:
             self._load_scenario(self.p['scenario'])
@@ -124,13 +150,15 @@ class PlannerNode(Node):
         self.pub_status = self.create_publisher(String, '/planner/status', LATCHED_QOS)
         self.pub_viz = self.create_publisher(MarkerArray, '/visualization', 10)
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-        self.create_subscription(MarkerArray, '/obstacles', self._on_obstacles, LATCHED_QOS)
+        self.obstacles_in = LatestInput(input_node(self), MarkerArray, '/obstacles', LATCHED_QOS)
         self.create_subscription(PoseStamped, '/planner/goal', self._on_goal, 10)
         self.create_subscription(Path, '/planner/global_path', self._on_path, 10)
-        # the start comes from the first joint state only without a scenario; the subscription ends then
-        self._js_sub = (self.create_subscription(JointState, '/joint_states', self._on_joint_states, 10)
-                        if self.start_pose is None else None)
+        # the start comes from the first joint state without a scenario; with one, the measured state is
+        # kept until the task is set (a restarted planner plans from it); the subscription ends then
+        self.q_measured = None
+        self._js_sub = self.create_subscription(JointState, '/joint_states', self._on_joint_states, 10)
         self.controller_status: str | None = None
+        self._resuming = False      # restarted while a trajectory was active (_resume)
         self.progress: tuple[float, float] | None = None   # (trajectory clock, its step time) [s]
         if self.p['wait_for_controller']:
             self._controller_status_topic = f'/{self.p["wait_for_controller"]}/status'
@@ -172,7 +200,14 @@ class PlannerNode(Node):
             self.get_logger().info(f'planner parameters changed: {changed} (applied to the next task)')
 
     # -- inputs ----------------------------------------------------------
-    def _on_obstacles(self, msg: MarkerArray) -> None:
+    def _apply_obstacles(self) -> None:
+        """The /obstacles arrays queued since the last tick, taken (no callback per message, no
+        decoding in the executor) and applied at once (:func:`coalesce_marker_arrays`): a burst of
+        1000 updates/s costs one update per tick; the topic's depth 1 (latched) bounds the queue."""
+        raws = self.obstacles_in.take_all()
+        if not raws:
+            return
+        msg = coalesce_marker_arrays([deserialize_message(r, MarkerArray) for r in raws])
         now = self._now()
         obstacles, errors = apply_marker_array(self.obstacles, msg)
         if self._obstacles_time is not None and now - self._obstacles_time > 1e-3:
@@ -227,20 +262,50 @@ class PlannerNode(Node):
             self.task_set = False                                  # re-plan along the new path
 
     def _on_joint_states(self, msg: JointState) -> None:
-        if self.start_pose is not None:
-            return
         try:
             sample = joint_state_from_msg(msg, JOINT_NAMES, require_velocity=False)
         except JointMsgError as exc:
             self._refuse(f'/joint_states refused: {exc}')
             return
-        self.q_start = sample.q
-        self.start_pose = Pose(*forward_tcp(self.model, sample.q))
-        if self._js_sub is not None:            # the start is known: no more joint states needed
+        self.q_measured = sample.q
+        if self.start_pose is None:
+            self.q_start = sample.q
+            self.start_pose = Pose(*forward_tcp(self.model, sample.q))
+
+    def _end_joint_states(self) -> None:
+        if self._js_sub is not None:            # the task is set: no more joint states needed
             self.destroy_subscription(self._js_sub)
             self._js_sub = None
 
+    def _resume(self) -> bool:
+        """:func:`resume_decision` applied; True while this planner waits or is done."""
+        tcp = None if self.q_measured is None else forward_tcp(self.model, self.q_measured)[0]
+        goal = None if self.goal_pose is None else self.goal_pose.position
+        what = resume_decision(self.controller_status, self.task_set, self._resuming, tcp, goal)
+        self._resuming = what in ('wait', 'done')
+        if what == 'wait':
+            self._status_text(f'PLANNING: waiting for {self.p["wait_for_controller"]} to finish the active '
+                              'trajectory (this planner was restarted)')
+        elif what == 'done':
+            self._end_joint_states()
+            self._status_text('DONE: goal reached (by the trajectory active when this planner started)')
+        elif what == 'plan':
+            self.q_start = self.q_measured
+            self.start_pose = Pose(*forward_tcp(self.model, self.q_measured))
+        return self._resuming
+
     def _on_controller_status(self, msg: String) -> None:
+        if msg.data == 'HOLD' and self.controller_status != 'HOLD' and self.task_set \
+                and self.counts['trajectories'] and not self.last_status_text.startswith(('DONE', 'BLOCKED')):
+            # HOLD = no trajectory: the controller was restarted and refused the plan it did not start
+            # (max_start_offset): plan again, from where the boom is (_resume)
+            self.get_logger().warning('the controller holds without a trajectory (restarted?): replanning '
+                                      'from the measured state')
+            self.task_set = False
+            self._resuming = True
+            self.q_measured = None
+            if self._js_sub is None:
+                self._js_sub = self.create_subscription(JointState, '/joint_states', self._on_joint_states, 10)
         self.controller_status = msg.data
 
     def _controller_waiting(self) -> str | None:
@@ -274,14 +339,17 @@ class PlannerNode(Node):
             self.planner = Planner(self.model, self._planner_params(), allowed=self.allowed)
             self.planner.set_task(self.start_pose, self.goal_pose, nodes,
                                   seeds=[q for q in (self.q_start, self.q_goal) if q is not None])
-        except PlannerError as exc:
-            self._status_text(f'PLANNING: task refused: {exc}')
+        except (PlannerError, ValueError, OverflowError) as exc:   # e.g. a global path of 1e308 m
+            self._status_text(f'PLANNING: task refused: {type(exc).__name__}: {exc}')
             self.goal_pose = None
             return False
         self.task_set = True
+        self._end_joint_states()
         return True
 
     def _tick(self) -> None:
+        self.counts['ticks'] += 1
+        self._apply_obstacles()
         if self.p['wait_for_obstacles'] and not self.have_obstacles:
             return
         if self.p['wait_for_controller'] and not self.task_set:
@@ -289,6 +357,8 @@ class PlannerNode(Node):
             if waiting is not None:
                 self._status_text(f'PLANNING: waiting for {waiting}')
                 return
+        if self.p['wait_for_controller'] and self._resume():
+            return
         if not self.task_set and not self._set_task():
             return
         t_now = self._plan_time()

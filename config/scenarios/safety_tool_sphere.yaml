@@ -4,10 +4,10 @@
 # there at t = 29 s; at t = 26 s it is 0.84 m from the sphere), inside the tool's safety margin
 # (0.15 m). The brush has no proximity sensor: only its capsule clearance (the controller's
 # capsule protection and protective stop) and the planner's band keep it clear. The sphere leaves
-# at t = 40 s so that the task can end. Lockstep on this branch: the planner reports BLOCKED (the
-# setpoint itself within its margin, trajectory kept), the controller DECELERATE_NEAR_OBSTACLE at
-# 26.86 s, PROTECTIVE_STOP at 27.09 s: the brush rests at 0.201 m from the sphere until it leaves,
-# then the boom reaches the goal (tests/test_safety.py, tests/test_sim.py).
+# at t = 40 s so that the task can end. Lockstep: the planner reports BLOCKED and stops the
+# trajectory, the controller slows near the sphere and its PROTECTIVE_STOP holds the brush at about
+# 0.2 m from it until it leaves, then the boom reaches the goal (tests/test_safety.py,
+# tests/test_sim.py).
 name: safety_tool_sphere
 description: >-
   A sphere crosses the TCP path ahead of the brush and stops within the tool's safety margin of it,

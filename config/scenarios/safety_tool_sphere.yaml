@@ -12,7 +12,7 @@ name: safety_tool_sphere
 description: >-
   A sphere crosses the TCP path ahead of the brush and stops within the tool's safety margin of it,
   close to the facade; the brush keeps its margin or the boom stops before it (PROTECTIVE_STOP).
-duration: 70.0
+duration: 85.0   # the boom resumes at ~54 s after the stop and arrives at ~70 s
 safety_margin: 0.15
 start:
   q: [1.3964, 1.4988, 1.3557, 0.9851, 0.8695, 0.3, -0.4, 0.0, 0.3, 0.0, 0.0, 0.0]

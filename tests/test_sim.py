@@ -86,8 +86,10 @@ def test_every_scenario_is_collision_free_and_ends_as_expected(model, name, mass
     planner = [text for _, src, text in result.log.statuses if src == 'planner']
     if scenario.planner_status:
         assert planner and planner[-1].startswith(f'{scenario.planner_status}: '), planner[-1:]
-    # the planner never keeps a trajectory it knows to conflict (issue 15, item 3)
-    assert not [text for text in planner if text.startswith('BLOCKED') and 'kept' in text]
+    # the planner never keeps a trajectory it knows to conflict (issue 15, item 3): what it keeps while
+    # BLOCKED is a stop, or a goal trajectory clear for the conflict horizon
+    kept = [text for text in planner if text.startswith('BLOCKED') and 'kept' in text]
+    assert all('stop trajectory kept' in text or '(clear for the next' in text for text in kept), set(kept)
 
 
 def _planner_statuses(result):

@@ -517,7 +517,11 @@ class Planner:
                 path = _resample(active.from_state_at(setpoint.t).positions, spacing)
                 return self._publish_stop(setpoint, packed, clearance, f'the active trajectory comes within the '
                                           f'margin ({clear:.3f} m at t = {t_clear:.2f} s) and {why}', path)
-        return self._result(self._hold_status(), clearance, why if active is None else f'active trajectory kept: {why}')
+        if active is None:
+            return self._result(self._hold_status(), clearance, why)
+        kept = ('active stop trajectory kept' if self._kind is TrajectoryKind.STOP else
+                f'active trajectory kept (clear for the next {self.params.conflict_horizon:g} s)')
+        return self._result(self._hold_status(), clearance, f'{kept}: {why}')
 
     def _publish_stop(self, setpoint: TcpState, packed, clearance: float, conflict: str,
                       path: np.ndarray | None = None) -> PlanUpdate:

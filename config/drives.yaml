@@ -47,6 +47,7 @@ hydraulic:
   valve_dp: 1.0e+6             # [Pa] rated pressure drop per metering edge of valve_flow (10 bar, datasheet convention)
   laminar_dp: 2.0e+5           # [Pa] below 2 bar across an edge the flow turns laminar (smooth orifice law)
   rated_payload: 500.0        # [kg] payload at the TCP the drive gains are designed for (reflected inertias at home)
+  integral_limit: 0.5         # [-] the position integral shifts the force reference by at most 50 % of the stall force
   hold_pressure: 3.0e+6        # [Pa] pressure of the unloaded chamber when the plant starts at rest (30 bar)
   friction: true              # viscous and smoothed Coulomb friction (false: none)
   deadband_compensation: 1.0  # [-] fraction of the valve overlap the amplifier compensates (as the kinematic plant)
@@ -63,53 +64,54 @@ hydraulic:
   # viscous [N s/m | N m s/rad], coulomb [N | N m] seals and bearings (~1 % of the rated force),
   # coulomb_velocity [m/s | rad/s] tanh smoothing; stop_stiffness [N/m | N m/rad], stop_damping, cushion [m | rad]
   # length of the end cushion and its cushion_damping; kp [1/s] position gain, kd [-] velocity-error gain,
+  # ki [1/s^2] gain of the integral of the position error (docs/drives.md: 0.3 min(kp^2 / 4, stability bound / 4)),
   # damping_ratio [-] of the hydraulic mode by force (pressure) feedback (docs/drives.md: derivation of k_f).
   actuators:
     s1:    {kind: cylinder, bore: 0.22, rod: 0.14, dead_volume_a: 0.003, dead_volume_b: 0.003, valve_flow: 3.3e-3,
             spool_tau: 0.03, deadband: 0.005, relief_flow: 0.0099, anticavitation_flow: 6.6e-3, leakage: 1.0e-15,
             viscous: 2.0e+4, coulomb: 5.0e+3, coulomb_velocity: 0.005, stop_stiffness: 5.0e+9, stop_damping: 1.0e+7,
-            cushion: 0.03, cushion_damping: 1.0e+6, kp: 5.0, kd: 0.0, damping_ratio: 0.5}
+            cushion: 0.03, cushion_damping: 1.0e+6, kp: 5.0, kd: 0.0, ki: 0.99, damping_ratio: 0.5}
     s2:    {kind: cylinder, bore: 0.24, rod: 0.16, dead_volume_a: 0.005, dead_volume_b: 0.005, valve_flow: 3.95e-3,
             spool_tau: 0.03, deadband: 0.005, relief_flow: 0.0119, anticavitation_flow: 7.9e-3, leakage: 1.0e-15,
             viscous: 2.0e+4, coulomb: 6.0e+3, coulomb_velocity: 0.005, stop_stiffness: 5.0e+9, stop_damping: 1.0e+7,
-            cushion: 0.03, cushion_damping: 1.0e+6, kp: 5.0, kd: 0.0, damping_ratio: 0.5}
+            cushion: 0.03, cushion_damping: 1.0e+6, kp: 5.0, kd: 0.0, ki: 1.26, damping_ratio: 0.5}
     s3:    {kind: cylinder, bore: 0.22, rod: 0.14, dead_volume_a: 0.007, dead_volume_b: 0.007, valve_flow: 3.3e-3,
             spool_tau: 0.03, deadband: 0.005, relief_flow: 0.0099, anticavitation_flow: 6.6e-3, leakage: 1.0e-15,
             viscous: 2.0e+4, coulomb: 5.0e+3, coulomb_velocity: 0.005, stop_stiffness: 5.0e+9, stop_damping: 1.0e+7,
-            cushion: 0.03, cushion_damping: 1.0e+6, kp: 5.0, kd: 0.0, damping_ratio: 0.5}
+            cushion: 0.03, cushion_damping: 1.0e+6, kp: 5.0, kd: 0.0, ki: 1.71, damping_ratio: 0.5}
     s4:    {kind: cylinder, bore: 0.18, rod: 0.11, dead_volume_a: 0.008, dead_volume_b: 0.008, valve_flow: 2.2e-3,
             spool_tau: 0.025, deadband: 0.005, relief_flow: 0.0066, anticavitation_flow: 4.4e-3, leakage: 1.0e-15,
             viscous: 1.5e+4, coulomb: 3.0e+3, coulomb_velocity: 0.005, stop_stiffness: 5.0e+9, stop_damping: 1.0e+7,
-            cushion: 0.03, cushion_damping: 1.0e+6, kp: 6.0, kd: 0.0, damping_ratio: 0.5}
+            cushion: 0.03, cushion_damping: 1.0e+6, kp: 6.0, kd: 0.0, ki: 2.7, damping_ratio: 0.5}
     s5:    {kind: cylinder, bore: 0.14, rod: 0.09, dead_volume_a: 0.009, dead_volume_b: 0.009, valve_flow: 1.34e-3,
             spool_tau: 0.025, deadband: 0.005, relief_flow: 0.00402, anticavitation_flow: 2.7e-3, leakage: 1.0e-15,
             viscous: 1.0e+4, coulomb: 2.0e+3, coulomb_velocity: 0.005, stop_stiffness: 5.0e+9, stop_damping: 2.0e+6,
-            cushion: 0.03, cushion_damping: 5.0e+5, kp: 6.0, kd: 0.0, damping_ratio: 0.5}
+            cushion: 0.03, cushion_damping: 5.0e+5, kp: 6.0, kd: 0.0, ki: 2.7, damping_ratio: 0.5}
     s6:    {kind: cylinder, bore: 0.04, rod: 0.025, dead_volume_a: 5.0e-4, dead_volume_b: 5.0e-4, valve_flow: 1.46e-4,
             spool_tau: 0.015, deadband: 0.005, relief_flow: 0.000438, anticavitation_flow: 2.9e-4, leakage: 1.0e-15,
             viscous: 500.0, coulomb: 200.0, coulomb_velocity: 0.02, stop_stiffness: 5.0e+6, stop_damping: 1.0e+4,
-            cushion: 0.02, cushion_damping: 5.0e+3, kp: 12.0, kd: 0.0, damping_ratio: 0.5}
+            cushion: 0.02, cushion_damping: 5.0e+3, kp: 12.0, kd: 0.0, ki: 10.8, damping_ratio: 0.5}
     beta1: {kind: motor, displacement: 5.6e-5, gear: 250.0, dead_volume_a: 0.004, dead_volume_b: 0.004, valve_flow: 1.22e-3,
             spool_tau: 0.03, deadband: 0.005, relief_flow: 0.00366, anticavitation_flow: 2.4e-3, leakage: 1.0e-13,
             viscous: 1.0e+4, coulomb: 5.0e+3, coulomb_velocity: 0.005, stop_stiffness: 5.0e+9, stop_damping: 1.0e+7,
-            cushion: 0.05, cushion_damping: 1.0e+6, kp: 2.5, kd: 0.0, damping_ratio: 0.5}
+            cushion: 0.05, cushion_damping: 1.0e+6, kp: 2.5, kd: 0.0, ki: 0.45, damping_ratio: 0.5}
     beta2: {kind: rotary, displacement: 1.2e-3, dead_volume_a: 5.0e-4, dead_volume_b: 5.0e-4, valve_flow: 4.2e-4,
             spool_tau: 0.015, deadband: 0.005, relief_flow: 0.00126, anticavitation_flow: 8.4e-4, leakage: 5.0e-15,
             viscous: 20.0, coulomb: 50.0, coulomb_velocity: 0.02, stop_stiffness: 1.0e+7, stop_damping: 2.0e+4,
-            cushion: 0.05, cushion_damping: 2.0e+3, kp: 12.0, kd: 0.0, damping_ratio: 0.5}
+            cushion: 0.05, cushion_damping: 2.0e+3, kp: 12.0, kd: 0.0, ki: 10.8, damping_ratio: 0.5}
     beta3: {kind: rotary, displacement: 1.2e-3, dead_volume_a: 5.0e-4, dead_volume_b: 5.0e-4, valve_flow: 4.2e-4,
             spool_tau: 0.015, deadband: 0.005, relief_flow: 0.00126, anticavitation_flow: 8.4e-4, leakage: 5.0e-15,
             viscous: 20.0, coulomb: 50.0, coulomb_velocity: 0.02, stop_stiffness: 5.0e+6, stop_damping: 1.0e+4,
-            cushion: 0.05, cushion_damping: 2.0e+3, kp: 12.0, kd: 0.0, damping_ratio: 0.5}
+            cushion: 0.05, cushion_damping: 2.0e+3, kp: 12.0, kd: 0.0, ki: 10.8, damping_ratio: 0.5}
     beta4: {kind: rotary, displacement: 3.0e-4, dead_volume_a: 2.0e-4, dead_volume_b: 2.0e-4, valve_flow: 1.4e-4,
             spool_tau: 0.015, deadband: 0.005, relief_flow: 0.00042, anticavitation_flow: 2.8e-4, leakage: 5.0e-15,
             viscous: 5.0, coulomb: 10.0, coulomb_velocity: 0.05, stop_stiffness: 5.0e+4, stop_damping: 100.0,
-            cushion: 0.05, cushion_damping: 50.0, kp: 12.0, kd: 0.0, damping_ratio: 0.5}
+            cushion: 0.05, cushion_damping: 50.0, kp: 12.0, kd: 0.0, ki: 10.8, damping_ratio: 0.5}
     beta5: {kind: rotary, displacement: 4.0e-4, dead_volume_a: 2.0e-4, dead_volume_b: 2.0e-4, valve_flow: 1.86e-4,
             spool_tau: 0.015, deadband: 0.005, relief_flow: 0.000558, anticavitation_flow: 3.7e-4, leakage: 5.0e-15,
             viscous: 5.0, coulomb: 20.0, coulomb_velocity: 0.05, stop_stiffness: 4.0e+5, stop_damping: 800.0,
-            cushion: 0.05, cushion_damping: 200.0, kp: 12.0, kd: 0.0, damping_ratio: 0.5}
+            cushion: 0.05, cushion_damping: 200.0, kp: 12.0, kd: 0.0, ki: 10.8, damping_ratio: 0.5}
     beta6: {kind: motor, displacement: 2.0e-6, gear: 10.0, dead_volume_a: 8.0e-4, dead_volume_b: 8.0e-4, valve_flow: 2.33e-5,
             spool_tau: 0.015, deadband: 0.005, relief_flow: 6.99e-05, anticavitation_flow: 4.7e-5, leakage: 1.0e-13,
             viscous: 0.5, coulomb: 2.0, coulomb_velocity: 0.05, stop_stiffness: 3.0e+4, stop_damping: 60.0,
-            cushion: 0.1, cushion_damping: 20.0, kp: 12.0, kd: 0.0, damping_ratio: 0.5}
+            cushion: 0.1, cushion_damping: 20.0, kp: 12.0, kd: 0.0, ki: 10.8, damping_ratio: 0.5}

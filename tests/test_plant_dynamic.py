@@ -313,22 +313,32 @@ def _reference_run(plant, params, target, n):
     """The integration scheme of boom_core.plant.dynamic written directly with the module functions
     (chamber_flows, compression, drive_control, ABA forward dynamics at every step): the reference
     of the plant's folded kernel."""
-    from boom_core.plant.dynamic import LOAD_ESTIMATE_TIME, drive_control, friction_force, stop_force
+    from boom_core.plant.dynamic import (
+        LOAD_ESTIMATE_TIME,
+        drive_control,
+        friction_force,
+        position_integral,
+        stop_force,
+    )
     from boom_core.plant.hydraulics import actuator_force, compression
     p, dyn = params, plant.dynamics
     h = p.dt
     q, qd, pr, x = plant._q.copy(), plant._qd.copy(), plant._p.copy(), plant._x.copy()
     load, supply = plant._load.copy(), plant._supply
+    mode = None if target is None else ('own' if target[1] is None else 'effort')
+    z = plant._z.copy() if mode == plant._mode else np.zeros(12)
     alpha = np.exp(-h / p.spool_tau)
     v = chamber_volumes(p, q)
     for _ in range(n):
         force = actuator_force(p, pr)
-        load = load + h / LOAD_ESTIMATE_TIME * (force - load)
+        if mode != 'own':                              # frozen without an effort: the force reference
+            load = load + h / LOAD_ESTIMATE_TIME * (force - load)
         if target is None:
             u = 0.0
         else:
             ref = target[1] if target[1] is not None else load
-            u = drive_control(p, plant.kf, q, qd, force, target[0], ref, supply)
+            u = drive_control(p, plant.kf, q, qd, force, target[0], ref, supply, z)
+            z = position_integral(p, z, target[0][0] - q, u, plant.z_max)
         x = u + (x - u) * alpha
         total = force - friction_force(p, qd) + stop_force(p, q, qd)
         qd = qd + h * dyn.forward(q, qd, total)
@@ -384,3 +394,57 @@ def test_the_folded_kernel_with_mechanics_every_step_equals_the_scheme_written_w
     assert np.abs(m.q - model.q_home).max() > 1e-3     # it moved
     print(f'refresh {params.mechanics_refresh} vs 1: max |dq| {dev_q:.3g}, max |dp| {dev_p:.3g} Pa')
     assert dev_q < 1e-3 and dev_p < 5e4, (dev_q, dev_p)
+
+
+def test_the_position_integral_integrates_clamps_and_freezes_while_the_valve_saturates_towards_the_error(params):
+    from boom_core.plant.dynamic import position_integral
+    h, ki = params.dt, params.ki
+    z_max = np.full(12, 1e-3)
+    e = np.array([1e-2, -1e-2, 1e-2, -1e-2, 1e-2, 1.0, 0.0, 1.0, -1.0, 2e-3, 2e-3, 2e-3])
+    u = np.array([0.3, -0.3, 1.0, -1.0, -1.0, 0.5, 0.5, 0.2, 0.2, 0.999, -1.0, 1.0])
+    z = np.array([0.0, 0.0, 2e-4, -2e-4, 2e-4, 9e-4, 1e-4, 0.0, 0.0, 0.0, 0.0, 0.0])
+    out = position_integral(params, z, e, u, z_max)
+    expect = z + h * ki * e
+    np.testing.assert_allclose(out[[0, 1, 6, 9, 10]], expect[[0, 1, 6, 9, 10]], rtol=1e-12, atol=0)
+    assert out[2] == z[2] and out[3] == z[3] and out[11] == 0.0     # saturated towards e: frozen
+    assert out[4] == pytest.approx(z[4] + h * ki[4] * e[4])          # saturated against e: integrates
+    assert out[5] == 1e-3 and out[7] == 1e-3 and out[8] == -1e-3     # clamped at +-z_max
+    assert z[5] + h * ki[5] * e[5] > 1e-3 and abs(h * ki[7] * e[7]) > 1e-3
+
+
+def _hold_target(plant, model, effort_of, seconds):
+    target = np.array(model.q_home) + 0.02 * (model.q_max - model.q_min)
+    zero = np.zeros(12)
+    for _ in range(int(seconds / 0.004)):
+        plant.advance(DriveCommand(target, zero, zero, effort_of(target, zero, zero)), 0.004)
+    return target
+
+
+def test_the_position_integral_removes_the_offset_of_a_misestimated_payload_and_resets_on_hold(model, params):
+    """Without the integral a force loop holding the feedforward of a 20 % too light payload settles
+    at e = k_f dF / k_p (the closed form, dF the gravity misfit); with it the error goes to 0; holding
+    (no command) and a change of mode (effort / none) reset the integral."""
+    wrong = InverseDynamics(model, _payload(400.0, model))
+    right = InverseDynamics(model, _payload(500.0, model))
+    no_ki = DynamicPlant(model, dataclasses.replace(params, ki=np.zeros(12), friction=False), model.q_home,
+                         payload=_payload(500.0, model))
+    target = _hold_target(no_ki, model, wrong.effort, 30.0)
+    d_f = right.effort(target, np.zeros(12), np.zeros(12)) - wrong.effort(target, np.zeros(12), np.zeros(12))
+    offset = no_ki.kf * d_f / params.kp
+    luff = slice(0, 5)
+    np.testing.assert_allclose((target - no_ki.measure().q)[luff], offset[luff], rtol=0.05)
+    assert np.abs(offset[luff]).max() > 5e-4                             # a visible offset without it
+    plant = DynamicPlant(model, dataclasses.replace(params, friction=False), model.q_home,
+                         payload=_payload(500.0, model))
+    _hold_target(plant, model, wrong.effort, 30.0)
+    err = np.abs(target - plant.measure().q)[luff]
+    assert np.all(err < 0.1 * np.abs(offset[luff])), (err, offset[luff])     # measured 3-6 %
+    assert np.abs(plant._z).max() > 0.0
+    plant.advance(None, 0.004)
+    assert not plant._z.any()                                            # hold: reset
+    plant.advance(DriveCommand(target, np.zeros(12), np.zeros(12), None), 0.1)
+    z_own = plant._z.copy()
+    assert z_own.any()
+    plant.advance(DriveCommand(target, np.zeros(12), np.zeros(12), wrong.effort(target, np.zeros(12),
+                                                                                np.zeros(12))), 0.004)
+    assert np.abs(plant._z).max() < np.abs(z_own).max()                 # mode change: restarted from 0

@@ -38,7 +38,7 @@ def test_the_default_plant_is_the_dynamic_one(model):
 
 
 def test_paper_scenario_meets_the_acceptance_figures_with_500_kg(model):
-    """The acceptance figures at the rated payload (measured: RMS 2.7 mm, max 15.7 mm, 0.43 deg;
+    """The acceptance figures at the rated payload (measured: RMS 2.7 mm, max 18.4 mm, 0.39 deg;
     with 0 kg the drives' gains, designed for 500 kg, damp less: max 19.6 mm, not asserted)."""
     scenario, result, s = run(model, 'paper', 500.0)
     assert s.collision_samples == 0 and s.min_boom_clearance_m >= scenario.safety_margin, s
@@ -46,6 +46,21 @@ def test_paper_scenario_meets_the_acceptance_figures_with_500_kg(model):
     assert s.tracking_rms_m <= 5e-3 and s.tracking_max_m <= 20e-3, s
     assert s.orientation_tracking_max_deg <= 0.5, s
     assert s.duration_ratio <= 1.05, s
+
+
+def test_paper_with_500_kg_and_a_20_percent_low_payload_estimate_reaches_the_goal(model):
+    """The controller's feedforward for 400 kg while the boom carries 500 kg: the drives' position
+    integral removes the offset e = k_f dF / k_p the force loops would hold (without it the boom
+    stopped 13.6 mm / 0.12 deg short of the goal; measured now 0.13 mm, RMS 4.2 mm, max 32.3 mm)."""
+    scenario = load_scenario('paper', model)
+    result = run_scenario(model, scenario, **default_sim_setup(model), payload=Payload(500.0, model.tcp_offset),
+                          payload_estimate=Payload(400.0, model.tcp_offset))
+    gp, gr = goal_pose(model, scenario, Kinematics(model))
+    s = summarize(model, result.log, gp, gr, scenario.safety_margin)
+    print(f'paper 500 kg, estimate 400 kg: {s}')
+    assert s.collision_samples == 0 and s.min_boom_clearance_m >= scenario.safety_margin, s
+    assert s.goal_reached and s.final_position_error_m <= 1e-3 and s.final_orientation_error_deg <= 0.1, s
+    assert s.tracking_rms_m <= 10e-3, s
 
 
 def test_paper_scenario_deforms_the_band_around_obstacle_2_and_turns_the_tool_by_the_geodesic(model):

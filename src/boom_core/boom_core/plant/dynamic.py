@@ -1,7 +1,8 @@
 """The ``dynamic`` plant: the boom's rigid-body dynamics on 12 electro-hydraulic actuators (Fig. 9, last blocks).
 
 State: positions q and velocities qd (12,) [m | rad, per s], chamber pressures (24,) [Pa abs],
-spool positions x (12,) [-], supply-line pressure [Pa abs], the drives' load estimate (12,).
+spool positions x (12,) [-], supply-line pressure [Pa abs], the drives' load estimate (12,), their
+position integrals (12,) [m/s | rad/s] (:func:`position_integral`).
 Equations: :mod:`boom_core.plant.hydraulics` (chambers, valves, drive control) and
 :mod:`boom_core.robot.dynamics` (ABA in actuator coordinates, payload).
 
@@ -9,7 +10,9 @@ One fixed step h (``integration_step``, 1 ms), command held (zero-order hold):
 
 1. drive control at the state of the step's start: spool command u (:func:`drive_control`), the
    force reference the command's effort plus the drive's own friction :func:`friction_force` at
-   the commanded velocity;
+   the commanded velocity (without an effort: the load estimate, a low-pass of F while holding or
+   commanded with an effort, frozen while commanded without one); then the position integral
+   (:func:`position_integral`, reset when the mode hold / effort / no effort changes);
 2. spool, exact first order: :math:`x^+ = u + (x - u)e^{-h/\\tau}`;
 3. mechanics, semi-implicit (symplectic) Euler: :math:`\\ddot q = M_q^{-1}(F - F_f + F_s - b_q)`,
    :math:`\\dot q^+ = \\dot q + h\\ddot q`, :math:`q^+ = q + h\\dot q^+` with :math:`M_q^{-1}` and the bias
@@ -85,16 +88,35 @@ def stop_force(p: HydraulicParams, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
 
 
 def drive_control(p: HydraulicParams, kf: np.ndarray, q: np.ndarray, qd: np.ndarray, force: np.ndarray,
-                  target: tuple, force_ref: np.ndarray, supply: float) -> np.ndarray:
+                  target: tuple, force_ref: np.ndarray, supply: float, integral: Any = 0.0) -> np.ndarray:
     r"""Spool command u (12,) in [-1, 1] of the decentralised force controllers (hydraulics module doc):
-    :math:`w = \\dot q_{cmd} + \\tau\\ddot q_{cmd} + k_p e + k_d\\dot e + k_f (F_{ff} - F)`,
+    :math:`w = \\dot q_{cmd} + \\tau\\ddot q_{cmd} + k_p e + z + k_d\\dot e + k_f (F_{ff} - F)`,
     :math:`u = w / v_{max}(F)`, then the valve amplifier's deadband compensation.
     ``target`` = (q_cmd, qd_cmd, qdd_cmd, w_c) (12,) each with :math:`w_c = \dot F_{ff} / k_h` the flow that
-    compresses the oil to the changing feedforward force; ``force_ref`` the feedforward force (12,)."""
+    compresses the oil to the changing feedforward force; ``force_ref`` the feedforward force (12,);
+    ``integral`` z (12,) the integral of the position error (:func:`position_integral`)."""
     q_cmd, qd_cmd, qdd_cmd, comp = target
-    w = qd_cmd + p.spool_tau * qdd_cmd + comp + p.kp * (q_cmd - q) + p.kd * (qd_cmd - qd) + kf * (force_ref - force)
+    w = (qd_cmd + p.spool_tau * qdd_cmd + comp + p.kp * (q_cmd - q) + integral + p.kd * (qd_cmd - qd)
+         + kf * (force_ref - force))
     u = np.clip(w / full_opening_speed(p, force, w > 0.0, supply), -1.0, 1.0)
     return compensate_deadband(u, p)
+
+
+def integral_limit(p: HydraulicParams, kf: np.ndarray) -> np.ndarray:
+    """Clamp :math:`z_{max} = k_f\\,c_I\\,\\max(A_a, A_b)(p_s - p_0)` (12,) [m/s | rad/s] of the position
+    integral: it may shift the force reference by at most ``integral_limit`` (:math:`c_I`) of the stall force."""
+    return kf * p.integral_limit * np.maximum(p.area_a, p.area_b) * (p.supply_pressure - p.atmospheric_pressure)
+
+
+def position_integral(p: HydraulicParams, z: np.ndarray, e: np.ndarray, u: np.ndarray,
+                      z_max: np.ndarray) -> np.ndarray:
+    r"""One step of the drives' position integral z (12,) [m/s | rad/s] with anti-windup:
+    :math:`z^+ = \\mathrm{clip}(z + h k_i e, -z_{max}, z_{max})`, frozen (:math:`z^+ = z`, then clamped)
+    where the spool command ``u`` of this step is saturated (:math:`|u| \\ge 1`) in the direction of the
+    error e (conditional integration); e = q_cmd - q at the step's start. The plant resets z to 0 when
+    the drive's mode changes (hold, command with / without effort)."""
+    free = (np.abs(u) < 1.0) | (u * e <= 0.0)
+    return np.clip(z + p.dt * p.ki * e * free, -z_max, z_max)
 
 
 class _Kernel:
@@ -157,6 +179,7 @@ class DynamicPlant(Plant):
         self.dynamics = RigidBodyDynamics(model, Payload(params.rated_payload, model.tcp_offset))
         self.nominal_inertia = np.diag(self.dynamics.mass_matrix(model.q_home))
         self.kf = force_gain(params, model.q_home, self.nominal_inertia)
+        self.z_max = integral_limit(params, self.kf)
         # the stability check on the lightest boom (no payload)
         self.dynamics.set_payload(Payload(0.0, model.tcp_offset))
         self._check_stability(np.diag(self.dynamics.mass_matrix(model.q_home)))
@@ -236,6 +259,8 @@ class DynamicPlant(Plant):
         self._x = np.zeros(n)
         self._supply = p.supply_pressure
         self._load = actuator_force(p, pressures)      # the drives' load estimate (low-pass of F)
+        self._z = np.zeros(n)                          # the position integral (position_integral)
+        self._mode = None                              # None hold, 'effort', 'own' (no effort: own load)
         self._last_effort = None                       # (time, effort) of the last new feedforward
         self._since_refresh = 0                        # steps since the mechanics (M^-1, bias) were refreshed
         self._locked_key = None
@@ -301,7 +326,13 @@ class DynamicPlant(Plant):
         alpha = self._alpha
         kp, kf = p.kp, self.kf
         refresh = p.mechanics_refresh
-        load_gain = refresh * h / LOAD_ESTIMATE_TIME      # the load estimate is updated at the refresh
+        mode = None if target is None else ('own' if target[1] is None else 'effort')
+        if mode != self._mode:                         # hold or a change of the force reference: reset
+            self._z, self._mode = np.zeros(len(q)), mode
+        z, ki_h, z_max = self._z, p.dt * p.ki, self.z_max
+        # the load estimate follows F while holding or with an effort; without one it is frozen (the
+        # force reference of that mode) and the position integral supplies the change of the load
+        load_gain = 0.0 if mode == 'own' else refresh * h / LOAD_ESTIMATE_TIME   # updated at the refresh
         if target is not None:
             (q_cmd, qd_cmd, qdd_cmd, comp), ref = target
             # w = w0 - kp q - kd qd - kf F (drive_control with the command's constant part folded)
@@ -339,7 +370,7 @@ class DynamicPlant(Plant):
             if target is None:
                 u = 0.0
             else:
-                w = w0 - kp * q - kf * (force if ref is not None else force - load)
+                w = w0 - kp * q - kf * (force if ref is not None else force - load) + z
                 if kd is not None:
                     w -= kd * qd
                 # u = w / v_max(F) (full_opening_speed), then the deadband compensation
@@ -353,6 +384,10 @@ class DynamicPlant(Plant):
                     u *= one_m_cd
                     u += cd * us
                     np.minimum(np.maximum(u, -ones, out=u), ones, out=u)
+                # position_integral: conditional integration (frozen while saturated towards e), clamp
+                e = q_cmd - q
+                z = z + ki_h * e * ((np.abs(u) < 1.0) | (u * e <= 0.0))
+                np.minimum(np.maximum(z, -z_max, out=z), z_max, out=z)
             x = u + (x - u) * alpha
             total = force - friction_force(p, qd) if p.friction else force
             if self._near_stop:
@@ -401,7 +436,7 @@ class DynamicPlant(Plant):
             q_s = pump - drawn - (kn.k_sr * over_s if over_s > 0.0 else 0.0)
             dq_s = d_pump - d_drawn - (kn.k_sr if over_s > 0.0 else 0.0)
             supply = supply + kn.cs * q_s / (1.0 - kn.cs * dq_s)
-        self._q, self._qd, self._p, self._x, self._supply, self._load = q, qd, pr, x, supply, load
+        self._q, self._qd, self._p, self._x, self._supply, self._load, self._z = q, qd, pr, x, supply, load, z
 
     def measure(self) -> PlantMeasurement:
         offset = self.sensor_offsets()

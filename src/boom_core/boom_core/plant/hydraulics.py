@@ -57,6 +57,11 @@ valve is linearised with its load-dependent full-opening speed, :func:`full_open
 gain of the velocity loop; :math:`k_f = \\min(2\\zeta/(m\\omega_h), 1/(4\\tau k_h))` from the
 hydraulic stiffness :math:`k_h = \\beta_e(A_a^2/V_a + A_b^2/V_b)` and the reflected inertia m
 (damping ratio :math:`\\zeta` of the hydraulic mode by pressure feedback, bounded by the spool lag).
+Position integral: :math:`w` also carries :math:`z = \\int k_i e\\,dt` (the force reference shifted
+by :math:`z / k_f`), which removes the steady offset :math:`e = k_f \\Delta F / k_p` of a misestimated
+feedforward; anti-windup: clamped at ``integral_limit`` of the stall force, frozen while the spool
+command saturates towards the error, reset on hold and on a change between commands with and without
+effort (:func:`boom_core.plant.dynamic.position_integral`; :math:`k_i` derived in docs/drives.md).
 """
 from __future__ import annotations
 
@@ -100,6 +105,7 @@ GLOBAL_SPEC = {
     'max_w_dt': ('-', 0.01, 1.0),
     'mechanics_refresh': ('steps', 1, 10),
     'rated_payload': ('kg', 0.0, 1e4),
+    'integral_limit': ('-', 0.0, 1.0),
 }
 #: per-actuator keys: (unit, lower bound, upper bound); geometry depends on the kind
 ACTUATOR_SPEC = {
@@ -124,6 +130,7 @@ ACTUATOR_SPEC = {
     'cushion_damping': ('N s/m | N m s/rad', 0.0, 1e9),
     'kp': ('1/s', 0.1, 50.0),
     'kd': ('-', 0.0, 2.0),
+    'ki': ('1/s^2', 0.0, 100.0),
     'damping_ratio': ('-', 0.0, 2.0),
 }
 _GEOMETRY = {'cylinder': ('bore', 'rod'), 'rotary': ('displacement',), 'motor': ('displacement', 'gear')}
@@ -167,6 +174,7 @@ class HydraulicParams:
     cushion_damping: np.ndarray
     kp: np.ndarray
     kd: np.ndarray
+    ki: np.ndarray
     damping_ratio: np.ndarray
     q_min: np.ndarray
     q_max: np.ndarray
@@ -188,6 +196,7 @@ class HydraulicParams:
     max_w_dt: float = 0.5
     mechanics_refresh: int = 1
     rated_payload: float = 0.0
+    integral_limit: float = 0.5
     friction: bool = True
     deadband_compensation: float = 1.0
     names: tuple[str, ...] = JOINT_NAMES

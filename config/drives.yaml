@@ -48,6 +48,7 @@ hydraulic:
   laminar_dp: 2.0e+5           # [Pa] below 2 bar across an edge the flow turns laminar (smooth orifice law)
   rated_payload: 500.0        # [kg] payload at the TCP the drive gains are designed for (reflected inertias at home)
   integral_limit: 0.5         # [-] the position integral shifts the force reference by at most 50 % of the stall force
+  own_load_kp_factor: 0.3     # [-] kp scale for commands without an effort (own load estimate; docs/drives.md)
   hold_pressure: 3.0e+6        # [Pa] pressure of the unloaded chamber when the plant starts at rest (30 bar)
   friction: true              # viscous and smoothed Coulomb friction (false: none)
   deadband_compensation: 1.0  # [-] fraction of the valve overlap the amplifier compensates (as the kinematic plant)

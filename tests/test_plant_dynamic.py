@@ -317,6 +317,7 @@ def _reference_run(plant, params, target, n):
         LOAD_ESTIMATE_TIME,
         drive_control,
         friction_force,
+        position_gain,
         position_integral,
         stop_force,
     )
@@ -337,7 +338,8 @@ def _reference_run(plant, params, target, n):
             u = 0.0
         else:
             ref = target[1] if target[1] is not None else load
-            u = drive_control(p, plant.kf, q, qd, force, target[0], ref, supply, z)
+            u = drive_control(p, plant.kf, q, qd, force, target[0], ref, supply, z,
+                              position_gain(p, mode == 'effort'))
             z = position_integral(p, z, target[0][0] - q, u, plant.z_max)
         x = u + (x - u) * alpha
         total = force - friction_force(p, qd) + stop_force(p, q, qd)

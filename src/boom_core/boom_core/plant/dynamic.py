@@ -88,18 +88,27 @@ def stop_force(p: HydraulicParams, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
 
 
 def drive_control(p: HydraulicParams, kf: np.ndarray, q: np.ndarray, qd: np.ndarray, force: np.ndarray,
-                  target: tuple, force_ref: np.ndarray, supply: float, integral: Any = 0.0) -> np.ndarray:
+                  target: tuple, force_ref: np.ndarray, supply: float, integral: Any = 0.0,
+                  kp: np.ndarray | None = None) -> np.ndarray:
     r"""Spool command u (12,) in [-1, 1] of the decentralised force controllers (hydraulics module doc):
     :math:`w = \\dot q_{cmd} + \\tau\\ddot q_{cmd} + k_p e + z + k_d\\dot e + k_f (F_{ff} - F)`,
     :math:`u = w / v_{max}(F)`, then the valve amplifier's deadband compensation.
     ``target`` = (q_cmd, qd_cmd, qdd_cmd, w_c) (12,) each with :math:`w_c = \dot F_{ff} / k_h` the flow that
     compresses the oil to the changing feedforward force; ``force_ref`` the feedforward force (12,);
-    ``integral`` z (12,) the integral of the position error (:func:`position_integral`)."""
+    ``integral`` z (12,) the integral of the position error (:func:`position_integral`); ``kp`` the
+    position gain (default ``p.kp``; :func:`position_gain`)."""
     q_cmd, qd_cmd, qdd_cmd, comp = target
-    w = (qd_cmd + p.spool_tau * qdd_cmd + comp + p.kp * (q_cmd - q) + integral + p.kd * (qd_cmd - qd)
+    kp = p.kp if kp is None else kp
+    w = (qd_cmd + p.spool_tau * qdd_cmd + comp + kp * (q_cmd - q) + integral + p.kd * (qd_cmd - qd)
          + kf * (force_ref - force))
     u = np.clip(w / full_opening_speed(p, force, w > 0.0, supply), -1.0, 1.0)
     return compensate_deadband(u, p)
+
+
+def position_gain(p: HydraulicParams, with_effort: bool) -> np.ndarray:
+    """Position gain (12,) [1/s]: ``kp``, times ``own_load_kp_factor`` for commands without an effort
+    (the force reference then is the drive's frozen load estimate; docs/drives.md)."""
+    return p.kp if with_effort else p.kp * p.own_load_kp_factor
 
 
 def integral_limit(p: HydraulicParams, kf: np.ndarray) -> np.ndarray:
@@ -324,9 +333,10 @@ class DynamicPlant(Plant):
         locked = None if speed is None or (speed > 0.0).all() else speed == 0.0
         o_gain = kn.o_gain if speed is None else kn.o_gain * np.concatenate((speed, speed))
         alpha = self._alpha
-        kp, kf = p.kp, self.kf
+        kf = self.kf
         refresh = p.mechanics_refresh
         mode = None if target is None else ('own' if target[1] is None else 'effort')
+        kp = position_gain(p, mode != 'own')
         if mode != self._mode:                         # hold or a change of the force reference: reset
             self._z, self._mode = np.zeros(len(q)), mode
         z, ki_h, z_max = self._z, p.dt * p.ki, self.z_max

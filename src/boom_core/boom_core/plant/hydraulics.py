@@ -106,6 +106,7 @@ GLOBAL_SPEC = {
     'mechanics_refresh': ('steps', 1, 10),
     'rated_payload': ('kg', 0.0, 1e4),
     'integral_limit': ('-', 0.0, 1.0),
+    'own_load_kp_factor': ('-', 0.05, 1.0),
 }
 #: per-actuator keys: (unit, lower bound, upper bound); geometry depends on the kind
 ACTUATOR_SPEC = {
@@ -197,6 +198,7 @@ class HydraulicParams:
     mechanics_refresh: int = 1
     rated_payload: float = 0.0
     integral_limit: float = 0.5
+    own_load_kp_factor: float = 0.5
     friction: bool = True
     deadband_compensation: float = 1.0
     names: tuple[str, ...] = JOINT_NAMES

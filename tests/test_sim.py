@@ -39,7 +39,7 @@ def test_the_default_plant_is_the_dynamic_one(model):
 
 def test_paper_scenario_meets_the_acceptance_figures_with_500_kg(model):
     """The acceptance figures at the rated payload (measured: RMS 2.7 mm, max 18.4 mm, 0.39 deg;
-    with 0 kg the drives' gains, designed for 500 kg, damp less: max 19.6 mm, not asserted)."""
+    with 0 kg the drives' gains, designed for 500 kg, damp less: max 16.0 mm, duration ratio 1.052, not asserted)."""
     scenario, result, s = run(model, 'paper', 500.0)
     assert s.collision_samples == 0 and s.min_boom_clearance_m >= scenario.safety_margin, s
     assert s.goal_reached and s.final_position_error_m <= 1e-3 and s.final_orientation_error_deg <= 0.1, s

@@ -21,7 +21,8 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 PACKAGES = sorted(p.name for p in (ROOT / 'src').iterdir() if (p / 'package.xml').exists())
 #: import name -> rosdep key
 ROSDEP_KEYS = {'numpy': 'python3-numpy', 'scipy': 'python3-scipy', 'yaml': 'python3-yaml',
-               'matplotlib': 'python3-matplotlib', 'pinocchio': 'pinocchio'}
+               'matplotlib': 'python3-matplotlib', 'pinocchio': 'pinocchio',
+               'hypothesis': 'python3-hypothesis'}
 #: import name -> PyPI distribution, for the libraries without a rosdep key
 PIP_ONLY = {'fcl': 'python-fcl', 'mcap': 'mcap', 'foxglove': 'foxglove-sdk'}
 DEPEND_TAGS = ('depend', 'exec_depend', 'build_export_depend')

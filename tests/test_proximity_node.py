@@ -330,7 +330,7 @@ def test_arrows_on_visualization_point_from_the_sensor_to_the_sphere(sim, home_p
 def test_stopped_joint_states_flag_every_sensor_stale_within_the_timeout(sim):
     stream = sim['stream']
     stream.stop()
-    last_stamp, t_stop = stream.stamps[-1], stream.last_wall
+    t_stop = stream.last_wall
 
     def stale(items):
         return bool(items) and (reading_of(items[-1]).flags & 4).all()
@@ -342,7 +342,9 @@ def test_stopped_joint_states_flag_every_sensor_stale_within_the_timeout(sim):
     np.testing.assert_array_equal(r.flags, 1 | 4)
     np.testing.assert_array_equal(r.distance, RANGE)
     assert not r.vector.any()
-    assert r.stamp == last_stamp
+    # the stamp of the last joint state the node received (the last one or two published may still be
+    # in flight on a loaded machine when the stream stops)
+    assert r.stamp in stream.stamps[-3:], (r.stamp, stream.stamps[-3:])
     # no fresh-looking reading after the stale one while joint states stay away
     later = sim['prox'].wait(len(items) + 5, timeout=5.0)[len(items):]
     assert all((reading_of(i).flags & 4).all() for i in later)

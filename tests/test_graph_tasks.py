@@ -35,6 +35,8 @@ from boom_tools.report import read_mcap
 MAX_DURATION = 180.0
 #: s a final state must hold before the run is stopped
 SETTLE = 3.0
+#: m/s, TCP speed below which the boom counts as at rest when a run is stopped (half the judged rest speed)
+REST_SPEED = 0.5e-3
 pytestmark = pytest.mark.graph
 
 
@@ -92,11 +94,31 @@ def hold_run(tmp_path_factory):
 
     def until(planner, controller, watcher):
         obstacles = watcher.subscribe('/obstacles', MarkerArray, LATCHED_QOS)
+        states = watcher.subscribe('/joint_states', JointState)
         _finished('DONE: ', 'TRAJECTORY_DONE')(planner, controller, watcher)
         obstacles.wait(landed, timeout=MAX_DURATION)
-        t_landed = time.monotonic()
-        obstacles.wait(lambda items: time.monotonic() - t_landed >= SETTLE, timeout=2 * SETTLE + 30.0)
+        # the self-motion dodges hardest as the sphere arrives: the run is over once the boom has come
+        # to rest after the landing (a loaded machine: still 3 mm/s 3 s after it), not at a fixed time
+        states.wait(_at_rest_for(SETTLE, load_model()), timeout=MAX_DURATION)
     return _run(tmp_path_factory, 'hold_dodge', until)
+
+
+def _at_rest_for(period: float, model, speed: float = REST_SPEED):
+    """A /joint_states predicate: the TCP speed ||J_lin qd|| of the newest message has stayed below
+    ``speed`` [m/s] for ``period`` s of messages received from the first call on."""
+    from boom_ros.joint_msgs import joint_state_from_msg
+    kin = Kinematics(model)
+    since = [None]
+
+    def pred(items) -> bool:
+        if not items:
+            return False
+        sample = joint_state_from_msg(items[-1].msg)
+        kin.update(sample.q)
+        if since[0] is None or np.linalg.norm(kin.jacobian_tcp()[:3] @ sample.qd) > speed:
+            since[0] = items[-1].t
+        return items[-1].t - since[0] >= period
+    return pred
 
 
 @pytest.fixture(scope='module')

@@ -4,6 +4,8 @@ import os
 import re
 import signal
 import sys
+import threading
+import time
 
 import pytest
 import yaml
@@ -20,6 +22,7 @@ from boom_tools.launcher import (
 )
 from boom_tools.process import mapped_shm_segments, remove_shm_segments
 from boom_tools.qos import profiles_from_yaml
+from boom_tools.recorder import salvage
 from harness import NodeProcess, ros_node  # noqa: F401
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
@@ -98,6 +101,22 @@ def _alive(pid: int) -> bool:
     return True
 
 
+def _wait_until_recorded(bag, topics: set, tmp_path, timeout: float = 30.0) -> None:
+    """Wait until each of ``topics`` has a message in the flushed part of the recording ``bag`` (read
+    back with :func:`boom_tools.recorder.salvage`, as a crash would leave it)."""
+    probe = tmp_path / 'probe.mcap'
+    deadline = time.monotonic() + timeout
+    seen: set = set()
+    while time.monotonic() < deadline:
+        if bag.exists() and salvage(bag, probe):
+            with open(probe, 'rb') as f:
+                seen = {channel.topic for _, channel, _ in make_reader(f).iter_messages()}
+            if topics <= seen:
+                return
+        threading.Event().wait(0.1)
+    raise AssertionError(f'{sorted(topics - seen)} not recorded within {timeout} s (recorded: {sorted(seen)})')
+
+
 @pytest.mark.graph
 def test_launched_graph_is_connected_recorded_and_sigint_stops_every_node_with_exit_0(
         ros_node, tmp_path):  # noqa: F811
@@ -111,6 +130,9 @@ def test_launched_graph_is_connected_recorded_and_sigint_stops_every_node_with_e
     ros_node.wait_for_subscribers('/obstacles', 1)
     col.wait(len(col.items) + 10)  # 0.2 s at 50 Hz with the recorder subscribed
     proc.wait_for_output(r'^\[joy\s*\] .*joy source: timeline', timeout=5.0)
+    # the test node seeing the recorder's /joy subscription does not mean the joy process has matched it
+    # yet (discovery is per pair of processes): wait until /joy is in the flushed part of the file
+    _wait_until_recorded(bag, {'/joy', '/obstacles'}, tmp_path)
     assert proc.stop() == 0, proc.tail()
     assert proc.stop_result.escalation == 'SIGINT'
     assert not any(_alive(p) for p in pids.values())

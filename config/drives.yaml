@@ -49,6 +49,7 @@ hydraulic:
   rated_payload: 500.0        # [kg] payload at the TCP the drive gains are designed for (reflected inertias at home)
   integral_limit: 0.5         # [-] the position integral shifts the force reference by at most 50 % of the stall force
   own_load_kp_factor: 0.3     # [-] kp scale for commands without an effort (own load estimate; docs/drives.md)
+  correction_limit: 0.5       # [-] position correction kp e + z clamped to +-0.5 x the velocity limit: a drive resuming 0.05 m|rad from its command reached 2.7x the limit without it
   hold_pressure: 3.0e+6        # [Pa] pressure of the unloaded chamber when the plant starts at rest (30 bar)
   friction: true              # viscous and smoothed Coulomb friction (false: none)
   deadband_compensation: 1.0  # [-] fraction of the valve overlap the amplifier compensates (as the kinematic plant)

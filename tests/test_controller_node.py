@@ -13,6 +13,7 @@ from boom_ros.proximity_msgs import proximity_to_msg
 from harness import NodeProcess, launch_nodes, launch_nodes_module, ros_node_module  # noqa: F401
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from sensor_msgs.msg import JointState, PointCloud2
+from diagnostic_msgs.msg import DiagnosticArray
 from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 
@@ -36,6 +37,7 @@ class Feeder:
         self.free = no_obstacles(len(model.sensors))
         self.q = np.array(model.q_home)
         self.joint_msg = None
+        self.garbage = None         # a message published after each valid joint state (a foreign node)
         self.send_joints = True
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True)
@@ -46,6 +48,8 @@ class Feeder:
             t += PERIOD
             if self.send_joints:
                 self.node.publish('/joint_states', self.joint_msg or joint_state_to_msg(t, self.q, np.zeros(12)))
+                if self.garbage is not None:
+                    self.node.publish('/joint_states', self.garbage)
             self.node.publish('/proximity', proximity_to_msg(t, self.points, self.free))
 
     def start(self):
@@ -114,6 +118,38 @@ def test_nan_joint_state_is_invalid_input_and_never_published(graph):
     finally:
         graph['feeder'].joint_msg = None
     wait_status(graph, 'HOLD')
+
+
+def test_garbage_between_valid_joint_states_is_refused_and_counted_without_a_brake(graph):
+    """A foreign node publishes a NaN joint state after each valid one: each is refused and counted,
+    the valid stream stays in use, the status stays HOLD (no brake per refused message)."""
+    wait_status(graph, 'HOLD', timeout=20.0)
+    status = graph['status']
+    diag = graph['node'].subscribe('/diagnostics', DiagnosticArray)
+    before = _joint_refused(diag.wait(lambda items: any(_joint_refused(r.msg) is not None for r in items),
+                                      timeout=10.0)[-1].msg)
+    graph['feeder'].garbage = JointState(name=list(JOINT_NAMES), position=[math.nan] + [0.0] * 11,
+                                         velocity=[0.0] * 12)
+    try:
+        start = len(status.items)
+        cmd = graph['cmd']
+        n = len(cmd.items)
+        cmd.wait(n + 250, timeout=30.0)           # >= 0.5 s of steps with garbage arriving every 10 ms
+    finally:
+        graph['feeder'].garbage = None
+    texts = {r.msg.data for r in status.items[start:]}
+    assert texts <= {'HOLD'}, texts
+    diag.wait(lambda items: (_joint_refused(items[-1].msg) or 0) >= before + 25, timeout=10.0)
+
+
+def _joint_refused(msg) -> int | None:
+    """The controller's ``joint_refused`` count in a /diagnostics array (None if it is not the controller's)."""
+    for st in msg.status:
+        if st.name.endswith('boom_controller'):
+            for kv in st.values:
+                if kv.key == 'joint_refused':
+                    return int(kv.value)
+    return None
 
 
 def test_missing_joint_states_are_stale_input_and_commands_stay_finite(graph):

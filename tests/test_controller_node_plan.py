@@ -41,6 +41,7 @@ class EchoDrive:
         self.q = np.array(model.q_home)
         self.qd = np.zeros(12)
         self.free = no_obstacles(len(model.sensors))
+        self.stuck = False          # True: the boom stays where it is (a jammed drive), at rest
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self.commands = node.subscribe('/drive/command', JointTrajectory, qos=10)
@@ -53,7 +54,9 @@ class EchoDrive:
             with self.commands.cond:
                 last = self.commands.items[-1].msg if self.commands.items else None
             with self._lock:
-                if last is not None:
+                if self.stuck:
+                    self.qd = np.zeros(12)
+                elif last is not None:
                     cmd = command_from_msg(last)
                     self.q, self.qd = np.array(cmd.q), np.array(cmd.qd)
                 q, qd = self.q.copy(), self.qd.copy()
@@ -70,10 +73,11 @@ class EchoDrive:
         self._thread.join(timeout=5.0)
 
 
-def _trajectory(model, t0):
-    """0.6 m up and 0.3 m sideways from the home TCP pose with a 20 deg turn, under the TCP limits."""
+def _trajectory(model, t0, q=None):
+    """0.6 m up and 0.3 m sideways from the TCP pose at ``q`` (default: home) with a 20 deg turn, under
+    the TCP limits."""
     kin = Kinematics(model)
-    kin.update(model.q_home)
+    kin.update(model.q_home if q is None else q)
     p0, r0 = kin.tcp_position(), kin.tcp_rotation()
     nodes = p0 + np.outer(np.linspace(0.0, 1.0, 6), [0.0, 0.3, 0.6])
     c, s = np.cos(np.radians(20.0)), np.sin(np.radians(20.0))
@@ -162,3 +166,44 @@ def test_a_first_trajectory_that_does_not_start_at_the_tcp_is_refused_and_the_bo
         drive.stop()
     assert proc.stop() == 0
     assert 'refused (holding): it starts 1.000 m from the measured TCP' in proc.output
+
+
+def test_a_controller_stopped_by_its_path_tolerance_takes_a_new_plan_from_where_the_boom_stopped(
+        launch_nodes, ros_node, model):  # noqa: F811
+    """The drive jams mid-trajectory: the controller stops (PATH_TOLERANCE_VIOLATED, its trajectory
+    clock stands still). The drive works again and a new plan from the measured TCP arrives (the
+    planner's answer): the controller follows it at once (a plan queued behind the stopped one would
+    wait for that clock forever) and finishes it."""
+    proc, drive, status = _holding_controller(launch_nodes, ros_node, model)
+    try:
+        now = ros_node.node.get_clock().now().nanoseconds * 1e-9
+        first = _trajectory(model, now + 0.2)
+        ros_node.publish('/tcp/trajectory', trajectory_to_msg(first), qos=LATCHED, wait_for_subscribers=1)
+        status.wait(lambda items: bool(items) and items[-1].msg.data == 'OK', 20.0)
+        drive._stop.wait(0.5)
+        drive.stuck = True
+        status.wait(lambda items: bool(items) and items[-1].msg.data == 'PATH_TOLERANCE_VIOLATED', 20.0)
+        drive._stop.wait(0.5)
+        assert status.items[-1].msg.data == 'PATH_TOLERANCE_VIOLATED'          # latched
+        with drive._lock:
+            q_stop = drive.q.copy()
+        kin = Kinematics(model)
+        kin.update(q_stop)
+        p_stop = kin.tcp_position()
+        drive.stuck = False                   # it works again: it goes where the commands are
+        drive._stop.wait(0.3)
+        with drive._lock:
+            kin.update(drive.q)
+        # the commands are where the boom stopped, not up to max_lead ahead (it would lurch there)
+        assert np.linalg.norm(kin.tcp_position() - p_stop) < 0.01
+        now = ros_node.node.get_clock().now().nanoseconds * 1e-9
+        with drive._lock:
+            again = _trajectory(model, now + 0.2, drive.q.copy())
+        ros_node.publish('/tcp/trajectory', trajectory_to_msg(again), qos=LATCHED)
+        status.wait(lambda items: items[-1].msg.data == 'TRAJECTORY_DONE', again.duration + 20.0)
+        with drive._lock:
+            kin.update(drive.q)
+        assert np.linalg.norm(kin.tcp_position() - again.positions[-1]) < 0.02
+    finally:
+        drive.stop()
+    assert proc.stop() == 0

@@ -34,3 +34,16 @@ def test_step_ratio_and_largest_change_against_hand_computed_values():
     t2 = np.array([0.0, 0.01, 2.0, 2.01])
     change, gap = largest_change(t2, q, -1.0, 3.0)
     assert gap == pytest.approx(1.99) and change == pytest.approx(0.0)
+
+
+def test_zone_entry_is_the_first_sample_inside_the_distance_while_approaching():
+    from boom_tools.faults.catalog import zone_entry
+    t = np.arange(0.005, 3.0, 0.01)
+    approaching = 0.3 - 0.1 * t                 # 0.1 m/s towards the obstacle: 0.15 m at t = 1.5 s
+    still = np.full_like(t, 0.1)                # inside, standing: not a stop
+    leaving = 0.1 + 0.1 * t
+    c = np.stack([still, leaving, approaching], axis=1)
+    assert zone_entry(t, c, 0.15, 0.005) == pytest.approx(1.505, abs=1e-9)   # first sample past 1.5 s
+    assert np.isnan(zone_entry(t, c[:, :2], 0.15, 0.005))
+    slow = 0.16 - 0.009 * t                     # approaching slower than 2 x 0.005 m/s
+    assert np.isnan(zone_entry(t, slow[:, None], 0.15, 0.005))

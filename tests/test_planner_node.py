@@ -117,6 +117,57 @@ def test_planning_waits_until_the_controller_reports_that_it_can_follow(launch_n
     traj_col.wait(1, timeout=20.0)
     assert proc.stop() == 0
 
+def test_a_controller_that_stops_following_the_plan_gets_a_new_plan_from_where_the_boom_stopped(
+        launch_nodes, ros_node, scenario, model):  # noqa: F811
+    """The test node plays the controller: it follows the first trajectory (OK), then reports
+    PATH_TOLERANCE_VIOLATED (it stopped, its trajectory clock stopped: the plan would never end) with
+    the boom somewhere along it; the planner plans again, from the measured TCP to the goal. After
+    MAX_TOLERANCE_REPLANS such plans the next stop is a fault, not a plan to retry: UNREACHABLE,
+    nothing more is published."""
+    import time
+    from boom_planner_node.planner_node import MAX_TOLERANCE_REPLANS
+    from boom_ros.joint_msgs import joint_state_to_msg
+    path, q0, q1 = scenario
+    name = ros_node.node.get_name()
+    proc, traj_col, status = _start_planner(launch_nodes, ros_node, path, 'HOLD')
+    traj_col.wait(1, timeout=20.0)
+    goal = forward_tcp(model, q1)[0]
+    for k in range(1, MAX_TOLERANCE_REPLANS + 1):
+        ros_node.publish(f'/{name}/status', String(data='OK'), qos=LATCHED)
+        status.wait(lambda items: items[-1].msg.data.startswith('OK'), timeout=20.0)
+        n = len(traj_col.items)
+        ros_node.publish(f'/{name}/status', String(data='PATH_TOLERANCE_VIOLATED'), qos=LATCHED)
+        q_stop = q0 + k / (MAX_TOLERANCE_REPLANS + 2) * (q1 - q0)
+        deadline = time.monotonic() + 20.0
+        if k == 1:                            # still braking: no plan from there
+            moving = np.zeros(12)
+            moving[0] = 0.05
+            while not status.items[-1].msg.data.endswith('m/s)'):   # 'for the boom to come to rest (... m/s)'
+                assert time.monotonic() < deadline, status.items[-1].msg.data
+                ros_node.publish('/joint_states', joint_state_to_msg(0.0, q_stop, moving))
+                time.sleep(0.05)
+            assert 'to come to rest' in status.items[-1].msg.data and len(traj_col.items) == n
+        deadline = time.monotonic() + 20.0
+        while len(traj_col.items) == n:       # the planner subscribes /joint_states again: publish until it plans
+            assert time.monotonic() < deadline, (k, [r.msg.data for r in status.items])
+            ros_node.publish('/joint_states', joint_state_to_msg(0.0, q_stop, np.zeros(12)))
+            time.sleep(0.05)
+        again = _trajectories(traj_col)[-1]
+        np.testing.assert_allclose(again.positions[0], forward_tcp(model, q_stop)[0], atol=1e-9)
+        np.testing.assert_allclose(again.positions[-1], goal, atol=1e-9)
+        assert np.abs(again.velocities[0]).max() < 1e-12                  # from rest, where it stopped
+    ros_node.publish(f'/{name}/status', String(data='OK'), qos=LATCHED)
+    status.wait(lambda items: items[-1].msg.data.startswith('OK'), timeout=20.0)
+    n = len(traj_col.items)
+    ros_node.publish(f'/{name}/status', String(data='PATH_TOLERANCE_VIOLATED'), qos=LATCHED)
+    status.wait(lambda items: items[-1].msg.data.startswith('UNREACHABLE: the controller stopped following'),
+                timeout=20.0)
+    ros_node.publish('/joint_states', joint_state_to_msg(0.0, q0, np.zeros(12)))
+    status.wait(lambda items: time.monotonic() - items[-1].t > 1.0, timeout=5.0)
+    assert len(traj_col.items) == n
+    assert proc.stop() == 0
+
+
 def test_inconsistent_parameters_exit_1_with_the_reason(launch_nodes, scenario):  # noqa: F811
     path, _, _ = scenario
     proc = launch_nodes(MODULE, params_file=PARAMS_FILE, expected_returncodes=(1,),
@@ -167,3 +218,9 @@ def test_a_restarted_planner_lets_the_active_trajectory_finish_then_plans_from_t
     # a restarted controller holds without the plan: plan again from where the boom is
     assert resume_decision('HOLD', False, True, goal + [1.0, 0, 0], goal) == 'plan'
     assert resume_decision('STALE_INPUT', False, True, goal + [1.0, 0, 0], goal) == 'wait'
+    # the controller stopped following the plan (path tolerance): plan again from where it stopped
+    assert resume_decision('PATH_TOLERANCE_VIOLATED', False, True, goal + [1.0, 0, 0], goal) == 'plan'
+    assert resume_decision('PATH_TOLERANCE_VIOLATED', False, True, None, goal) == 'wait'
+    # ... once the boom has come to rest (a plan from where it brakes would start off where it stops)
+    assert resume_decision('PATH_TOLERANCE_VIOLATED', False, True, goal + [1.0, 0, 0], goal, at_rest=False) == 'wait'
+    assert resume_decision('TRAJECTORY_DONE', False, True, goal, goal, at_rest=False) == 'wait'

@@ -309,6 +309,26 @@ def test_a_jammed_luffing_cylinder_holds_and_the_others_track(model, params):
     assert m.pressures.max() <= params.pressure_max and m.pressures.min() >= 0.0
 
 
+def test_a_drive_far_from_its_command_catches_up_below_the_velocity_limit(model, params):
+    """A drive that resumes 0.05 m | rad away from its command (the controller's reference led while it
+    held) catches up with its position correction clamped at correction_limit x the velocity limit:
+    no axis exceeds the limit (unclamped, s6 reached 2.7x and five more axes 1.2-1.6x)."""
+    assert params.correction_limit < 1.0
+    q0 = np.array(model.q_home)
+    plant = DynamicPlant(model, params, q0)
+    inverse = InverseDynamics(model, model.payload)
+    still = np.zeros(12)
+    for _ in range(250):                              # settle holding the start
+        plant.advance(DriveCommand(q0, still, still, inverse.effort(q0, still, still)), 0.002)
+    target = np.clip(q0 + 0.05, model.q_min, model.q_max)
+    peak = np.zeros(12)
+    for _ in range(3000):
+        plant.advance(DriveCommand(target, still, still, inverse.effort(target, still, still)), 0.002)
+        peak = np.maximum(peak, np.abs(plant.measure().qd))
+    assert np.all(peak <= model.qd_max), peak / model.qd_max
+    np.testing.assert_allclose(plant.measure().q, target, atol=2e-3)        # and gets there (6 s: 0.67 mm)
+
+
 def _reference_run(plant, params, target, n):
     """The integration scheme of boom_core.plant.dynamic written directly with the module functions
     (chamber_flows, compression, drive_control, ABA forward dynamics at every step): the reference
@@ -338,9 +358,10 @@ def _reference_run(plant, params, target, n):
             u = 0.0
         else:
             ref = target[1] if target[1] is not None else load
-            u = drive_control(p, plant.kf, q, qd, force, target[0], ref, supply, z,
-                              position_gain(p, mode == 'effort'))
-            z = position_integral(p, z, target[0][0] - q, u, plant.z_max)
+            kp = position_gain(p, mode == 'effort')
+            e = target[0][0] - q
+            u = drive_control(p, plant.kf, q, qd, force, target[0], ref, supply, z, kp, plant.v_corr)
+            z = position_integral(p, z, e, u, plant.z_max, np.abs(kp * e + z) > plant.v_corr)
         x = u + (x - u) * alpha
         total = force - friction_force(p, qd) + stop_force(p, q, qd)
         qd = qd + h * dyn.forward(q, qd, total)

@@ -254,3 +254,18 @@ def test_start_offset_is_the_distance_to_the_first_position():
     traj = type('T', (), {'positions': np.array([[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]])})()
     assert start_offset(traj, [1.0, 2.0, 3.0]) == 0.0
     assert abs(start_offset(traj, [4.0, 6.0, 3.0]) - 5.0) < 1e-12      # 3-4-5
+
+
+def test_a_restart_follows_the_new_trajectory_from_its_start_at_once_whatever_the_clock():
+    traj = _plan(t0=0.0)[3]
+    follower = PlanFollower()
+    follower.push(traj, now=0.0)
+    follower.advance(1.0)                  # then the clock stands still (a stopped controller)
+    later = traj.from_state_at(3.0)        # starts after the stopped clock: queued, it would never start
+    follower.push(later, now=1.0)
+    assert follower.active is traj
+    follower.restart(later)
+    assert follower.active is later and follower.clock == later.t0
+    np.testing.assert_allclose(follower.sample().p, later.positions[0])
+    follower.advance(100.0)
+    assert follower.done

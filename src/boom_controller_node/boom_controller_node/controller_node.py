@@ -33,9 +33,12 @@ Inputs and safety:
   and counted (``joint_implausible``); the previous valid state keeps ageing, so a foreign publisher
   cannot make the boom move, and a lost real stream still ends in STALE_INPUT;
   a /proximity message with the STALE_STATE flag on any sensor counts as missing;
-* a malformed or non-finite message is refused (logged, counted) and the next steps report
-  INVALID_INPUT (brake) until a valid one arrives; nothing non-finite is ever published
-  (the core guarantees finite in-limit commands, joint_msgs refuses non-finite values);
+* a malformed or non-finite message is refused (logged, counted) and does not replace the last
+  valid one, which keeps ageing: a foreign publisher's garbage interleaved with the real stream
+  neither brakes nor moves the boom. When no valid message is fresh but refused ones are (the
+  source itself sends garbage), the steps report INVALID_INPUT (brake), else STALE_INPUT; nothing
+  non-finite is ever published (the core guarantees finite in-limit commands, joint_msgs refuses
+  non-finite values);
 * a trajectory received while none is active must start at the measured TCP (within
   ``max_start_offset``): a restarted controller does not follow the
   latched plan of its predecessor from its beginning (a jump back along the path), it holds and
@@ -126,9 +129,11 @@ class ControllerNode(Node):
         self.period = 1.0 / self.p['rate']
         self.ns = len(self.model.sensors)
 
-        self.joint = None                   # (receive time, q, qd) or (receive time, None, None) if invalid
-        self.prox = None                    # (receive time, ProximityReading | 'invalid')
-        self.links = None                   # (receive time, link capsule SensorDistances | 'invalid')
+        self.joint = None                   # (receive time, q, qd) of the last valid joint state
+        self.prox = None                    # (receive time, ProximityReading) of the last valid /proximity
+        self.links = None                   # (receive time, link capsule SensorDistances | None if stale)
+        #: receive time of the last refused message per input ('joint', 'prox', 'links')
+        self.refused_at: dict[str, float] = {}
         self.n_links = len(self.model.link_names)
         self.joy = None                     # (receive time, twist | None)
         self.follower = PlanFollower()      # trajectories and the trajectory clock
@@ -194,50 +199,54 @@ class ControllerNode(Node):
             self._warned[kind] = now
             self.get_logger().warning(text)
 
-    def _on_joint_state(self, data: bytes, now: float) -> None:
+    def _on_joint_state(self, data: bytes, now: float) -> bool:
         try:
             sample = joint_state_from_bytes(data)
         except (JointMsgError, ValueError, TypeError) as exc:
             self.counts['joint_refused'] += 1
-            self.joint = (now, None, None)
+            self.refused_at['joint'] = now
             self._warn('joint', f'/joint_states refused: {exc}')
-            return
+            return False
         why = self.plausible.check(now, sample.q, sample.qd)
         if why is not None:
             self.counts['joint_implausible'] += 1
             self._warn('joint_implausible', f'/joint_states dropped (physically impossible): {why}')
-            return
+            return False
         self.joint = (now, sample.q, sample.qd)
+        return True
 
-    def _on_proximity(self, msg: PointCloud2, now: float) -> None:
+    def _on_proximity(self, data: bytes, now: float) -> bool:
         try:
-            self.prox = (now, proximity_from_msg(msg, self.ns))
+            self.prox = (now, proximity_from_msg(deserialize_message(data, PointCloud2), self.ns))
+            return True
         except (ProximityMsgError, ValueError, TypeError) as exc:
             self.counts['proximity_refused'] += 1
-            self.prox = (now, 'invalid')
+            self.refused_at['prox'] = now
             self._warn('proximity', f'/proximity refused: {exc}')
+            return False
 
-    def _on_links(self, msg: PointCloud2, now: float) -> None:
+    def _on_links(self, data: bytes, now: float) -> bool:
         try:
-            reading = proximity_from_msg(msg, self.n_links)
+            reading = proximity_from_msg(deserialize_message(data, PointCloud2), self.n_links)
             self.links = (now, None if (reading.flags & _STALE_FLAG).any()
                           else replace(reading.sensor_distances(), points=reading.points))
+            return True
         except (ProximityMsgError, ValueError, TypeError) as exc:
             self.counts['proximity_refused'] += 1
-            self.links = (now, 'invalid')
+            self.refused_at['links'] = now
             self._warn('proximity_links', f'/proximity/links refused: {exc}')
+            return False
 
     def _take_inputs(self, now: float) -> None:
-        """The newest /joint_states and /proximity queued since the last step (decoded once each)."""
-        raw = self.js_in.take()
-        if raw is not None:
-            self._on_joint_state(raw, now)
-        raw = self.prox_in.take()
-        if raw is not None:
-            self._on_proximity(deserialize_message(raw, PointCloud2), now)
-        raw = self.links_in.take()
-        if raw is not None:
-            self._on_links(deserialize_message(raw, PointCloud2), now)
+        """The newest *valid* /joint_states, /proximity and /proximity/links queued since the last step:
+        newest first, decoded until one is accepted (normally the newest: one decode; refused ones on
+        the way are counted). Taking only the newest would let a foreign publisher's garbage, arriving
+        after the real message within one period, hide it."""
+        for inp, accept in ((self.js_in, self._on_joint_state), (self.prox_in, self._on_proximity),
+                            (self.links_in, self._on_links)):
+            for raw in reversed(inp.take_all()):
+                if accept(raw, now):
+                    break
 
     def _on_trajectory(self, msg: MultiDOFJointTrajectory) -> None:
         try:
@@ -251,11 +260,16 @@ class ControllerNode(Node):
 
     def _offer(self, traj) -> None:
         """Follow ``traj`` (lock held), unless none is active and it does not start at the measured TCP
-        (``max_start_offset``); before the first valid joint state it waits for one (``_pending``)."""
-        if self.follower.active is None:
+        (``max_start_offset``); before the first valid joint state it waits for one (``_pending``).
+        While the path tolerance monitor has stopped the task, a trajectory that starts at the measured
+        TCP replaces the stopped one at once (the planner's plan from where the boom stopped; queued
+        behind it, it would wait for a clock that stands still)."""
+        stopped = self.ctrl.path_stopped and self.follower.active is not None
+        if self.follower.active is None or stopped:
             joint = self.joint
-            if joint is None or joint[1] is None:
-                self._pending = traj
+            if joint is None:
+                if not stopped:
+                    self._pending = traj
                 return
             offset = start_offset(traj, forward_tcp(self.model, joint[1])[0])
             if offset > self.p['max_start_offset']:
@@ -263,7 +277,10 @@ class ControllerNode(Node):
                 self._warn('trajectory', f'/tcp/trajectory refused (holding): it starts {offset:.3f} m from the '
                                          f'measured TCP (max_start_offset {self.p["max_start_offset"]} m)')
                 return
-        self.follower.push(traj, self._now())
+        if stopped:
+            self.follower.restart(traj)
+        else:
+            self.follower.push(traj, self._now())
         self.counts['trajectories'] += 1
 
     def _on_joy(self, msg: Joy) -> None:
@@ -273,26 +290,29 @@ class ControllerNode(Node):
 
     # ------------------------------------------------------------ loop
     def _inputs(self, now: float):
-        """(q, qd, sensors, links) as the core expects them: None when missing/stale, NaN / a
-        non-reading object when the last message was refused (so that the core reports INVALID_INPUT).
+        """(q, qd, sensors, links) as the core expects them: the last valid message of each input while
+        fresh; when it is not but a refused one is (the source sends garbage), NaN / a non-reading
+        object (the core reports INVALID_INPUT); else None (missing, STALE_INPUT).
         Once /proximity/links was received, a stale or missing one makes the sensors missing too
         (STALE_INPUT): the capsule protection is never silently off."""
         q = qd = sensors = links = None
-        if self.joint is not None and now - self.joint[0] <= self.p['joint_state_timeout']:
+        jt, pt = self.p['joint_state_timeout'], self.p['proximity_timeout']
+        if self.joint is not None and now - self.joint[0] <= jt:
             _, q, qd = self.joint
-            if q is None:
-                q, qd = np.full(12, np.nan), np.zeros(12)
-        if self.prox is not None and now - self.prox[0] <= self.p['proximity_timeout']:
+        elif now - self.refused_at.get('joint', -math.inf) <= jt:
+            q, qd = np.full(12, np.nan), np.zeros(12)
+        if self.prox is not None and now - self.prox[0] <= pt:
             reading = self.prox[1]
-            if isinstance(reading, str):
-                sensors = reading
-            elif not (reading.flags & _STALE_FLAG).any():
+            if not (reading.flags & _STALE_FLAG).any():
                 sensors = reading.sensor_distances()
-        if self.links is not None:
-            if now - self.links[0] <= self.p['proximity_timeout'] and self.links[1] is not None:
-                links = self.links[1]
-            else:
-                sensors = None
+        elif now - self.refused_at.get('prox', -math.inf) <= pt:
+            sensors = 'invalid'
+        if self.links is not None and now - self.links[0] <= pt and self.links[1] is not None:
+            links = self.links[1]
+        elif now - self.refused_at.get('links', -math.inf) <= pt:
+            links = 'invalid'
+        elif self.links is not None:
+            sensors = None
         return q, qd, sensors, links
 
     def _tick(self) -> None:
@@ -302,7 +322,7 @@ class ControllerNode(Node):
     def _step(self) -> None:
         now = self._now()
         self._take_inputs(now)
-        if self._pending is not None and self.joint is not None and self.joint[1] is not None:
+        if self._pending is not None and self.joint is not None:
             traj, self._pending = self._pending, None
             self._offer(traj)
         dt = self.period if self.last_tick is None else min(max(now - self.last_tick, 0.25 * self.period),
@@ -355,7 +375,7 @@ class ControllerNode(Node):
         sp_p = sp_r = pts = vec = ok = None
         if self.setpoint is not None:
             sp_p, sp_r = self.setpoint.p, self.setpoint.R
-        if self.prox is not None and not isinstance(self.prox[1], str):
+        if self.prox is not None:
             r = self.prox[1]
             pts, vec, ok = r.points, r.vector, (r.flags & int(ProximityFlag.NO_OBSTACLE_IN_RANGE)) == 0
         self.pub_viz.publish(visualization_markers(stamp, sp_p, sp_r, pts, vec, ok))
@@ -375,7 +395,7 @@ class ControllerNode(Node):
                           protective_stop=out.info.get('protective_stop', ''))
         values.update(loop_overruns=self.loop.overruns, rt_priority=self.loop.rt_priority if self.loop.rt_active else 0,
                       trajectory_clock=f'{self.follower.clock:.3f}' if self.follower.clock is not None else 'none')
-        if self.joint is not None and self.joint[1] is not None:   # the measured state (viewers, the demo monitor)
+        if self.joint is not None:   # the measured state (viewers, the demo monitor)
             values['q'] = ' '.join(f'{v:.5f}' for v in self.joint[1])
         values['last_problem'] = self.last_problem
         self.pub_diag.publish(diagnostic_array(self, level, status, values))

@@ -37,7 +37,7 @@ status stays OK ("finishing").
 from __future__ import annotations
 
 import numpy as np
-from boom_core.robot.kinematics import forward_tcp
+from boom_core.robot.kinematics import Kinematics, forward_tcp
 from boom_core.robot.model import JOINT_NAMES, ModelError, load_model
 from boom_core.world.obstacles import ObstacleError, ObstacleSet, Pose, with_estimated_velocities
 from boom_core.planning.planner import (
@@ -65,6 +65,7 @@ from rclpy.serialization import deserialize_message
 from geometry_msgs.msg import Point, PoseStamped
 from nav_msgs.msg import Path
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState, TimeReference
 from std_msgs.msg import String
 from trajectory_msgs.msg import MultiDOFJointTrajectory
@@ -74,6 +75,17 @@ NODE_NAME = 'boom_planner'
 LOG_THROTTLE = 2.0  # [s]
 #: controller states in which it cannot follow a trajectory (no valid joint state or sensor data)
 _NOT_READY = ('STALE_INPUT', 'INVALID_INPUT')
+#: controller states in which it follows no trajectory of this planner's and holds the boom where it
+#: stopped: HOLD (none, e.g. restarted), TRAJECTORY_DONE (finished), PATH_TOLERANCE_VIOLATED (it
+#: stopped following one it could not track, latched until a setpoint within its tolerances)
+_STOPPED = ('TRAJECTORY_DONE', 'HOLD', 'PATH_TOLERANCE_VIOLATED')
+#: controller states that drop this planner's plan: plan again from the measured state
+_PLAN_DROPPED = ('HOLD', 'PATH_TOLERANCE_VIOLATED')
+#: PATH_TOLERANCE_VIOLATED stops of one task each answered with a plan from the measured state; one
+#: more and the planner reports UNREACHABLE (a drive that does not follow, e.g. a stuck axis)
+MAX_TOLERANCE_REPLANS = 3
+#: [m/s] a measured TCP slower than this is at rest (a plan from the measured state starts there)
+REST_SPEED = 0.005
 #: [m] a TCP this close to the goal position stands at it (a finished trajectory ends within ~0.1 mm)
 AT_GOAL = 0.005
 #: largest age [s] by which a /<controller>/progress message is extrapolated (it comes at 50 Hz)
@@ -99,20 +111,23 @@ def path_positions(msg: Path) -> np.ndarray:
     return pts
 
 
-def resume_decision(controller_status: str | None, planned: bool, resuming: bool, tcp, goal) -> str:
+def resume_decision(controller_status: str | None, planned: bool, resuming: bool, tcp, goal,
+                    at_rest: bool = True) -> str:
     """What a planner does about a trajectory it did not make (it was restarted mid-motion):
 
     * ``'normal'``: it has planned already, or the controller follows nothing (no status yet, HOLD):
       a fresh start, plan from the task's start;
     * ``'wait'``: the controller follows a trajectory of an earlier planner process (any other status
       before this one planned): let it finish (TRAJECTORY_DONE) or drop it (HOLD: a restarted
-      controller) with the measured TCP known;
-    * ``'done'``: it stopped with the TCP position ``tcp`` within :data:`AT_GOAL` of ``goal``;
+      controller; PATH_TOLERANCE_VIOLATED: it stopped following it) with the measured TCP known;
+    * ``'done'``: it stopped (:data:`_STOPPED`) with the TCP position ``tcp`` within :data:`AT_GOAL` of ``goal``;
     * ``'plan'``: it stopped elsewhere: plan from the measured state.
-    ``resuming``: a previous call said ``'wait'``, or the controller dropped this planner's plan."""
+    ``resuming``: a previous call said ``'wait'``, or the controller dropped this planner's plan;
+    ``at_rest``: the measured TCP is at rest (a controller that stops braking is not there yet: a plan
+    from where it brakes would start away from where it comes to rest)."""
     if planned or not (resuming or controller_status not in (None, 'HOLD')):
         return 'normal'
-    if controller_status not in ('TRAJECTORY_DONE', 'HOLD') or tcp is None:
+    if controller_status not in _STOPPED or tcp is None or not at_rest:
         return 'wait'
     if goal is not None and float(np.linalg.norm(np.asarray(tcp) - np.asarray(goal))) <= AT_GOAL:
         return 'done'
@@ -140,7 +155,8 @@ class PlannerNode(Node):
         self.last = None            # last PlanUpdate
         self.last_status_text = ''
         self.last_band = None
-        self.counts = {'trajectories': 0, 'refused': 0, 'ticks': 0}   # ticks: timer calls (its real rate)
+        self.counts = {'trajectories': 0, 'refused': 0, 'ticks': 0,   # ticks: timer calls (its real rate)
+                       'replans_from_measured': 0}
         self.allowed = None         # the scenario's allowed contacts (None: the default)
         if self.p['scenario']:
             self._load_scenario(self.p['scenario'])
@@ -155,14 +171,21 @@ class PlannerNode(Node):
         self.create_subscription(Path, '/planner/global_path', self._on_path, 10)
         # the start comes from the first joint state without a scenario; with one, the measured state is
         # kept until the task is set (a restarted planner plans from it); the subscription ends then
-        self.q_measured = None
+        self.q_measured = self.qd_measured = None
+        self._kin = Kinematics(self.model)
         self._js_sub = self.create_subscription(JointState, '/joint_states', self._on_joint_states, 10)
         self.controller_status: str | None = None
         self._resuming = False      # restarted while a trajectory was active (_resume)
+        self._tolerance_stops = 0   # PATH_TOLERANCE_VIOLATED stops of this task (replanned after each)
+        self._given_up = ''         # the status once they exceed MAX_TOLERANCE_REPLANS (until a new goal)
         self.progress: tuple[float, float] | None = None   # (trajectory clock, its step time) [s]
         if self.p['wait_for_controller']:
             self._controller_status_topic = f'/{self.p["wait_for_controller"]}/status'
-            self.create_subscription(String, self._controller_status_topic, self._on_controller_status, LATCHED_QOS)
+            # latched (the status before this node started) and deep enough that no transition between
+            # two executor wake-ups is lost (HOLD -> OK -> PATH_TOLERANCE_VIOLATED each matter)
+            self.create_subscription(String, self._controller_status_topic, self._on_controller_status,
+                                     QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                                                durability=DurabilityPolicy.TRANSIENT_LOCAL))
             self.create_subscription(TimeReference, f'/{self.p["wait_for_controller"]}/progress',
                                      self._on_progress, 10)
         self.create_timer(1.0 / self.p['rate'], self._tick)
@@ -243,14 +266,19 @@ class PlannerNode(Node):
         except (ValueError, ObstacleError) as exc:
             self._refuse(f'/planner/goal refused: {exc}')
             return
-        if self.task_set and not self._at_rest():
+        if self.task_set and not self._given_up and not self._at_rest():
             self._refuse('/planner/goal refused: the TCP is moving (wait for DONE or BLOCKED at rest)')
             return
-        if self.task_set and self.planner.trajectory is not None:
+        if self._given_up:                  # the boom holds where it stopped, not at the plan's end
+            self.start_pose, self.q_start, self.q_measured = None, None, None
+            if self._js_sub is None:
+                self._js_sub = self.create_subscription(JointState, '/joint_states', self._on_joint_states, 10)
+        elif self.task_set and self.planner.trajectory is not None:
             tr = self.planner.trajectory
             s = tr.state_at(tr.t0 + tr.duration)
             self.start_pose, self.q_start = Pose(s.p, s.R), None
         self.goal_pose, self.q_goal, self.task_set = goal, None, False
+        self._tolerance_stops, self._given_up = 0, ''
 
     def _on_path(self, msg: Path) -> None:
         try:
@@ -267,10 +295,18 @@ class PlannerNode(Node):
         except JointMsgError as exc:
             self._refuse(f'/joint_states refused: {exc}')
             return
-        self.q_measured = sample.q
+        self.q_measured, self.qd_measured = sample.q, sample.qd
         if self.start_pose is None:
             self.q_start = sample.q
             self.start_pose = Pose(*forward_tcp(self.model, sample.q))
+
+    def _measured_speed(self) -> float:
+        """TCP speed :math:`\\|J_{lin}(q)\\dot q\\|` [m/s] of the last joint state (0 without one, or
+        without velocities)."""
+        if self.q_measured is None or self.qd_measured is None:
+            return 0.0
+        self._kin.update(self.q_measured)
+        return float(np.linalg.norm(self._kin.jacobian_tcp()[:3] @ self.qd_measured))
 
     def _end_joint_states(self) -> None:
         if self._js_sub is not None:            # the task is set: no more joint states needed
@@ -281,11 +317,18 @@ class PlannerNode(Node):
         """:func:`resume_decision` applied; True while this planner waits or is done."""
         tcp = None if self.q_measured is None else forward_tcp(self.model, self.q_measured)[0]
         goal = None if self.goal_pose is None else self.goal_pose.position
-        what = resume_decision(self.controller_status, self.task_set, self._resuming, tcp, goal)
+        speed = self._measured_speed()
+        what = resume_decision(self.controller_status, self.task_set, self._resuming, tcp, goal,
+                               speed <= REST_SPEED)
         self._resuming = what in ('wait', 'done')
         if what == 'wait':
-            self._status_text(f'PLANNING: waiting for {self.p["wait_for_controller"]} to finish the active '
-                              'trajectory (this planner was restarted)')
+            name = self.p['wait_for_controller']
+            if tcp is None:
+                self._status_text(f'PLANNING: waiting for {name} to finish or stop the active trajectory '
+                                  'and for the measured state')
+            else:
+                self._status_text(f'PLANNING: waiting for {name} to finish or stop the active trajectory '
+                                  f'and for the boom to come to rest (TCP moving at {speed:.3f} m/s)')
         elif what == 'done':
             self._end_joint_states()
             self._status_text('DONE: goal reached (by the trajectory active when this planner started)')
@@ -295,12 +338,27 @@ class PlannerNode(Node):
         return self._resuming
 
     def _on_controller_status(self, msg: String) -> None:
-        if msg.data == 'HOLD' and self.controller_status != 'HOLD' and self.task_set \
+        if msg.data in _PLAN_DROPPED and self.controller_status != msg.data and self.task_set \
                 and self.counts['trajectories'] and not self.last_status_text.startswith(('DONE', 'BLOCKED')):
             # HOLD = no trajectory: the controller was restarted and refused the plan it did not start
-            # (max_start_offset): plan again, from where the boom is (_resume)
-            self.get_logger().warning('the controller holds without a trajectory (restarted?): replanning '
-                                      'from the measured state')
+            # (max_start_offset); PATH_TOLERANCE_VIOLATED: it stopped following the plan and holds
+            # where it stopped, its trajectory clock stopped. Either way the plan will never be
+            # finished: plan again, from where the boom is (_resume)
+            why = ('holds without a trajectory (restarted?)' if msg.data == 'HOLD'
+                   else 'stopped following the trajectory (PATH_TOLERANCE_VIOLATED)')
+            if msg.data == 'PATH_TOLERANCE_VIOLATED':
+                self._tolerance_stops += 1
+                if self._tolerance_stops > MAX_TOLERANCE_REPLANS:
+                    # the drives do not follow plans from where the boom stands: a fault, not a plan to retry
+                    self._given_up = (f'UNREACHABLE: the controller stopped following {self._tolerance_stops} plans '
+                                      'in a row (PATH_TOLERANCE_VIOLATED): a drive does not follow its commands; '
+                                      'the boom holds (a new goal plans again)')
+                    self._status_text(self._given_up)
+                    self.get_logger().error(self._given_up)
+                    self.controller_status = msg.data
+                    return
+            self.counts['replans_from_measured'] += 1
+            self.get_logger().warning(f'the controller {why}: replanning from the measured state')
             self.task_set = False
             self._resuming = True
             self.q_measured = None
@@ -351,6 +409,8 @@ class PlannerNode(Node):
         self.counts['ticks'] += 1
         self._apply_obstacles()
         if self.p['wait_for_obstacles'] and not self.have_obstacles:
+            return
+        if self._given_up:
             return
         if self.p['wait_for_controller'] and not self.task_set:
             waiting = self._controller_waiting()

@@ -119,6 +119,12 @@ class Controller:
         self._dt = _DT_START
 
     # -------------------------------------------------------------- public
+    @property
+    def path_stopped(self) -> bool:
+        """The path tolerance monitor has stopped the task (PATH_TOLERANCE_VIOLATED, latched): the
+        trajectory clock stands still until a setpoint within the tolerances arrives."""
+        return self._path.tripped
+
     def step(self, q: np.ndarray | None, qd: np.ndarray | None, setpoint: TcpState | None,
              sensors: SensorDistances | None, dt: float, links: SensorDistances | None = None) -> ControlOutput:
         """One trajectory-tracking step over the period dt [s] (see module doc).
@@ -218,8 +224,11 @@ class Controller:
             if target is not None and stop_at is None:    # (a protective stop holds the clock on purpose)
                 lead = float(np.max(np.abs(self._reference.x[:12] - q)))
                 info['lead'] = lead
+                was_stopped = self._path.tripped
                 violated = self._path.update(task.pos_error, task.rot_error, lead, dt)
                 if violated is not None:      # controlled stop: the TCP brakes to rest and is held
+                    if not was_stopped:       # from where the boom is, not from commands it did not follow
+                        self._reference.snap(x)
                     s, s_dot = self._scale.stop()
                     task = self._tracking.acceleration(state, None, 0.0, 0.0)
                     statuses.append(ControlStatus.PATH_TOLERANCE_VIOLATED)

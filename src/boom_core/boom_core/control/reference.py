@@ -52,6 +52,12 @@ class Reference:
         ref = np.minimum(np.maximum(ref, x - lead), x + lead)
         self.x = np.minimum(np.maximum(ref, lo), hi)
 
+    def snap(self, x: np.ndarray) -> None:
+        """The reference becomes the measurement :math:`x = [q; \\dot q]` (clipped into the limits): a
+        drive that does not follow its commands (path tolerance stop) must not find them up to
+        ``max_lead`` ahead when it works again -- it would lurch there."""
+        self.x = np.minimum(np.maximum(x, self._lo), self._hi)
+
     def placeholder(self) -> None:
         """Without any valid measurement: the home configuration at rest, to brake from (never a
         reference: :meth:`reset` after the brake, so the first valid measurement initialises it)."""

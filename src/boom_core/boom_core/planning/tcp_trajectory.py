@@ -318,6 +318,13 @@ class PlanFollower:
         self._queue = [tr for tr in self._queue if tr.t0 < trajectory.t0] + [trajectory]
         self._switch()
 
+    def restart(self, trajectory: TcpTrajectory) -> None:
+        """Follow ``trajectory`` from its start now, dropping every other: the clock is set to its t0.
+        For a plan that replaces one the controller stopped following (its clock stood still: a
+        trajectory queued behind it would never start)."""
+        self._queue = [trajectory]
+        self.clock = trajectory.t0
+
     def _switch(self) -> None:
         while len(self._queue) > 1 and self._queue[1].t0 <= self.clock:
             self._queue.pop(0)

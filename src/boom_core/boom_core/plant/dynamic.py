@@ -87,20 +87,34 @@ def stop_force(p: HydraulicParams, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
     return -p.stop_stiffness * over - (p.stop_damping * contact + p.cushion_damping * (depth_hi + depth_lo)) * qd
 
 
+def correction(kp: np.ndarray, e: np.ndarray, z: Any, v_max: np.ndarray | None) -> np.ndarray:
+    """The position correction of the flow demand :math:`c = \\mathrm{clip}(k_p e + z, -v_{max}, v_{max})`
+    (12,) [m/s | rad/s]; ``v_max`` None: not clamped."""
+    c = kp * e + z
+    return c if v_max is None else np.clip(c, -v_max, v_max)
+
+
+def correction_bound(p: HydraulicParams, qd_max: np.ndarray) -> np.ndarray:
+    """:math:`v_{max} = c_v \\dot q_{max}` (12,) [m/s | rad/s] of :func:`correction` (``correction_limit``)."""
+    return p.correction_limit * np.asarray(qd_max, dtype=float)
+
+
 def drive_control(p: HydraulicParams, kf: np.ndarray, q: np.ndarray, qd: np.ndarray, force: np.ndarray,
                   target: tuple, force_ref: np.ndarray, supply: float, integral: Any = 0.0,
-                  kp: np.ndarray | None = None) -> np.ndarray:
+                  kp: np.ndarray | None = None, v_corr: np.ndarray | None = None) -> np.ndarray:
     r"""Spool command u (12,) in [-1, 1] of the decentralised force controllers (hydraulics module doc):
-    :math:`w = \\dot q_{cmd} + \\tau\\ddot q_{cmd} + k_p e + z + k_d\\dot e + k_f (F_{ff} - F)`,
+    :math:`w = \\dot q_{cmd} + \\tau\\ddot q_{cmd} + c + k_d\\dot e + k_f (F_{ff} - F)` with the
+    position correction :math:`c = \\mathrm{clip}(k_p e + z, \\pm v_{corr})` (:func:`correction`),
     :math:`u = w / v_{max}(F)`, then the valve amplifier's deadband compensation.
     ``target`` = (q_cmd, qd_cmd, qdd_cmd, w_c) (12,) each with :math:`w_c = \dot F_{ff} / k_h` the flow that
     compresses the oil to the changing feedforward force; ``force_ref`` the feedforward force (12,);
     ``integral`` z (12,) the integral of the position error (:func:`position_integral`); ``kp`` the
-    position gain (default ``p.kp``; :func:`position_gain`)."""
+    position gain (default ``p.kp``; :func:`position_gain`); ``v_corr`` the bound of the correction
+    (:func:`correction_bound`; None: not clamped)."""
     q_cmd, qd_cmd, qdd_cmd, comp = target
     kp = p.kp if kp is None else kp
-    w = (qd_cmd + p.spool_tau * qdd_cmd + comp + kp * (q_cmd - q) + integral + p.kd * (qd_cmd - qd)
-         + kf * (force_ref - force))
+    w = (qd_cmd + p.spool_tau * qdd_cmd + comp + correction(kp, q_cmd - q, integral, v_corr)
+         + p.kd * (qd_cmd - qd) + kf * (force_ref - force))
     u = np.clip(w / full_opening_speed(p, force, w > 0.0, supply), -1.0, 1.0)
     return compensate_deadband(u, p)
 
@@ -118,13 +132,14 @@ def integral_limit(p: HydraulicParams, kf: np.ndarray) -> np.ndarray:
 
 
 def position_integral(p: HydraulicParams, z: np.ndarray, e: np.ndarray, u: np.ndarray,
-                      z_max: np.ndarray) -> np.ndarray:
+                      z_max: np.ndarray, clamped: Any = False) -> np.ndarray:
     r"""One step of the drives' position integral z (12,) [m/s | rad/s] with anti-windup:
     :math:`z^+ = \\mathrm{clip}(z + h k_i e, -z_{max}, z_{max})`, frozen (:math:`z^+ = z`, then clamped)
-    where the spool command ``u`` of this step is saturated (:math:`|u| \\ge 1`) in the direction of the
-    error e (conditional integration); e = q_cmd - q at the step's start. The plant resets z to 0 when
-    the drive's mode changes (hold, command with / without effort)."""
-    free = (np.abs(u) < 1.0) | (u * e <= 0.0)
+    where the spool command ``u`` of this step is saturated (:math:`|u| \\ge 1`) or the position
+    correction is ``clamped`` (:func:`correction`, its bound reached) in the direction of the error e
+    (conditional integration); e = q_cmd - q at the step's start. The plant resets z to 0 when the
+    drive's mode changes (hold, command with / without effort)."""
+    free = ((np.abs(u) < 1.0) & ~np.asarray(clamped, dtype=bool)) | (u * e <= 0.0)
     return np.clip(z + p.dt * p.ki * e * free, -z_max, z_max)
 
 
@@ -189,6 +204,7 @@ class DynamicPlant(Plant):
         self.nominal_inertia = np.diag(self.dynamics.mass_matrix(model.q_home))
         self.kf = force_gain(params, model.q_home, self.nominal_inertia)
         self.z_max = integral_limit(params, self.kf)
+        self.v_corr = correction_bound(params, model.qd_max)
         # the stability check on the lightest boom (no payload)
         self.dynamics.set_payload(Payload(0.0, model.tcp_offset))
         self._check_stability(np.diag(self.dynamics.mass_matrix(model.q_home)))
@@ -339,14 +355,15 @@ class DynamicPlant(Plant):
         kp = position_gain(p, mode != 'own')
         if mode != self._mode:                         # hold or a change of the force reference: reset
             self._z, self._mode = np.zeros(len(q)), mode
-        z, ki_h, z_max = self._z, p.dt * p.ki, self.z_max
+        z, ki_h, z_max, v_corr = self._z, p.dt * p.ki, self.z_max, self.v_corr
         # the load estimate follows F while holding or with an effort; without one it is frozen (the
         # force reference of that mode) and the position integral supplies the change of the load
         load_gain = 0.0 if mode == 'own' else refresh * h / LOAD_ESTIMATE_TIME   # updated at the refresh
         if target is not None:
             (q_cmd, qd_cmd, qdd_cmd, comp), ref = target
-            # w = w0 - kp q - kd qd - kf F (drive_control with the command's constant part folded)
-            w0 = qd_cmd + p.spool_tau * qdd_cmd + comp + kp * q_cmd + p.kd * qd_cmd
+            # w = w0 + clip(kp (q_cmd - q) + z) - kd qd - kf F (drive_control with the command's constant
+            # part folded)
+            w0 = qd_cmd + p.spool_tau * qdd_cmd + comp + p.kd * qd_cmd
             if ref is not None:
                 w0 = w0 + kf * ref
         f_of_p, f_0, dv, v_const, beta, motor = kn.f_of_p, kn.f_0, kn.dv, kn.v_const, kn.beta, kn.motor
@@ -380,7 +397,11 @@ class DynamicPlant(Plant):
             if target is None:
                 u = 0.0
             else:
-                w = w0 - kp * q - kf * (force if ref is not None else force - load) + z
+                e = q_cmd - q
+                c = kp * e + z
+                clamped = np.abs(c) > v_corr
+                np.minimum(np.maximum(c, -v_corr, out=c), v_corr, out=c)
+                w = w0 + c - kf * (force if ref is not None else force - load)
                 if kd is not None:
                     w -= kd * qd
                 # u = w / v_max(F) (full_opening_speed), then the deadband compensation
@@ -394,9 +415,9 @@ class DynamicPlant(Plant):
                     u *= one_m_cd
                     u += cd * us
                     np.minimum(np.maximum(u, -ones, out=u), ones, out=u)
-                # position_integral: conditional integration (frozen while saturated towards e), clamp
-                e = q_cmd - q
-                z = z + ki_h * e * ((np.abs(u) < 1.0) | (u * e <= 0.0))
+                # position_integral: conditional integration (frozen while saturated or the correction
+                # clamped towards e), clamp
+                z = z + ki_h * e * (((np.abs(u) < 1.0) & ~clamped) | (u * e <= 0.0))
                 np.minimum(np.maximum(z, -z_max, out=z), z_max, out=z)
             x = u + (x - u) * alpha
             total = force - friction_force(p, qd) if p.friction else force

@@ -62,6 +62,10 @@ by :math:`z / k_f`), which removes the steady offset :math:`e = k_f \\Delta F / 
 feedforward; anti-windup: clamped at ``integral_limit`` of the stall force, frozen while the spool
 command saturates towards the error, reset on hold and on a change between commands with and without
 effort (:func:`boom_core.plant.dynamic.position_integral`; :math:`k_i` derived in docs/drives.md).
+Velocity-limited position loop: the position correction :math:`k_p e + z` of :math:`w` is clamped
+to :math:`\\pm c_v \\dot q_{max}` (``correction_limit`` :math:`c_v`, the model's velocity limits): a drive
+that finds its command far from where it stands (resuming after a hold while the controller's
+reference led) catches up at a bounded speed instead of lurching (:func:`boom_core.plant.dynamic.correction`).
 """
 from __future__ import annotations
 
@@ -107,6 +111,7 @@ GLOBAL_SPEC = {
     'rated_payload': ('kg', 0.0, 1e4),
     'integral_limit': ('-', 0.0, 1.0),
     'own_load_kp_factor': ('-', 0.05, 1.0),
+    'correction_limit': ('-', 0.05, 10.0),
 }
 #: per-actuator keys: (unit, lower bound, upper bound); geometry depends on the kind
 ACTUATOR_SPEC = {
@@ -199,6 +204,7 @@ class HydraulicParams:
     rated_payload: float = 0.0
     integral_limit: float = 0.5
     own_load_kp_factor: float = 0.5
+    correction_limit: float = 0.5
     friction: bool = True
     deadband_compensation: float = 1.0
     names: tuple[str, ...] = JOINT_NAMES

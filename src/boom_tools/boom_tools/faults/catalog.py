@@ -4,6 +4,7 @@ A fault is a function ``(ctx) -> Result``; :data:`CATALOG` lists them in the ord
 """
 from __future__ import annotations
 
+import json
 import math
 import os
 import pathlib
@@ -460,6 +461,73 @@ def f12_obstacle_burst(ctx: Context) -> Result:
                   f'{1e3 * during:.2f} ms vs {1e3 * before:.2f} ms before ({during / before:.2f}x); {_figs(figs)}', ok)
 
 
+# ------------------------------------------------------------------ 9: an obstacle inside the protective distance
+
+def _link_clearances(path: pathlib.Path, model) -> tuple[np.ndarray, np.ndarray]:
+    """The link capsule clearances the controller received: every recorded, not stale /proximity/links
+    message -> (receive times (n,), clearances = distance - link radius (n, links))."""
+    from boom_core.world.proximity import ProximityFlag
+    from boom_ros.proximity_msgs import ProximityMsgError, proximity_from_msg
+    from mcap.reader import make_reader
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import PointCloud2
+    radii = np.asarray(model.link_radii)
+    t, c = [], []
+    with open(path, 'rb') as fh:
+        for _, _, message in make_reader(fh).iter_messages(topics=['/proximity/links'], log_time_order=True):
+            try:
+                r = proximity_from_msg(deserialize_message(message.data, PointCloud2), len(radii))
+            except ProximityMsgError:
+                continue
+            if not (r.flags & int(ProximityFlag.STALE_STATE)).any():
+                t.append(message.log_time * 1e-9)
+                c.append(r.distance - radii)
+    return np.asarray(t), np.asarray(c).reshape(len(t), len(radii))
+
+
+def zone_entry(t: np.ndarray, clearance: np.ndarray, distance: float, approach_speed: float) -> float:
+    """The first time [s] at which some link capsule is closer than ``distance`` [m] and approaching
+    faster than ``2 approach_speed`` [m/s] (clearance rate between consecutive messages): a state the
+    protective stop must answer whatever its time-to-collision horizon; nan if never."""
+    if len(t) < 2:
+        return float('nan')
+    rate = np.diff(clearance, axis=0) / np.maximum(np.diff(t), 1e-6)[:, None]
+    inside = ((clearance[1:] < distance) & (rate < -2.0 * approach_speed)).any(axis=1)
+    return float(t[1:][inside][0]) if inside.any() else float('nan')
+
+
+def f9_protective_stop(ctx: Context) -> Result:
+    """The scenario safety_tool_sphere: a sphere moves across the brush's path and stops within its
+    safety margin; no obstacle is injected by the runner, the scenario's timeline is the fault."""
+    import dataclasses
+    model = _model()
+    cv = _controller_values()
+    sctx = dataclasses.replace(ctx, scenario_name='safety_tool_sphere')
+    rec, _, finished, _, _ = _run(sctx, 'f09_protective_stop', lambda g: None, finish_timeout=FINISH_TIMEOUT)
+    ctx.domain = sctx.domain
+    figs = judge.base_figures(rec)
+    t, clearance = _link_clearances(rec.path if not rec.salvaged else rec.path.with_suffix('.salvaged.mcap'), model)
+    entry = zone_entry(t, clearance, cv['protective_stop_distance'], cv['approach_speed_min'])
+    stops = rec.status_times('/boom_controller/status', 'PROTECTIVE_STOP')
+    bound = 1.0 / cv['rate'] + 0.02        # + 20 ms: the recorder's reception (transport, its take period)
+    lag = (min(stops) - entry) if stops and np.isfinite(entry) else float('nan')
+    in_time = bool(stops) and (not np.isfinite(entry) or min(stops) <= entry + bound)
+    closest = float(clearance.min()) if clearance.size else float('nan')
+    ok = judge.base_ok(figs) and finished and in_time and closest > 0.0
+    if not np.isfinite(entry):
+        when = 'never closer than the protective distance while approaching (stopped before)'
+    else:
+        when = (f'first inside the protective distance while approaching at +{entry - t[0]:.2f} s, '
+                f'stop {1e3 * lag:+.0f} ms from it')
+    return Result('9 obstacle inside the protective distance (scenario safety_tool_sphere)',
+                  f'PROTECTIVE_STOP no later than 1 period + 20 ms recording = {1e3 * bound:.0f} ms after a link '
+                  f'capsule is closer than protective_stop_distance {cv["protective_stop_distance"]} m while '
+                  'approaching (/proximity/links as recorded); no capsule contact; the boom resumes and reaches '
+                  'the goal once the sphere has left',
+                  f'PROTECTIVE_STOP {f"{len(stops)} times" if stops else "never"}; {when}; closest capsule '
+                  f'clearance {closest:.3f} m; finished {"yes" if finished else "no"}; {_figs(figs)}', ok)
+
+
 # ------------------------------------------------------------------ 7: malformed input everywhere
 
 #: hypothesis examples per topic (8 topics), each published REPEAT times (drawing one costs ~10-50 ms here)
@@ -474,29 +542,9 @@ def _exits(g: GraphRun) -> list[str]:
     return re.findall(r'\[launch\] (\S+) exited with code (-?\d+)', out)
 
 
-def _sender(pub, count: list, strategy):
-    """A hypothesis test that publishes every drawn message REPEAT times (count: published, refused by
-    rclpy itself: a value it cannot serialize never reaches a node)."""
-    from hypothesis import HealthCheck, given, settings
-
-    @settings(max_examples=MALFORMED_EXAMPLES, deadline=None, database=None, derandomize=True,
-              suppress_health_check=list(HealthCheck))
-    @given(strategy)
-    def send(msg):
-        for _ in range(REPEAT):
-            try:
-                pub.publish(msg)
-                count[0] += 1
-            except Exception:  # noqa: BLE001
-                count[1] += 1
-            time.sleep(0.001)
-    return send
-
-
 def f7_malformed(ctx: Context) -> Result:
     from trajectory_msgs.msg import JointTrajectory
 
-    from boom_tools.faults import malformed
     model = _model()
     raw = '/faults/drive/command_raw'     # the controller's commands, told apart from the foreign ones
     sent: dict = {}
@@ -507,15 +555,14 @@ def f7_malformed(ctx: Context) -> Result:
         return fn
 
     def inject(g):
-        fn = FaultNode('malformed_publisher')
-        try:
-            for topic, (typ, qos, strategy) in malformed.topics().items():
-                pub = fn.publisher(typ, topic, qos)
-                count = sent.setdefault(topic, [0, 0])      # published, refused by rclpy itself
-
-                _sender(pub, count, strategy)()
-        finally:
-            fn.close()
+        # the foreign node in its own process (boom_tools.faults.malformed: drawing examples would hold
+        # this process's GIL against the relay above)
+        p = subprocess.run([sys.executable, '-m', 'boom_tools.faults.malformed', '--examples',
+                            str(MALFORMED_EXAMPLES), '--repeat', str(REPEAT)],
+                           capture_output=True, text=True, timeout=900, env=os.environ.copy())
+        if p.returncode != 0:
+            raise RuntimeError(f'the malformed publisher failed ({p.returncode}): {p.stderr[-2000:]}')
+        sent.update(json.loads(p.stdout.strip().splitlines()[-1]))
     rec, _, finished, g, _ = _run(ctx, 'f07_malformed', inject, setup=setup,
                                   remaps={'controller': [('/drive/command', raw)]}, command_topic=raw)
     figs = judge.base_figures(rec)
@@ -550,7 +597,6 @@ CATALOG = (
     ('10', f10_loss),
     ('11', f11_recorder),
     ('12', f12_obstacle_burst),
+    ('9', f9_protective_stop),
     ('7', f7_malformed),
-    # '9' (protective stop, the tasks-and-safety issue) is not in the suite yet: docs/reliability.md
-    # lists it as not run
 )

@@ -6,10 +6,18 @@ types and actions, negative scales, bad JSON, negative times. Every drawn messag
 purpose (a well-formed foreign message would be a different fault): markers never DELETE real
 obstacles, trajectories, goals and paths always carry a non-finite value, joysticks never hold the
 deadman with finite axes.
+
+The foreign node is its own process (``python -m boom_tools.faults.malformed``, :func:`main`): drawing
+examples is CPU-bound Python, and in the runner's process it would hold the GIL against the runner's
+relays (fault 7 relays the controller's commands), delaying them past the drive's command timeout.
 """
 from __future__ import annotations
 
+import argparse
+import json
 import math
+import sys
+import time
 
 from hypothesis import strategies as st
 
@@ -147,3 +155,52 @@ def topics():
             '/joy': (Joy, 10, joy()),
             '/planner/goal': (PoseStamped, 10, goal()),
             '/planner/global_path': (Path, 10, global_path())}
+
+
+def _sender(pub, count: list, strategy, examples: int, repeat: int):
+    """A hypothesis test that publishes every drawn message ``repeat`` times (count: published, refused
+    by rclpy itself: a value it cannot serialize never reaches a node)."""
+    from hypothesis import HealthCheck, given, settings
+
+    @settings(max_examples=examples, deadline=None, database=None, derandomize=True,
+              suppress_health_check=list(HealthCheck))
+    @given(strategy)
+    def send(msg):
+        for _ in range(repeat):
+            try:
+                pub.publish(msg)
+                count[0] += 1
+            except Exception:  # noqa: BLE001
+                count[1] += 1
+            time.sleep(0.001)
+    return send
+
+
+def send_all(examples: int, repeat: int, name: str = 'malformed_publisher') -> dict:
+    """Publish ``examples`` drawn messages ``repeat`` times on every topic of :func:`topics` from a node
+    ``name`` of this process (the ROS domain of the environment); topic -> [published, refused by rclpy]."""
+    from boom_tools.faults.graph import FaultNode
+    fn = FaultNode(name)
+    sent: dict = {}
+    try:
+        for topic, (typ, qos, strategy) in topics().items():
+            pub = fn.publisher(typ, topic, qos)
+            _sender(pub, sent.setdefault(topic, [0, 0]), strategy, examples, repeat)()
+    finally:
+        fn.close()
+    return sent
+
+
+def main(argv=None) -> int:
+    """``python -m boom_tools.faults.malformed --examples N --repeat R``: :func:`send_all`, then one
+    JSON line ``{topic: [published, refused]}`` on stdout."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument('--examples', type=int, default=150, help='drawn messages per topic [150]')
+    ap.add_argument('--repeat', type=int, default=2, help='times each is published [2]')
+    args = ap.parse_args(argv)
+    print(json.dumps(send_all(args.examples, args.repeat)), flush=True)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -18,10 +18,6 @@ import traceback
 
 from boom_tools.faults.catalog import CATALOG, Context, Result
 
-NOT_IN_SUITE = (
-    Result('9 obstacle inside the protective distance', 'protective stop within one period',
-           'not in the suite: the protective stop is the tasks-and-safety issue\'s', None),
-)
 
 
 def verdict(r: Result) -> str:
@@ -71,7 +67,16 @@ What the nodes do about these faults (each with its focused test):
 - the planner applies the `/obstacles` arrays queued since its last tick at once
   (`coalesce_marker_arrays`; tests/test_obstacle_msgs.py);
 - foreign /drive/command set points farther from the last accepted command than the actuators can
-  move in the time since are dropped and counted (`boom_ros.plausibility`, `commands_implausible`).
+  move in the time since are dropped and counted (`boom_ros.plausibility`, `commands_implausible`);
+- the controller counts a malformed message and keeps the last valid one ageing (no brake per
+  refused message: garbage interleaved with the real stream neither brakes nor moves the boom;
+  tests/test_controller_node.py);
+- a path tolerance stop starts its brake from the measured state (a drive that did not follow does
+  not lurch to commands up to max_lead ahead when it works again), the planner plans again from the
+  measured state once the boom is at rest (at most 3 times per task, then UNREACHABLE), and the
+  controller follows that plan at once (tests/test_controller_node_plan.py, tests/test_planner_node.py);
+- fault 7's foreign node is its own process (drawing hypothesis examples in the runner held the GIL
+  against the runner's command relay: the drive timed out on commands delayed by more than 100 ms).
 
 Run `{command}` at {started} UTC, {minutes:.0f} min, {platform.node()}, {os.cpu_count()} cores, load
 average at the end {load} (other sessions share the machine: timing figures are noisy).
@@ -106,8 +111,6 @@ def main(argv=None) -> int:
         for r in got if isinstance(got, list) else [got]:
             results.append(r)
             print(f'  {verdict(r)}: {r.fault}: {r.observed} ({time.monotonic() - t:.0f} s)', flush=True)
-    if not only:
-        results.extend(NOT_IN_SUITE)
     print(table(results))
     command = 'make faults' + (f" ARGS='--only {a.only}'" if only else '')
     if a.doc:

@@ -47,3 +47,25 @@ def test_zone_entry_is_the_first_sample_inside_the_distance_while_approaching():
     assert np.isnan(zone_entry(t, c[:, :2], 0.15, 0.005))
     slow = 0.16 - 0.009 * t                     # approaching slower than 2 x 0.005 m/s
     assert np.isnan(zone_entry(t, slow[:, None], 0.15, 0.005))
+
+
+def test_the_sphere_ahead_is_on_the_line_of_motion_just_inside_the_stop_zone():
+    from boom_core.robot.kinematics import Kinematics
+    from boom_core.robot.model import load_model
+    from boom_core.world.distances import capsule_clearance
+    from boom_core.world.obstacles import ObstacleSet, Pose, Sphere
+    from boom_tools.faults.catalog import sphere_ahead
+    model = load_model()
+    q, qd = np.array(model.q_home), np.zeros(12)
+    assert sphere_ahead(model, q, qd, 0.3, 0.15, 0.3) is None              # not moving
+    qd[6] = 0.02                                                          # the slew
+    centre, speed = sphere_ahead(model, q, qd, 0.3, 0.15, 0.3)
+    kin = Kinematics(model)
+    kin.update(q)
+    v = kin.jacobian_tcp()[:3] @ qd
+    assert speed == pytest.approx(np.linalg.norm(v))
+    along = centre - kin.tcp_position()
+    np.testing.assert_allclose(along / np.linalg.norm(along), v / speed, atol=1e-9)
+    c = capsule_clearance(*kin.link_capsules(), ObstacleSet([Sphere(id=1, pose=Pose(centre), radius=0.3)])).minimum
+    target = 0.15 + 0.3 * speed - 0.02
+    assert target <= c <= target + 0.006

@@ -224,3 +224,29 @@ def test_a_restarted_planner_lets_the_active_trajectory_finish_then_plans_from_t
     # ... once the boom has come to rest (a plan from where it brakes would start off where it stops)
     assert resume_decision('PATH_TOLERANCE_VIOLATED', False, True, goal + [1.0, 0, 0], goal, at_rest=False) == 'wait'
     assert resume_decision('TRAJECTORY_DONE', False, True, goal, goal, at_rest=False) == 'wait'
+
+
+def test_a_global_path_is_refused_when_not_finite_too_short_or_beyond_the_boom_s_reach(model):
+    """A finite 1e308 m coordinate (fault 7 drew one) is no path of this boom: before this check such a
+    path replaced the finished task's and the planner dropped its goal."""
+    from boom_core.planning.reachability import reach_radius
+    from boom_planner_node.planner_node import path_positions
+    from geometry_msgs.msg import PoseStamped
+    from nav_msgs.msg import Path
+
+    def path(points):
+        msg = Path()
+        for p in points:
+            ps = PoseStamped()
+            ps.pose.position.x, ps.pose.position.y, ps.pose.position.z = p
+            msg.poses.append(ps)
+        return msg
+    reach = reach_radius(model)
+    good = [[10.0, 0.0, 5.0], [12.0, 1.0, 6.0]]
+    np.testing.assert_allclose(path_positions(path(good), reach), good)
+    with pytest.raises(ValueError, match='beyond twice its reach'):
+        path_positions(path([*good, [0.0, 0.0, 1e308]]), reach)
+    with pytest.raises(ValueError, match='finite'):
+        path_positions(path([*good, [0.0, float('nan'), 0.0]]), reach)
+    with pytest.raises(ValueError, match='>= 2'):
+        path_positions(path(good[:1]), reach)

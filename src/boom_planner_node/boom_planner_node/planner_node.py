@@ -47,6 +47,7 @@ from boom_core.planning.planner import (
     PlanStatus,
     initial_band_from_joint_line,
 )
+from boom_core.planning.reachability import reach_radius
 from boom_core.world.scenario import ScenarioError, load_scenario
 from boom_ros.joint_msgs import JointMsgError, joint_state_from_msg, stamp_to_sec
 from boom_ros.node_utils import (
@@ -103,11 +104,19 @@ def pose_from_msg(msg: PoseStamped) -> Pose:
     return Pose.from_orientation([p.x, p.y, p.z], [o.x, o.y, o.z, o.w])
 
 
-def path_positions(msg: Path) -> np.ndarray:
-    """Positions (P,3) of a ``nav_msgs/Path`` (finite, P >= 2), else ValueError."""
+def path_positions(msg: Path, reach: tuple[np.ndarray, float] | None = None) -> np.ndarray:
+    """Positions (P,3) of a ``nav_msgs/Path`` (finite, P >= 2, and with ``reach`` = (centre, radius)
+    of :func:`boom_core.planning.reachability.reach_radius` inside twice that sphere: a band through
+    points no configuration comes near is not a path of this boom), else ValueError."""
     pts = np.array([[ps.pose.position.x, ps.pose.position.y, ps.pose.position.z] for ps in msg.poses])
     if pts.ndim != 2 or pts.shape[0] < 2 or not np.all(np.isfinite(pts)):
         raise ValueError(f'poses: expected >= 2 finite positions, got shape {pts.shape}')
+    if reach is not None:
+        far = np.linalg.norm(pts - reach[0], axis=1)
+        if far.max() > 2.0 * reach[1]:
+            k = int(np.argmax(far))
+            raise ValueError(f'poses[{k}]: {far[k]:.3g} m from the boom base, beyond twice its reach '
+                             f'({2.0 * reach[1]:.1f} m)')
     return pts
 
 
@@ -282,7 +291,7 @@ class PlannerNode(Node):
 
     def _on_path(self, msg: Path) -> None:
         try:
-            self.global_path = path_positions(msg)
+            self.global_path = path_positions(msg, reach_radius(self.model))
         except ValueError as exc:
             self._refuse(f'/planner/global_path refused: {exc}')
             return

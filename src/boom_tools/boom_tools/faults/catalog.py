@@ -23,6 +23,8 @@ from boom_tools.faults.graph import FaultNode, GraphRun, Random, Window
 MID_MOTION = 8.0
 #: controller statuses that hold the boom where it is (no trajectory, or braking on missing inputs)
 HOLDING = ('HOLD', 'STALE_INPUT')
+#: SCHED_FIFO priority of the runner's relays (below the nodes' loops at 50: transport, not control)
+RELAY_PRIORITY = 40
 #: s a faulted paper run may take until the task is finished (the scenario lasts 60 s)
 FINISH_TIMEOUT = 150.0
 
@@ -147,7 +149,7 @@ def _stream_lost(ctx: Context, name: str, label: str, topic: str, msg_type, dura
     window = Window()
 
     def setup():
-        fn = FaultNode()
+        fn = FaultNode(rt_priority=RELAY_PRIORITY)
         fn.relay(msg_type, raw, topic, window)
         return fn
     rec, t0, finished, _, _ = _run(ctx, name, lambda g: window.start(duration), remaps={label: [(topic, raw)]},
@@ -291,7 +293,7 @@ def _loss(ctx: Context, p: float) -> Result:
               'controller': ('/drive/command', JointTrajectory)}
 
     def setup():
-        fn = FaultNode()
+        fn = FaultNode(rt_priority=RELAY_PRIORITY)
         for k, (topic, typ) in enumerate(topics.values()):
             fn.relay(typ, f'/faults{topic}_raw', topic, Random(p, seed=k))
         return fn
@@ -496,34 +498,95 @@ def zone_entry(t: np.ndarray, clearance: np.ndarray, distance: float, approach_s
     return float(t[1:][inside][0]) if inside.any() else float('nan')
 
 
+#: [m] radius of fault 9's sphere; s it stays
+F9_RADIUS, F9_STAY = 0.3, 8.0
+
+
+def sphere_ahead(model, q, qd, radius: float, distance: float, horizon: float, inside: float = 0.02):
+    """(centre (3,) [m], TCP speed v [m/s]) of a sphere of ``radius`` on the TCP's line of motion whose
+    smallest link capsule clearance at configuration q is ``inside`` [m] less than the protective stop
+    zone at that speed, :math:`d + T v` (``distance`` d, ``horizon`` T; to 5 mm); None if the TCP does
+    not move (< 0.05 m/s)."""
+    from boom_core.robot.kinematics import Kinematics
+    from boom_core.world.distances import capsule_clearance
+    from boom_core.world.obstacles import ObstacleSet, Pose, Sphere
+    kin = Kinematics(model)
+    kin.update(q)
+    p, v = kin.tcp_position(), kin.jacobian_tcp()[:3] @ qd
+    speed = float(np.linalg.norm(v))
+    if speed < 0.05:
+        return None
+    target = distance + horizon * speed - inside
+    for d in np.arange(radius, radius + 3.0, 0.005):
+        c = p + v / speed * d
+        if capsule_clearance(*kin.link_capsules(), ObstacleSet([Sphere(id=99, pose=Pose(c), radius=radius)])).minimum >= target:
+            return c, speed
+    return None
+
+
 def f9_protective_stop(ctx: Context) -> Result:
-    """The scenario safety_tool_sphere: a sphere moves across the brush's path and stops within its
-    safety margin; no obstacle is injected by the runner, the scenario's timeline is the fault."""
-    import dataclasses
+    """During the paper's slew the runner makes a sphere appear ahead of the moving brush, inside the
+    protective stop zone for the measured speed (d_stop + T v, less 2 cm), through the obstacle
+    publisher's ``~/command`` (it edits the published set at once); it is removed F9_STAY s later.
+    (The scenario protective_stop_appear does the same from its timeline for the lockstep
+    simulation; on the graph the boom's position at a timeline time varies by seconds.)"""
+    import json
+
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import String
+
+    from boom_ros.joint_msgs import joint_state_from_msg
     model = _model()
     cv = _controller_values()
-    sctx = dataclasses.replace(ctx, scenario_name='safety_tool_sphere')
-    rec, _, finished, _, _ = _run(sctx, 'f09_protective_stop', lambda g: None, finish_timeout=FINISH_TIMEOUT)
-    ctx.domain = sctx.domain
+    placed: dict = {}
+
+    def inject(g):
+        fn = FaultNode('sphere_dropper')
+        try:
+            latest = fn.latest(JointState, '/joint_states')
+            pub = fn.publisher(String, '/obstacle_publisher/command', 10)
+            deadline = time.monotonic() + 20.0
+            while 'centre' not in placed and time.monotonic() < deadline:
+                time.sleep(0.01)
+                if 'msg' not in latest or pub.get_subscription_count() < 1:
+                    continue
+                sample = joint_state_from_msg(latest['msg'])
+                got = sphere_ahead(model, sample.q, sample.qd, F9_RADIUS, cv['protective_stop_distance'],
+                                   cv['protective_stop_time'])
+                if got is None:
+                    continue
+                centre, speed = got
+                pub.publish(String(data=json.dumps({'op': 'add', 'id': 99, 'type': 'sphere', 'radius': F9_RADIUS,
+                                                    'position': [float(x) for x in centre]})))
+                placed.update(centre=centre, speed=speed, t=time.time())
+            time.sleep(F9_STAY)
+            pub.publish(String(data=json.dumps({'op': 'remove', 'id': 99})))
+            time.sleep(0.5)
+        finally:
+            fn.close()
+    rec, _, finished, _, _ = _run(ctx, 'f09_protective_stop', inject)
     figs = judge.base_figures(rec)
     t, clearance = _link_clearances(rec.path if not rec.salvaged else rec.path.with_suffix('.salvaged.mcap'), model)
     entry = zone_entry(t, clearance, cv['protective_stop_distance'], cv['approach_speed_min'])
     stops = rec.status_times('/boom_controller/status', 'PROTECTIVE_STOP')
     bound = 1.0 / cv['rate'] + 0.02        # + 20 ms: the recorder's reception (transport, its take period)
     lag = (min(stops) - entry) if stops and np.isfinite(entry) else float('nan')
-    in_time = bool(stops) and (not np.isfinite(entry) or min(stops) <= entry + bound)
+    in_time = bool(stops) and np.isfinite(entry) and min(stops) <= entry + bound
     closest = float(clearance.min()) if clearance.size else float('nan')
-    ok = judge.base_ok(figs) and finished and in_time and closest > 0.0
-    if not np.isfinite(entry):
-        when = 'never closer than the protective distance while approaching (stopped before)'
+    ok = bool(placed) and bool(figs.get('goal')) and finished and in_time and closest > 0.0
+    if not placed:
+        when = 'the sphere was never placed (no moving TCP seen in 20 s)'
+    elif not np.isfinite(entry):
+        when = 'no link capsule inside the protective distance while approaching'
     else:
-        when = (f'first inside the protective distance while approaching at +{entry - t[0]:.2f} s, '
-                f'stop {1e3 * lag:+.0f} ms from it')
-    return Result('9 obstacle inside the protective distance (scenario safety_tool_sphere)',
+        when = (f'placed at {placed["speed"]:.2f} m/s; a capsule inside the protective distance while approaching '
+                f'{1e3 * (entry - placed["t"]):.0f} ms after placing, PROTECTIVE_STOP {1e3 * lag:+.0f} ms from that')
+    return Result('9 obstacle appears inside the protective distance (live, ahead of the moving brush)',
                   f'PROTECTIVE_STOP no later than 1 period + 20 ms recording = {1e3 * bound:.0f} ms after a link '
                   f'capsule is closer than protective_stop_distance {cv["protective_stop_distance"]} m while '
-                  'approaching (/proximity/links as recorded); no capsule contact; the boom resumes and reaches '
-                  'the goal once the sphere has left',
+                  'approaching (/proximity/links as recorded); no capsule contact (the sphere appears within '
+                  'the safety margin by construction: collisions are counted, not judged); goal reached '
+                  'once the sphere has gone',
                   f'PROTECTIVE_STOP {f"{len(stops)} times" if stops else "never"}; {when}; closest capsule '
                   f'clearance {closest:.3f} m; finished {"yes" if finished else "no"}; {_figs(figs)}', ok)
 
@@ -550,7 +613,7 @@ def f7_malformed(ctx: Context) -> Result:
     sent: dict = {}
 
     def setup():
-        fn = FaultNode()
+        fn = FaultNode(rt_priority=RELAY_PRIORITY)
         fn.relay(JointTrajectory, raw, '/drive/command', lambda: False)
         return fn
 

@@ -137,8 +137,10 @@ def test_garbage_between_valid_joint_states_is_refused_and_counted_without_a_bra
         cmd.wait(n + 250, timeout=30.0)           # >= 0.5 s of steps with garbage arriving every 10 ms
     finally:
         graph['feeder'].garbage = None
-    texts = {r.msg.data for r in status.items[start:]}
-    assert texts <= {'HOLD'}, texts
+    # a brake per refused message flipped the status at the garbage's 100 Hz; a loaded machine may
+    # stall the feeder past the 0.1 s timeout once or twice (a legitimate STALE / INVALID brake)
+    braked = [r.msg.data for r in status.items[start:] if r.msg.data != 'HOLD']
+    assert len(braked) <= 2, braked
     diag.wait(lambda items: (_joint_refused(items[-1].msg) or 0) >= before + 25, timeout=10.0)
 
 

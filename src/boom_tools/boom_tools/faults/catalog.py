@@ -80,10 +80,11 @@ def _run(ctx: Context, name: str, inject, *, respawn=(), remaps=None, params=Non
         if finish:
             finished = g.wait_finished(finish_timeout)
     finally:
+        g.stop_requested = time.time()     # the run ends here: closing a relay first cuts the graph's inputs
         if fn is not None:
             fn.close()
         g.stop()
-    return judge.load(g.bag, ctx.scenario_name, command_topic), injected, finished, g, fn
+    return judge.load(g.bag, ctx.scenario_name, command_topic, until=g.stop_requested), injected, finished, g, fn
 
 
 # ------------------------------------------------------------------ 13: enforced security
@@ -541,24 +542,41 @@ def f9_protective_stop(ctx: Context) -> Result:
     placed: dict = {}
 
     def inject(g):
+        from boom_ros.node_utils import LATCHED_QOS
+        from boom_ros.obstacle_msgs import apply_marker_array
+        from boom_core.world.obstacles import ObstacleSet
+        from visualization_msgs.msg import MarkerArray
         fn = FaultNode('sphere_dropper')
         try:
             latest = fn.latest(JointState, '/joint_states')
+            published = fn.latest(MarkerArray, '/obstacles', LATCHED_QOS)
             pub = fn.publisher(String, '/obstacle_publisher/command', 10)
+
+            def present() -> bool:
+                msg = published.get('msg')
+                return msg is not None and 99 in apply_marker_array(ObstacleSet(), msg)[0]
             deadline = time.monotonic() + 20.0
-            while 'centre' not in placed and time.monotonic() < deadline:
+            command = None
+            while command is None and time.monotonic() < deadline:      # placed once, from the newest state
                 time.sleep(0.01)
                 if 'msg' not in latest or pub.get_subscription_count() < 1:
                     continue
                 sample = joint_state_from_msg(latest['msg'])
                 got = sphere_ahead(model, sample.q, sample.qd, F9_RADIUS, cv['protective_stop_distance'],
                                    cv['protective_stop_time'])
-                if got is None:
-                    continue
-                centre, speed = got
-                pub.publish(String(data=json.dumps({'op': 'add', 'id': 99, 'type': 'sphere', 'radius': F9_RADIUS,
-                                                    'position': [float(x) for x in centre]})))
-                placed.update(centre=centre, speed=speed, t=time.time())
+                if got is not None:
+                    centre, speed = got
+                    command = String(data=json.dumps({'op': 'add', 'id': 99, 'type': 'sphere', 'radius': F9_RADIUS,
+                                                      'position': [float(x) for x in centre]}))
+                    placed.update(centre=centre, speed=speed, t=time.time())
+            # the same command again until /obstacles carries it: one published as soon as the publisher
+            # counts a match may still be lost (discovery is per direction); a late one is a late placing
+            resend = time.monotonic() + 1.0
+            while command is not None and not present() and time.monotonic() < resend:
+                pub.publish(command)
+                time.sleep(0.02)
+            if not present():
+                placed.clear()
             time.sleep(F9_STAY)
             pub.publish(String(data=json.dumps({'op': 'remove', 'id': 99})))
             time.sleep(0.5)

@@ -70,6 +70,7 @@ class GraphRun:
         self.launch_file = launch_variant(default_launch_file(), out_dir / f'{name}.launch.yaml',
                                           respawn, remaps, params)
         self.exclude = exclude
+        self.stop_requested: float | None = None
         self.pids: dict[str, list[int]] = {}     # label -> pids in start order
         self.proc: subprocess.Popen | None = None
         self.monitor = None
@@ -137,7 +138,10 @@ class GraphRun:
         return self.wait(lambda: self.monitor.task_finished(SETTLE), timeout)
 
     def stop(self) -> int:
-        """SIGINT to the launcher (it stops the nodes and finishes the recording); its exit code."""
+        """SIGINT to the launcher (it stops the nodes and finishes the recording); its exit code.
+        ``stop_requested``: the time [s since the epoch] of the request (the judged run ends there)."""
+        if self.stop_requested is None:
+            self.stop_requested = time.time()
         if self.monitor is not None:
             self.monitor.close()
             self.monitor = None

@@ -40,9 +40,12 @@ class Recording:
         return [(t, v[key]) for t, n, v in self.diagnostics if n == name and key in v]
 
 
-def load(path: pathlib.Path, scenario_name: str, command_topic: str = '/drive/command') -> Recording:
+def load(path: pathlib.Path, scenario_name: str, command_topic: str = '/drive/command',
+         until: float | None = None) -> Recording:
     """Decode the recording and summarize it as ``boom report`` does; the commands are those of
-    ``command_topic`` (a remapped controller's, told apart from foreign ones)."""
+    ``command_topic`` (a remapped controller's, told apart from foreign ones). ``until`` [s since the
+    epoch]: the run's end for the summary (the moment the runner stopped the graph: what follows is
+    the shutdown, e.g. the controller braking on the stopped proximity node's missing data)."""
     from boom_core.robot.model import load_model
     from boom_core.simulation.lockstep import goal_pose
     from boom_core.simulation.metrics import summarize
@@ -66,6 +69,8 @@ def load(path: pathlib.Path, scenario_name: str, command_topic: str = '/drive/co
         salvage(rec.path, path)
         rec.salvaged = True
     log = read_mcap(path, scenario.name, model, skipped=rec.skipped)
+    if until is not None:
+        log.end_at(until)
     if log.t_state:
         gp, gr = goal_pose(model, scenario)
         rec.summary = summarize(model, log, gp, gr, scenario.safety_margin)

@@ -150,7 +150,7 @@ def _stream_lost(ctx: Context, name: str, label: str, topic: str, msg_type, dura
     window = Window()
 
     def setup():
-        fn = FaultNode(rt_priority=RELAY_PRIORITY)
+        fn = FaultNode(fifo_priority=RELAY_PRIORITY)
         fn.relay(msg_type, raw, topic, window)
         return fn
     rec, t0, finished, _, _ = _run(ctx, name, lambda g: window.start(duration), remaps={label: [(topic, raw)]},
@@ -294,7 +294,7 @@ def _loss(ctx: Context, p: float) -> Result:
               'controller': ('/drive/command', JointTrajectory)}
 
     def setup():
-        fn = FaultNode(rt_priority=RELAY_PRIORITY)
+        fn = FaultNode(fifo_priority=RELAY_PRIORITY)
         for k, (topic, typ) in enumerate(topics.values()):
             fn.relay(typ, f'/faults{topic}_raw', topic, Random(p, seed=k))
         return fn
@@ -631,7 +631,7 @@ def f7_malformed(ctx: Context) -> Result:
     sent: dict = {}
 
     def setup():
-        fn = FaultNode(rt_priority=RELAY_PRIORITY)
+        fn = FaultNode(fifo_priority=RELAY_PRIORITY)
         fn.relay(JointTrajectory, raw, '/drive/command', lambda: False)
         return fn
 

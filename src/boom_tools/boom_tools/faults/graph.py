@@ -188,12 +188,12 @@ class Random:
 class FaultNode:
     """The fault's ROS node, in its own context and executor thread (the runner's process).
 
-    ``rt_priority`` > 0: the executor thread runs under SCHED_FIFO at it where the OS allows (its
+    ``fifo_priority`` > 0: the executor thread runs under SCHED_FIFO at it where the OS allows (its
     callbacks are relays standing in for the transport between two nodes, which run at the graph's
     real-time priority: at normal priority a busy machine delayed the controller's relayed commands
     past the drive's 100 ms timeout). The executor waits with a timeout, it never busy-spins."""
 
-    def __init__(self, name: str = 'fault_injector', rt_priority: int = 0):
+    def __init__(self, name: str = 'fault_injector', fifo_priority: int = 0):
         import rclpy
         from rclpy.context import Context
         from rclpy.experimental import EventsExecutor
@@ -204,13 +204,13 @@ class FaultNode:
         self.executor.add_node(self.node)
         self.counts: dict[str, list[int]] = {}   # relay name -> [passed, dropped]
         self._stop = threading.Event()
-        self.rt_priority = rt_priority
+        self.fifo_priority = fifo_priority
         self.thread = threading.Thread(target=self._spin, daemon=True)
         self.thread.start()
 
     def _spin(self) -> None:
         from boom_ros.node_utils import set_fifo_priority
-        refused = set_fifo_priority(self.rt_priority)
+        refused = set_fifo_priority(self.fifo_priority)
         if refused:
             print(f'[faults] relay thread at normal priority: {refused}', flush=True)
         while not self._stop.is_set() and self.ctx.ok():

@@ -19,6 +19,10 @@ from rclpy.qos import QoSProfile
 from boom_tools.msgdefs import message_class
 from boom_tools.qos import profiles_from_yaml
 
+#: s the replay waits at its end for the subscribers to acknowledge what it published (a process
+#: that exits right after its last write loses that write: the replay test missed exactly one)
+ACK_TIMEOUT = 2.0
+
 
 @dataclass(frozen=True)
 class ReplayOptions:
@@ -113,6 +117,7 @@ class Replayer:
         """Replay (repeatedly with ``loop``); number of messages published."""
         import rclpy
         from rclpy.context import Context
+        from rclpy.duration import Duration
         from rosgraph_msgs.msg import Clock
         chans, msgs = read_recording(self.path, self.opts)
         ctx = Context()
@@ -131,6 +136,8 @@ class Replayer:
                 self._play_once(todo, first + offset_ns, pubs, clock_pub)
                 if not self.opts.loop or not todo:
                     break
+            for pub in pubs.values():        # the reliable ones: delivered before the node goes
+                pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT))
         finally:
             node.destroy_node()
             ctx.try_shutdown()

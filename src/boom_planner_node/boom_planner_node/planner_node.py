@@ -280,8 +280,7 @@ class PlannerNode(Node):
             return
         if self._given_up:                  # the boom holds where it stopped, not at the plan's end
             self.start_pose, self.q_start, self.q_measured = None, None, None
-            if self._js_sub is None:
-                self._js_sub = self.create_subscription(JointState, '/joint_states', self._on_joint_states, 10)
+            self._watch_joint_states()
         elif self.task_set and self.planner.trajectory is not None:
             tr = self.planner.trajectory
             s = tr.state_at(tr.t0 + tr.duration)
@@ -316,6 +315,11 @@ class PlannerNode(Node):
             return 0.0
         self._kin.update(self.q_measured)
         return float(np.linalg.norm(self._kin.jacobian_tcp()[:3] @ self.qd_measured))
+
+    def _watch_joint_states(self) -> None:
+        """Subscribe /joint_states again (a plan from the measured state is due), unless subscribed."""
+        if self._js_sub is None:
+            self._js_sub = self.create_subscription(JointState, '/joint_states', self._on_joint_states, 10)
 
     def _end_joint_states(self) -> None:
         if self._js_sub is not None:            # the task is set: no more joint states needed
@@ -371,8 +375,7 @@ class PlannerNode(Node):
             self.task_set = False
             self._resuming = True
             self.q_measured = None
-            if self._js_sub is None:
-                self._js_sub = self.create_subscription(JointState, '/joint_states', self._on_joint_states, 10)
+            self._watch_joint_states()
         self.controller_status = msg.data
 
     def _controller_waiting(self) -> str | None:

@@ -276,3 +276,56 @@ def test_saturated_solution_stays_in_the_box_and_scales_the_task_close_to_the_fe
     # SNS is a greedy active-set scheme, not the LP optimum: close to it, and exact when s* = 1 is easy
     assert cases >= 30 and exact >= 10
     assert min(ratios) >= 0.8 and np.median(ratios) >= 0.97
+
+
+def test_saturated_solution_is_feasible_whenever_the_lp_says_so_even_if_the_box_excludes_the_s0_solution(model, kin):
+    """The box of an axis next to its limit can exclude the unconstrained s = 0 solution (the paper
+    scenario: s6 0.3 um from its end stop, lo = +0.6 m/s^2). SNS must then saturate that axis, not an
+    unrelated critical one: before the fix it clamped all 12 axes to their bounds (task residual
+    3.8 m/s^2 where an exact solution existed)."""
+    rng = np.random.default_rng(12)
+    pd = weighting_diagonal(model.qdd_max)
+    feasible = 0
+    for _ in range(60):
+        q, qd, jac, bias = _random_case(rng, model, kin)
+        lo, hi = -model.qdd_max.copy(), model.qdd_max.copy()
+        task = 0.05 * rng.normal(size=6)
+        p = pd * damping_acceleration(qd, 2.0)
+        x0 = solve_kkt(pd, jac, p, -bias).qdd
+        i = int(rng.integers(12))                 # exclude the s = 0 solution on one axis
+        lo[i] = x0[i] + rng.uniform(0.05, 0.6) * (hi[i] - x0[i])
+        sol = solve_saturated(pd, jac, p, task, bias, lo, hi)
+        assert np.all(sol.qdd >= lo - 1e-9) and np.all(sol.qdd <= hi + 1e-9)
+        if _max_feasible_scale(jac, task, bias, lo, hi) is None:
+            continue
+        feasible += 1
+        assert not sol.clamped, 'the LP finds a feasible scale, SNS clamped'
+        np.testing.assert_allclose(jac @ sol.qdd, sol.scale * task - bias, atol=1e-6)
+    assert feasible >= 40
+
+
+def test_when_nothing_is_feasible_the_fallback_is_the_box_least_squares_closest_to_the_task(model, kin):
+    """Nothing feasible even at s = 0: the returned acceleration minimises the task residual
+    |J qdd + bias| over the box (checked against scipy's SLSQP on the same problem), instead of
+    the clip of some active set's solution."""
+    from scipy.optimize import minimize
+    rng = np.random.default_rng(13)
+    pd = weighting_diagonal(model.qdd_max)
+    cases = 0
+    for _ in range(40):
+        q, qd, jac, bias = _random_case(rng, model, kin)
+        bias = bias + rng.normal(size=6) * 2.0          # a bias the box cannot cancel
+        lo, hi = -0.05 * model.qdd_max, 0.05 * model.qdd_max
+        p = pd * damping_acceleration(qd, 2.0)
+        if _max_feasible_scale(jac, np.zeros(6), bias, lo, hi) is not None:
+            continue
+        cases += 1
+        sol = solve_saturated(pd, jac, p, np.zeros(6), bias, lo, hi)
+        assert sol.clamped and sol.scale == 0.0
+        assert np.all(sol.qdd >= lo - 1e-12) and np.all(sol.qdd <= hi + 1e-12)
+        ref = minimize(lambda x, a=jac, b=bias: float(np.sum((a @ x + b) ** 2)), np.zeros(12),
+                       jac=lambda x, a=jac, b=bias: 2.0 * a.T @ (a @ x + b), bounds=list(zip(lo, hi)),
+                       method='SLSQP', options={'ftol': 1e-14, 'maxiter': 500})
+        ours = float(np.linalg.norm(jac @ sol.qdd + bias))
+        assert ours <= np.sqrt(ref.fun) * (1.0 + 1e-3) + 1e-6
+    assert cases >= 10

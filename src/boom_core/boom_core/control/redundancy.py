@@ -232,12 +232,17 @@ def solve_saturated(p_diag: np.ndarray, jac: np.ndarray, p: np.ndarray, task_acc
        (their task contribution moved to the right-hand side); the solution is affine in s,
        :math:`\\ddot q_f = x_0 + s x_1` (two right-hand sides, one factorisation);
     2. if s = 1 is inside the box: done (task exact, scale 1);
-    3. else the feasible s of this active set form an interval (intersection of one interval per
-       coordinate); its upper end is set by one "critical" coordinate: remember (s, solution) if
-       it is the best so far, fix the critical coordinate at the bound it hits and repeat;
-    4. when no coordinate is left, the free Jacobian can no longer do the task (rank loss: the
+    3. the feasible s of this active set form an interval (intersection of one interval per
+       coordinate); if it misses [0, 1] (the bias :math:`\\dot J\\dot q`, or a box that excludes
+       zero next to a limit, puts a coordinate outside its box for every s in [0, 1]): fix the
+       coordinate that violates its bound most, at the largest s the others allow, at that bound
+       and repeat (the critical coordinate of step 4 would be an unrelated one);
+    4. else its upper end s* is set by one "critical" coordinate: remember (s*, solution) if it is
+       the best so far, fix the critical coordinate at the bound it hits and repeat;
+    5. when no coordinate is left, the free Jacobian can no longer do the task (rank loss: the
        reduced solve is inexact) or the iterations run out, return the best scaled solution; if
-       none was feasible even at s = 0, clip (``clamped`` = True: task not satisfied).
+       none was feasible even at s = 0, the box-constrained least-squares solution of the s = 0
+       task (:func:`_box_least_squares`, ``clamped`` = True: task not satisfied exactly).
 
     With damping (near a singularity) the task is satisfied in the damped least-squares sense only.
     ``sigma_min``: :func:`weighted_sigma_min` of the full (p_diag, jac), if already known;
@@ -305,7 +310,15 @@ def _sns(first: KktSolution, p_diag: np.ndarray, jac: np.ndarray, p: np.ndarray,
         s_lo, s_up = _scale_interval(x0, x1, lof, hif, tol)
         k = int(np.argmin(s_up))                 # the critical coordinate
         s = min(1.0, float(s_up[k]))
-        if s >= max(0.0, float(s_lo.max())) and (best is None or s > best[0]):
+        if s < max(0.0, float(s_lo.max())):      # step 3: no scale in [0, 1] is feasible for this set
+            x = x0 + max(s, 0.0) * x1
+            violation = np.maximum(x - hif, lof - x)
+            k = int(np.argmax(violation))        # the worst violator at the largest scale the others allow
+            j = int(np.flatnonzero(free)[k])
+            sat[j] = True
+            fixed[j] = hi[j] if x[k] > hif[k] else lo[j]
+            continue
+        if best is None or s > best[0]:
             qdd = fixed.copy()
             qdd[free] = x0 + s * x1
             best = (s, qdd, sat.copy(), it, sol.sigma_min, sol.damping)
@@ -316,14 +329,41 @@ def _sns(first: KktSolution, p_diag: np.ndarray, jac: np.ndarray, p: np.ndarray,
         s, qdd, bsat, bit, smin, damp = best
         qdd = np.minimum(np.maximum(qdd, lo), hi)
         return SaturatedSolution(qdd, s, bsat, False, bit, smin, damp, _residual(jac, qdd, task_acc, bias, s))
-    # nothing feasible even at s = 0: clip the s = 0 solution of the last valid active set
+    # nothing feasible even at s = 0: the closest the box allows to the s = 0 task
     free, sol = last
-    qdd = fixed.copy()
-    qdd[~free] = fixed[~free]
-    qdd[free] = sol.qdd[:, 0]
-    qdd = np.minimum(np.maximum(qdd, lo), hi)
-    return SaturatedSolution(qdd, 0.0, ~free, True, it, sol.sigma_min, sol.damping,
-                             _residual(jac, qdd, task_acc, bias, 0.0))
+    qdd = _box_least_squares(p_diag, jac, -bias, first.qdd[:, 0], lo, hi)
+    return SaturatedSolution(qdd, 0.0, (qdd <= lo + tol) | (qdd >= hi - tol), True, it, sol.sigma_min,
+                             sol.damping, _residual(jac, qdd, task_acc, bias, 0.0))
+
+
+#: weight of the distance to the unconstrained solution in :func:`_box_least_squares`
+_LSQ_REGULARISATION = 1e-6
+
+
+def _box_least_squares(p_diag: np.ndarray, jac: np.ndarray, b: np.ndarray, x_ref: np.ndarray,
+                       lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """The acceleration in the box closest to the task :math:`J\\ddot q = b`:
+
+    .. math:: \\min_{lo \\le \\ddot q \\le hi} \\|J\\ddot q - b\\|^2 + \\epsilon\\,\\|P^{1/2}(\\ddot q - x_{ref})\\|^2
+
+    (bounded-variable least squares, scipy's BVLS); the small :math:`\\epsilon` term
+    (``_LSQ_REGULARISATION``, P the eq. 3 weighting) picks, among the minimisers of the task
+    residual, the one nearest the unconstrained eq. 3 solution ``x_ref``. Only reached when the box
+    excludes the task even without its acceleration (rare: next to a limit with a large bias)."""
+    from scipy.optimize import lsq_linear
+
+    w = np.sqrt(_LSQ_REGULARISATION * p_diag)
+    a = np.vstack((jac, np.diag(w)))
+    rhs = np.concatenate((b, w * x_ref))
+    degenerate = hi - lo <= 0.0                  # a fixed coordinate: BVLS wants lo < hi
+    if degenerate.any():
+        x = lo.copy()
+        keep = ~degenerate
+        if keep.any():
+            x[keep] = lsq_linear(a[:, keep], rhs - a[:, degenerate] @ lo[degenerate],
+                                 bounds=(lo[keep], hi[keep]), method='bvls').x
+        return np.minimum(np.maximum(x, lo), hi)
+    return np.minimum(np.maximum(lsq_linear(a, rhs, bounds=(lo, hi), method='bvls').x, lo), hi)
 
 
 #: weighted sigma_min below which a reduced (saturated) Jacobian counts as rank deficient

@@ -307,6 +307,12 @@ def test_path_tolerance_trips_on_a_growing_error_and_not_on_a_converging_one():
     # latched while the setpoint stays away, cleared by one within tolerance
     assert mon.update(2 * tol, 0.0, 0.0, DT) is not None
     assert mon.update(0.5 * tol, 0.0, 0.0, DT) is None and not mon.tripped
+    # the stopped clock repeats the setpoint of the trip: the boom coasting into its tolerance does
+    # not clear the stop (it would follow the same trajectory and trip again); a new setpoint does
+    mon.reset()
+    assert any(mon.update(2 * tol, 0.0, 0.0, DT, setpoint_time=3.0) for _ in range(int(1.1 * window / DT)))
+    assert mon.update(0.5 * tol, 0.0, 0.0, DT, setpoint_time=3.0) is not None and mon.tripped
+    assert mon.update(0.5 * tol, 0.0, 0.0, DT, setpoint_time=7.5) is None and not mon.tripped
     # a reference lead at max_lead (a stuck axis) trips too
     mon.reset()
     assert any(mon.update(0.0, 0.0, params.max_lead, DT) for _ in range(int(1.1 * window / DT)))

@@ -225,7 +225,7 @@ class Controller:
                 lead = float(np.max(np.abs(self._reference.x[:12] - q)))
                 info['lead'] = lead
                 was_stopped = self._path.tripped
-                violated = self._path.update(task.pos_error, task.rot_error, lead, dt)
+                violated = self._path.update(task.pos_error, task.rot_error, lead, dt, target.t)
                 if violated is not None:      # controlled stop: the TCP brakes to rest and is held
                     if not was_stopped:       # from where the boom is, not from commands it did not follow
                         self._reference.snap(x)

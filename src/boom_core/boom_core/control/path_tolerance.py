@@ -12,7 +12,10 @@ monitor: the controller stops in a controlled way (the trajectory clock stops, t
 rest and is held there, the nullspace avoidance stays active) and reports
 PATH_TOLERANCE_VIOLATED. The stop is latched until a setpoint arrives that is within the position
 and orientation tolerances of the measured TCP (e.g. a new plan starting where the boom stopped) or
-the controller is reset.
+the controller is reset. "Arrives": a setpoint other than the one the boom stopped at (the stopped
+trajectory clock repeats that one; the braking boom can coast into its tolerance, and following the
+same trajectory again would only trip again: lockstep `paper` with beta1 stuck, the stop cleared and
+tripped every 2 s once the PD was stiff enough to brake within 0.1 m of it).
 """
 from __future__ import annotations
 
@@ -33,6 +36,7 @@ class PathTolerance:
         self.elapsed = 0.0
         self.start = 0.0
         self.tripped = False
+        self.stopped_at: float | None = None       # the trajectory time of the setpoint at the trip
 
     def _excess(self, pos_error: float, rot_error: float, lead: float) -> tuple[float, str]:
         """The largest error as a multiple of its tolerance (> 1: beyond), and which one it is."""
@@ -43,14 +47,17 @@ class PathTolerance:
                 worst, what = err / tol, f'{name} {err:.4f} > {tol}'
         return worst, what
 
-    def update(self, pos_error: float, rot_error: float, lead: float, dt: float) -> str | None:
-        """One tracking step with its errors [m], [rad] and the largest reference lead [m | rad];
+    def update(self, pos_error: float, rot_error: float, lead: float, dt: float,
+               setpoint_time: float | None = None) -> str | None:
+        """One tracking step with its errors [m], [rad], the largest reference lead [m | rad] and the
+        trajectory time of the setpoint [s] (None: unknown, every setpoint counts as a new one);
         returns the reason while the monitor is tripped (latched), else None."""
         if self.time <= 0.0:
             return None
         if self.tripped:
-            if (self.pos <= 0.0 or pos_error <= self.pos) and (self.rot <= 0.0 or rot_error <= self.rot):
-                self.reset()        # a setpoint within tolerance of where the boom is: follow it again
+            new = setpoint_time is None or setpoint_time != self.stopped_at
+            if new and (self.pos <= 0.0 or pos_error <= self.pos) and (self.rot <= 0.0 or rot_error <= self.rot):
+                self.reset()        # a new setpoint within tolerance of where the boom is: follow it
                 return None
             return self.reason
         excess, what = self._excess(pos_error, rot_error, lead)
@@ -65,6 +72,7 @@ class PathTolerance:
                 self.elapsed, self.start = dt, excess
                 return None
             self.tripped = True
+            self.stopped_at = setpoint_time
             self.reason = (f'{what} for {self.elapsed:.2f} s > path_tolerance_time {self.time} s '
                            f'without halving ({self.start:.2f} -> {excess:.2f} x tolerance)')
             return self.reason

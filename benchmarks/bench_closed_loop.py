@@ -1,9 +1,10 @@
 """The acceptance figures of every scenario in the lockstep simulation, and its speed.
 
 Run: .venv/bin/python benchmarks/bench_closed_loop.py [--plant dynamic|kinematic] [--payload KG] [--estimate KG]
-[--no-feedforward] [scenario ...]
+[--no-feedforward] [--kp KP --kd KD] [scenario ...]
 (default: the drive's default plant, the scenario's / description's payload, every scenario of
-config/scenarios except teleop_demo; the controller's estimate = the payload). Prints one row per scenario:
+config/scenarios except teleop_demo; the controller's estimate = the payload; ``--kp``/``--kd``: one TCP
+PD gain for all six axes instead of the controller's). Prints one row per scenario:
 goal reached, final errors, min boom clearance, tracking RMS/max, orientation max, duration
 against the time-optimal duration, and simulated seconds per wall second.
 """
@@ -12,6 +13,7 @@ import sys
 
 from benchutil import machine_line
 
+from boom_core.control.params import ControllerParams
 from boom_core.robot.kinematics import Kinematics
 from boom_core.simulation.metrics import summarize
 from boom_core.plant.registry import make_plant
@@ -27,6 +29,8 @@ def main(argv):
     parser.add_argument('--estimate', type=float, default=None,
                         help="the controller's payload estimate [kg] (default: the payload)")
     parser.add_argument('--no-feedforward', action='store_true', help='no inverse-dynamics effort in the commands')
+    parser.add_argument('--kp', type=float, default=None, help='TCP PD stiffness, all six axes [1/s^2]')
+    parser.add_argument('--kd', type=float, default=None, help='TCP PD damping, all six axes [1/s]')
     parser.add_argument('names', nargs='*')
     args = parser.parse_args(argv)
     model = load_model()
@@ -35,10 +39,15 @@ def main(argv):
         setup['plant'] = make_plant(args.plant, model, model.q_home)
     payload = None if args.payload is None else Payload(args.payload, model.tcp_offset)
     estimate = None if args.estimate is None else Payload(args.estimate, model.tcp_offset)
+    gains = {k: [v] * 6 for k, v in (('kp', args.kp), ('kd', args.kd)) if v is not None}
+    if gains:
+        setup['controller_params'] = ControllerParams.from_dict({**setup['controller_params'].to_dict(), **gains})
     if args.no_feedforward:
         setup['inverse_dynamics'] = False
     names = args.names or [n for n in list_scenarios() if n != 'teleop_demo']
     print(machine_line())
+    ctl = setup['controller_params']
+    print(f'TCP PD kp {ctl.kp.tolist()} kd {ctl.kd.tolist()}')
     print(f'plant {setup["plant"].kind}, payload {"scenario / description" if payload is None else f"{args.payload:g} kg"}')
     print(f'{"scenario":<18s} {"goal":>5s} {"pos err":>9s} {"ang err":>9s} {"min clr":>8s} {"track RMS":>10s} '
           f'{"track max":>10s} {"ori max":>8s} {"duration":>9s} {"optimal":>8s} {"ratio":>6s} {"x real":>7s}')

@@ -1,7 +1,7 @@
 """Issue 13's acceptance table: the README's demo (`boom demo`, paper scenario, the whole node graph)
 several times on a quiet machine and several times next to a CPU hog busy-looping on one of the cores.
 
-Run: .venv/bin/python benchmarks/bench_demo_acceptance.py [--runs N] [--only quiet|hog]
+Run: .venv/bin/python benchmarks/bench_demo_acceptance.py [--runs N] [--only quiet|hog] [--keep DIR]
 
 Each run is ``python -m boom_tools.demo`` in a fresh ROS domain with its own output directory; its
 figures are the JSON summary ``boom report`` writes next to the recording (tracking against the
@@ -70,12 +70,15 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--runs', type=int, default=3, help='runs per condition [3]')
     ap.add_argument('--only', choices=('quiet', 'hog'), default=None)
+    ap.add_argument('--keep', type=pathlib.Path, default=None,
+                    help='keep each run\'s recording and summary under this directory (default: a temporary one)')
     a = ap.parse_args()
     print(machine_line(), f'load average {os.getloadavg()[0]:.1f}', flush=True)
     lines = ['| run | collisions | goal | RMS mm | max mm | orient. max deg | duration ratio | '
              'min clearance m | STALE_INPUT | wall s | verdict |', '|---|---|---|---|---|---|---|---|---|---|---|']
     all_ok = True
-    with tempfile.TemporaryDirectory(prefix='boom_accept_') as tmp:
+    with tempfile.TemporaryDirectory(prefix='boom_accept_') as scratch:
+        tmp = a.keep if a.keep is not None else pathlib.Path(scratch)
         for kind in ('quiet', 'hog'):
             if a.only and kind != a.only:
                 continue

@@ -388,13 +388,16 @@ def test_near_singular_configuration_decelerates_with_finite_bounded_acceleratio
 
 
 def test_controller_moves_away_from_the_singularity_when_asked(model, kin, free):
-    """Setpoint: tool pitched back to beta3 = 0.8 (a regular pose): no lock at the singularity."""
+    """Setpoint: tool pitched back to beta3 = 0.8 (a regular pose): no lock at the singularity.
+    (The first step's status can be JOINT_LIMIT, more severe: the PD's answer to a 0.7 rad step
+    saturates an axis' acceleration; what matters here is that the singularity term slows it.)"""
     q = stretched_boom(model, 1.5)
     kin.update(stretched_boom(model, 0.8))
     sp = TcpState.at_rest(kin.tcp_position(), kin.tcp_rotation())
     ctrl = Controller(model)
     outs, _, _ = _closed_loop(ctrl, q, np.zeros(12), lambda t: sp, lambda q: free, 3000)
-    assert outs[0].status is ControlStatus.DECELERATE_NEAR_SINGULARITY
+    assert outs[0].info['scale_singularity'] < 1.0
+    assert outs[0].status in (ControlStatus.DECELERATE_NEAR_SINGULARITY, ControlStatus.JOINT_LIMIT)
     assert outs[-1].status is ControlStatus.OK
     assert outs[-1].info['pos_error'] < 0.01 and outs[-1].info['rot_error'] < 0.01
 
@@ -509,3 +512,14 @@ def test_manual_twist_is_reached_and_limited_and_zero_twist_stops(model, kin, fr
     assert np.linalg.norm(kin.jacobian_tcp() @ qd) < 1e-3
     bad = ctrl.step_velocity(q, qd, np.array([np.nan, 0, 0, 0, 0, 0]), free, DT)
     assert bad.status is ControlStatus.INVALID_INPUT
+
+
+def test_a_stiff_pd_without_the_feedforward_is_warned_about():
+    """Without inverse dynamics the paper loop diverged above kp 4 (docs/dynamics.md): the node warns."""
+    from boom_core.control.params import KP_MAX_WITHOUT_FEEDFORWARD, feedforward_gain_warning
+    stiff = ControllerParams.defaults()
+    soft = ControllerParams.from_dict({'kp': [KP_MAX_WITHOUT_FEEDFORWARD] * 6, 'kd': [4.0] * 6})
+    assert float(np.max(stiff.kp)) > KP_MAX_WITHOUT_FEEDFORWARD
+    assert 'inverse_dynamics is off' in feedforward_gain_warning(stiff, inverse_dynamics=False)
+    assert feedforward_gain_warning(stiff, inverse_dynamics=True) is None
+    assert feedforward_gain_warning(soft, inverse_dynamics=False) is None

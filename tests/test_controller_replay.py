@@ -1,7 +1,8 @@
 """The controller gives the recorded outputs on recorded inputs: the first 400 steps (start-up hold,
 then tracking) of the paper scenario's lockstep run, recorded on main before the control law was
 split into units (tests/data/paper_controller_prefix.npz, an excerpt of the recording that
-tools/check_controller_replay.py replays in full)."""
+tools/check_controller_replay.py replays in full). The recording's TCP PD gains were kp 4, kd 4 (the
+defaults then; now 16 / 8): the replay sets them, every other parameter is today's."""
 import pathlib
 
 import numpy as np
@@ -12,12 +13,14 @@ from boom_core.world.proximity import SensorDistances
 
 DATA = pathlib.Path(__file__).resolve().parent / 'data' / 'paper_controller_prefix.npz'
 ROOT = pathlib.Path(__file__).resolve().parents[1]
+RECORDED_GAINS = {'kp': [4.0] * 6, 'kd': [4.0] * 6}
 
 
 def test_the_recorded_steps_give_the_recorded_commands(model):
     rec = np.load(DATA)
     values = node_values('boom_controller', ROOT / 'config' / 'boom_controller.yaml')
-    ctrl = Controller(model, ControllerParams.from_dict({k: values[k] for k in ControllerParams.names()}))
+    recorded = {k: values[k] for k in ControllerParams.names()} | RECORDED_GAINS
+    ctrl = Controller(model, ControllerParams.from_dict(recorded))
     n = len(rec['t'])
     worst = 0.0
     for k in range(n):

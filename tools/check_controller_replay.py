@@ -10,7 +10,8 @@ flags})`` and ``out`` a dict of status (ControlStatus name), q, qd, qdd (the com
 task_scale; and ``DIR/<scenario>_summary.json``, the RunSummary of that run.
 
 1. Every recorded step is fed in order into one Controller with the parameters of
-   config/boom_controller.yaml (schema + params file, as the lockstep and the node use them); each
+   config/boom_controller.yaml (schema + params file, as the lockstep and the node use them) but
+   the recording's TCP PD gains (``RECORDED_GAINS``; both steps); each
    output is compared with the recorded one: status equal, q/qd/qdd/task_scale/min_distance within
    ``--tol`` (default 1e-9). Steps that differ are listed (first ones, with the largest deviation).
 2. Unless ``--no-lockstep``: the scenario's lockstep run (kinematic plant, default_sim_setup) is rerun
@@ -68,9 +69,14 @@ def deviation(out, rec: dict) -> float:
     return dev
 
 
+#: the TCP PD gains the recording was made with (the defaults then; now 16 / 8)
+RECORDED_GAINS = {'kp': [4.0] * 6, 'kd': [4.0] * 6}
+
+
 def controller_params() -> ControllerParams:
+    """Today's parameters with the recording's PD gains."""
     values = node_parameters('boom_controller')
-    return ControllerParams.from_dict({k: values[k] for k in ControllerParams.names()})
+    return ControllerParams.from_dict({k: values[k] for k in ControllerParams.names()} | RECORDED_GAINS)
 
 
 def replay(model, records: list, tol: float) -> dict:
@@ -115,7 +121,9 @@ def compare_summary(now: dict, before: dict) -> list[str]:
 
 def lockstep_summary(model, name: str) -> dict:
     scenario = load_scenario(name, model)
-    result = run_scenario(model, scenario, **default_sim_setup(model))
+    setup = default_sim_setup(model)
+    setup['controller_params'] = controller_params()
+    result = run_scenario(model, scenario, **setup)
     gp, gr = goal_pose(model, scenario, Kinematics(model))
     s = summarize(model, result.log, gp, gr, scenario.safety_margin, allowed_contacts=scenario.allowed_contacts)
     return {k: (v if isinstance(v, (int, float, str, bool, type(None))) else str(v))

@@ -65,7 +65,7 @@ import time
 import numpy as np
 from boom_core.control.controller import Controller
 from boom_core.control.inverse_dynamics import InverseDynamics
-from boom_core.control.params import ControllerConfigError, ControllerParams
+from boom_core.control.params import ControllerConfigError, ControllerParams, feedforward_gain_warning
 from boom_core.control.status import ControlStatus
 from boom_core.geometry.tcp_state import TcpState
 from boom_core.robot.model import ModelError, load_model
@@ -125,6 +125,7 @@ class ControllerNode(Node):
         except (ModelError, ControllerConfigError) as exc:
             raise ConfigError(str(exc)) from exc
         self.ctrl = Controller(self.model, params)
+        self._check_gains()
         self.inverse = InverseDynamics(self.model, payload_from_params(self.p, self.model))
         self.period = 1.0 / self.p['rate']
         self.ns = len(self.model.sensors)
@@ -184,8 +185,15 @@ class ControllerNode(Node):
         with self._lock:
             if changed.keys() & CONTROL_PARAMS:
                 self.ctrl.set_params(control_params(self.p))
+            if changed.keys() & {'kp', 'inverse_dynamics'}:
+                self._check_gains()
             if {'payload_mass', 'payload_com'} & changed.keys():
                 self.inverse.set_payload(payload_from_params(self.p, self.model))
+
+    def _check_gains(self) -> None:
+        text = feedforward_gain_warning(self.ctrl.params, self.p['inverse_dynamics'])
+        if text is not None:
+            self.get_logger().warning(text)
 
     # ------------------------------------------------------------ inputs
 

@@ -89,3 +89,19 @@ class ControllerParams:
         """Plain-Python values (lists for arrays), the inverse of :meth:`from_dict`."""
         return {f.name: (getattr(self, f.name).tolist() if isinstance(getattr(self, f.name), np.ndarray)
                          else getattr(self, f.name)) for f in fields(self)}
+
+
+#: the largest TCP PD stiffness [1/s^2] measured stable without the inverse-dynamics feedforward
+#: (lockstep `paper`, 500 kg, drives on their own load estimate: kp 4 / kd 4 stable, 9 / 6 and the
+#: default 16 / 8 diverge; docs/dynamics.md)
+KP_MAX_WITHOUT_FEEDFORWARD = 4.0
+
+
+def feedforward_gain_warning(params: ControllerParams, inverse_dynamics: bool) -> str | None:
+    """A warning when the TCP PD is stiffer than the drives can follow without the feedforward
+    forces (``inverse_dynamics`` off and any kp above :data:`KP_MAX_WITHOUT_FEEDFORWARD`), else None."""
+    if inverse_dynamics or float(np.max(params.kp)) <= KP_MAX_WITHOUT_FEEDFORWARD:
+        return None
+    return (f'inverse_dynamics is off and kp reaches {float(np.max(params.kp)):g} 1/s^2: without the feedforward '
+            f'forces the loop was measured unstable above kp {KP_MAX_WITHOUT_FEEDFORWARD:g} '
+            f'(set kp {KP_MAX_WITHOUT_FEEDFORWARD:g} and kd {2.0 * np.sqrt(KP_MAX_WITHOUT_FEEDFORWARD):g}, docs/dynamics.md)')

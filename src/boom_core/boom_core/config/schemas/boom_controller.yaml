@@ -91,7 +91,7 @@ boom_controller:
   inverse_dynamics:
     type: bool
     default_value: true
-    description: send the feedforward actuator forces of the inverse dynamics (effort of /drive/command)
+    description: "send the feedforward actuator forces of the inverse dynamics (effort of /drive/command); off, keep kp <= 4 (the loop was measured unstable above: the node warns)"
   payload_mass:
     type: double
     default_value: -1.0
@@ -107,15 +107,15 @@ boom_controller:
   # --- the control law (boom_core.control, docs/controller.md) ---
   kp:
     type: double_array
-    default_value: [4.0, 4.0, 4.0, 4.0, 4.0, 4.0]
+    default_value: [16.0, 16.0, 16.0, 16.0, 16.0, 16.0]
     unit: 1/s^2
     description: TCP PD stiffness per axis [x y z rx ry rz]
     validation: {fixed_size<>: [6], element_bounds<>: [0.0, 1.0e+4]}
   kd:
     type: double_array
-    default_value: [4.0, 4.0, 4.0, 4.0, 4.0, 4.0]
+    default_value: [8.0, 8.0, 8.0, 8.0, 8.0, 8.0]
     unit: 1/s
-    description: TCP PD damping per axis [x y z rx ry rz] (critically damped with kp = 4)
+    description: TCP PD damping per axis [x y z rx ry rz] (critically damped, kd = 2 sqrt(kp), with kp = 16)
     validation: {fixed_size<>: [6], element_bounds<>: [0.0, 1.0e+3]}
   kv:
     type: double_array

@@ -109,11 +109,14 @@ def _closed_loop(ctrl, q, qd, setpoint_at, sensors_at, steps):
     return outs, q, qd
 
 
-@pytest.mark.parametrize('kp, kd', [(4.0, 4.0), (9.0, 3.0)])
-def test_tracking_error_decays_like_the_pd_error_dynamics(model, kin, free, kp, kd):
+@pytest.mark.parametrize('kp, kd, fraction, kp_eff, kd_eff', [(4.0, 4.0, 1.0, 4.0, 4.0), (9.0, 3.0, 1.0, 9.0, 3.0),
+                                                        (16.0, 8.0, 0.25, 4.0, 4.0)])
+def test_tracking_error_decays_like_the_pd_error_dynamics(model, kin, free, kp, kd, fraction, kp_eff, kd_eff):
     """Step disturbance e0 (position and a small rotation) from rest: e(t) of the task solves
-    e'' + kd e' + kp e = 0 exactly when the task is satisfied (closed form, e'(0) = 0)."""
-    params = ControllerParams.from_dict({'kp': [kp] * 6, 'kd': [kd] * 6})
+    e'' + kd e' + kp e = 0 exactly when the task is satisfied (closed form, e'(0) = 0); a setpoint at
+    rest gets the rest gains (rest_gain_fraction f: f kp, sqrt(f) kd)."""
+    params = ControllerParams.from_dict({'kp': [kp] * 6, 'kd': [kd] * 6, 'rest_gain_fraction': fraction})
+    kp, kd = kp_eff, kd_eff
     ctrl = Controller(model, params)
     q = np.array(model.q_home)
     kin.update(q)
@@ -523,3 +526,18 @@ def test_a_stiff_pd_without_the_feedforward_is_warned_about():
     assert 'inverse_dynamics is off' in feedforward_gain_warning(stiff, inverse_dynamics=False)
     assert feedforward_gain_warning(stiff, inverse_dynamics=True) is None
     assert feedforward_gain_warning(soft, inverse_dynamics=False) is None
+
+
+def test_the_pd_gains_blend_from_the_rest_gains_to_the_full_ones_with_the_setpoint_speed():
+    """blended_gains: f kp, sqrt(f) kd at rest (damping ratio kept), linear in the speed up to
+    rest_gain_speed, the full gains from there; off with rest_speed 0 or f 1."""
+    from boom_core.control.task import blended_gains
+    kp, kd = np.full(6, 16.0), np.full(6, 8.0)
+    at_rest = blended_gains(kp, kd, 0.25, 0.05, 0.0)
+    np.testing.assert_allclose(at_rest, (np.full(6, 4.0), np.full(6, 4.0)))
+    assert at_rest[1][0] / (2 * np.sqrt(at_rest[0][0])) == pytest.approx(kd[0] / (2 * np.sqrt(kp[0])))
+    half = blended_gains(kp, kd, 0.25, 0.05, 0.025)
+    np.testing.assert_allclose(half, (np.full(6, 10.0), np.full(6, 6.0)))
+    for speed in (0.05, 0.5):
+        assert blended_gains(kp, kd, 0.25, 0.05, speed) == (kp, kd)
+    assert blended_gains(kp, kd, 0.25, 0.0, 0.0) == (kp, kd) and blended_gains(kp, kd, 1.0, 0.05, 0.0) == (kp, kd)

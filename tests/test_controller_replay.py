@@ -2,7 +2,8 @@
 then tracking) of the paper scenario's lockstep run, recorded on main before the control law was
 split into units (tests/data/paper_controller_prefix.npz, an excerpt of the recording that
 tools/check_controller_replay.py replays in full). The recording's TCP PD gains were kp 4, kd 4 (the
-defaults then; now 16 / 8): the replay sets them, every other parameter is today's."""
+defaults then, without rest gains; now 16 / 8, blended to 4 / 4 at rest): the replay sets them, every
+other parameter is today's."""
 import pathlib
 
 import numpy as np
@@ -13,7 +14,7 @@ from boom_core.world.proximity import SensorDistances
 
 DATA = pathlib.Path(__file__).resolve().parent / 'data' / 'paper_controller_prefix.npz'
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-RECORDED_GAINS = {'kp': [4.0] * 6, 'kd': [4.0] * 6}
+RECORDED_GAINS = {'kp': [4.0] * 6, 'kd': [4.0] * 6, 'rest_gain_fraction': 1.0}
 
 
 def test_the_recorded_steps_give_the_recorded_commands(model):

@@ -69,8 +69,8 @@ def deviation(out, rec: dict) -> float:
     return dev
 
 
-#: the TCP PD gains the recording was made with (the defaults then; now 16 / 8)
-RECORDED_GAINS = {'kp': [4.0] * 6, 'kd': [4.0] * 6}
+#: the TCP PD gains the recording was made with (the defaults then, no rest blend; now 16 / 8 blended to 4 / 4 at rest)
+RECORDED_GAINS = {'kp': [4.0] * 6, 'kd': [4.0] * 6, 'rest_gain_fraction': 1.0}
 
 
 def controller_params() -> ControllerParams:

@@ -32,6 +32,8 @@ class ControllerParams:
     kp: np.ndarray
     kd: np.ndarray
     kv: np.ndarray
+    rest_gain_fraction: float
+    rest_gain_speed: float
     weight_scale: np.ndarray
     limit_margin: float
     limit_gain: float

@@ -10,7 +10,11 @@
   with :math:`(w, \\dot w, \\ddot w)` the setpoint at the trajectory time :math:`\\tau` and the task
   (time) scale :math:`s = d\\tau/dt`; without a setpoint it holds the TCP pose latched at the first
   such step (HOLD). s = 1 is the plain PD with feed-forward, s = 0 brakes the TCP
-  (:math:`\\ddot w_{cmd} = -K_d\\dot w_{meas}`).
+  (:math:`\\ddot w_{cmd} = -K_d\\dot w_{meas}`). The gains are blended (:func:`blended_gains`)
+  from the rest gains :math:`f K_p,\\ \\sqrt f K_d` (same damping ratio) for a setpoint at rest to
+  :math:`K_p, K_d` once the setpoint moves at ``rest_gain_speed``: the stiff gains remove the
+  drives' lag in motion, at rest they made the loop hunt (a 0.3 mm/s residual in lockstep, 0.5-2
+  mm/s on the graph, where the soft ones settle to 0.01 mm/s).
 * :class:`TwistTask` (manual mode): :math:`\\ddot w_{cmd} = K_v (s\\,\\dot w_{cmd} - \\dot w_{meas})`.
 * :class:`TimeScale`: s follows the smallest scale request of the step with :math:`|\\dot s| \\le`
   ``scale_rate``, so that :math:`s^2\\ddot w + \\dot s\\dot w` is the acceleration of the reference whose
@@ -50,6 +54,22 @@ class TaskResult(NamedTuple):
     rot_error: float | None = None
 
 
+def blended_gains(kp: np.ndarray, kd: np.ndarray, fraction: float, rest_speed: float,
+                  speed: float) -> tuple[np.ndarray, np.ndarray]:
+    """The PD gains for a setpoint moving at ``speed`` [m/s or rad/s, the larger of the two]:
+
+    .. math:: b = \\min(1, v / v_{rest}),\\quad K_p' = (f + b(1 - f)) K_p,\\quad
+              K_d' = (\\sqrt f + b(1 - \\sqrt f)) K_d
+
+    (f = ``fraction``, :math:`v_{rest}` = ``rest_speed``; at rest :math:`K_d'/(2\\sqrt{K_p'})` keeps
+    the damping ratio of :math:`K_p, K_d`). ``rest_speed`` <= 0 or ``fraction`` 1: :math:`K_p, K_d`."""
+    if rest_speed <= 0.0 or fraction >= 1.0 or speed >= rest_speed:
+        return kp, kd
+    b = speed / rest_speed
+    root = math.sqrt(fraction)
+    return (fraction + b * (1.0 - fraction)) * kp, (root + b * (1.0 - root)) * kd
+
+
 class TrackingTask:
     """PD tracking of a :class:`TcpState` on the time-scaled reference (module docstring); keeps the
     latched hold pose between steps (:meth:`reset` forgets it)."""
@@ -58,7 +78,8 @@ class TrackingTask:
         self._hold: TcpState | None = None
 
     def configure(self, params: ControllerParams) -> None:
-        self.kp, self.kd = params.kp, params.kd
+        self.kp_full, self.kd_full = params.kp, params.kd
+        self.rest_fraction, self.rest_speed = params.rest_gain_fraction, params.rest_gain_speed
 
     def reset(self) -> None:
         self._hold = None
@@ -75,10 +96,13 @@ class TrackingTask:
             self._hold = None
         err = tcp_error(target.p, target.R, kin.tcp_position(), kin.tcp_rotation())
         vel = target.twist
+        v0, v1, v2, w0, w1, w2 = vel.tolist()
+        speed = s * math.sqrt(max(v0 * v0 + v1 * v1 + v2 * v2, w0 * w0 + w1 * w1 + w2 * w2))
+        kp, kd = blended_gains(self.kp_full, self.kd_full, self.rest_fraction, self.rest_speed, speed)
         if s == 1.0 and s_dot == 0.0:
-            acc = target.twist_rate + self.kp * err + self.kd * (vel - state.wd_meas)
+            acc = target.twist_rate + kp * err + kd * (vel - state.wd_meas)
         else:
-            acc = (s * s) * target.twist_rate + s_dot * vel + s * (self.kp * err) + self.kd * (s * vel - state.wd_meas)
+            acc = (s * s) * target.twist_rate + s_dot * vel + s * (kp * err) + kd * (s * vel - state.wd_meas)
         e0, e1, e2, e3, e4, e5 = err.tolist()
         return TaskResult(acc, status, math.sqrt(e0 * e0 + e1 * e1 + e2 * e2), math.sqrt(e3 * e3 + e4 * e4 + e5 * e5))
 

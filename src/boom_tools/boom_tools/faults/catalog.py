@@ -501,13 +501,18 @@ def zone_entry(t: np.ndarray, clearance: np.ndarray, distance: float, approach_s
 
 #: [m] radius of fault 9's sphere; s it stays
 F9_RADIUS, F9_STAY = 0.3, 8.0
+#: the far sphere that opens fault 9's command channel before the real one is placed
+F9_WARMUP_ID = 98
+#: fault 9 places its sphere ahead of a brush moving at least this fast [m/s] (the slew runs at 0.5)
+F9_MIN_SPEED = 0.3
 
 
-def sphere_ahead(model, q, qd, radius: float, distance: float, horizon: float, inside: float = 0.02):
+def sphere_ahead(model, q, qd, radius: float, distance: float, horizon: float, inside: float = 0.02,
+                 min_speed: float = 0.05):
     """(centre (3,) [m], TCP speed v [m/s]) of a sphere of ``radius`` on the TCP's line of motion whose
     smallest link capsule clearance at configuration q is ``inside`` [m] less than the protective stop
-    zone at that speed, :math:`d + T v` (``distance`` d, ``horizon`` T; to 5 mm); None if the TCP does
-    not move (< 0.05 m/s)."""
+    zone at that speed, :math:`d + T v` (``distance`` d, ``horizon`` T; to 5 mm); None if the TCP moves
+    slower than ``min_speed`` [m/s]."""
     from boom_core.robot.kinematics import Kinematics
     from boom_core.world.distances import capsule_clearance
     from boom_core.world.obstacles import ObstacleSet, Pose, Sphere
@@ -515,7 +520,7 @@ def sphere_ahead(model, q, qd, radius: float, distance: float, horizon: float, i
     kin.update(q)
     p, v = kin.tcp_position(), kin.jacobian_tcp()[:3] @ qd
     speed = float(np.linalg.norm(v))
-    if speed < 0.05:
+    if speed < min_speed:
         return None
     target = distance + horizon * speed - inside
     for d in np.arange(radius, radius + 3.0, 0.005):
@@ -552,29 +557,39 @@ def f9_protective_stop(ctx: Context) -> Result:
             published = fn.latest(MarkerArray, '/obstacles', LATCHED_QOS)
             pub = fn.publisher(String, '/obstacle_publisher/command', 10)
 
-            def present() -> bool:
+            def present(oid: int = 99) -> bool:
                 msg = published.get('msg')
-                return msg is not None and 99 in apply_marker_array(ObstacleSet(), msg)[0]
+                return msg is not None and oid in apply_marker_array(ObstacleSet(), msg)[0]
+
+            def add(oid: int, centre) -> String:
+                return String(data=json.dumps({'op': 'add', 'id': oid, 'type': 'sphere', 'radius': F9_RADIUS,
+                                               'position': [float(x) for x in centre]}))
+            # the command channel first, with a far sphere (out of every sensor's range) re-sent until
+            # /obstacles carries it: a command published as soon as the publisher counts a match may
+            # still be lost (discovery is per direction), and a stale placing that lands late puts the
+            # sphere into the boom (0.85 s late: 0.4 m of travel at 0.5 m/s)
             deadline = time.monotonic() + 20.0
-            command = None
-            while command is None and time.monotonic() < deadline:      # placed once, from the newest state
-                time.sleep(0.01)
-                if 'msg' not in latest or pub.get_subscription_count() < 1:
+            while not present(F9_WARMUP_ID) and time.monotonic() < deadline:
+                if pub.get_subscription_count() >= 1:
+                    pub.publish(add(F9_WARMUP_ID, (0.0, 0.0, -100.0)))
+                time.sleep(0.05)
+            # then placed once, from the newest joint state
+            while time.monotonic() < deadline:
+                time.sleep(0.005)
+                if 'msg' not in latest:
                     continue
                 sample = joint_state_from_msg(latest['msg'])
                 got = sphere_ahead(model, sample.q, sample.qd, F9_RADIUS, cv['protective_stop_distance'],
-                                   cv['protective_stop_time'])
+                                   cv['protective_stop_time'], min_speed=F9_MIN_SPEED)
                 if got is not None:
                     centre, speed = got
-                    command = String(data=json.dumps({'op': 'add', 'id': 99, 'type': 'sphere', 'radius': F9_RADIUS,
-                                                      'position': [float(x) for x in centre]}))
+                    pub.publish(add(99, centre))
                     placed.update(centre=centre, speed=speed, t=time.time())
-            # the same command again until /obstacles carries it: one published as soon as the publisher
-            # counts a match may still be lost (discovery is per direction); a late one is a late placing
-            resend = time.monotonic() + 1.0
-            while command is not None and not present() and time.monotonic() < resend:
-                pub.publish(command)
-                time.sleep(0.02)
+                    break
+            landed = time.monotonic() + 1.0
+            while placed and not present() and time.monotonic() < landed:
+                time.sleep(0.005)
+            pub.publish(String(data=json.dumps({'op': 'remove', 'id': F9_WARMUP_ID})))
             if not present():
                 placed.clear()
             time.sleep(F9_STAY)
@@ -585,24 +600,30 @@ def f9_protective_stop(ctx: Context) -> Result:
     rec, _, finished, _, _ = _run(ctx, 'f09_protective_stop', inject)
     figs = judge.base_figures(rec)
     t, clearance = _link_clearances(rec.path if not rec.salvaged else rec.path.with_suffix('.salvaged.mcap'), model)
-    entry = zone_entry(t, clearance, cv['protective_stop_distance'], cv['approach_speed_min'])
+    since = t >= placed['t'] if placed else np.zeros(len(t), dtype=bool)     # the sphere's entries, not earlier ones
+    entry = zone_entry(t[since], clearance[since], cv['protective_stop_distance'], cv['approach_speed_min'])
     stops = rec.status_times('/boom_controller/status', 'PROTECTIVE_STOP')
     bound = 1.0 / cv['rate'] + 0.02        # + 20 ms: the recorder's reception (transport, its take period)
-    lag = (min(stops) - entry) if stops and np.isfinite(entry) else float('nan')
-    in_time = bool(stops) and np.isfinite(entry) and min(stops) <= entry + bound
+    after = [ts for ts in stops if placed and ts >= placed['t']]
+    lag = (min(after) - entry) if after and np.isfinite(entry) else float('nan')
+    # in time: no later than one period after a capsule entered the protective distance while
+    # approaching, or before any did (the time-to-collision term stops earlier; then none enters)
+    in_time = bool(after) and (not np.isfinite(entry) or min(after) <= entry + bound)
     closest = float(clearance.min()) if clearance.size else float('nan')
     ok = bool(placed) and bool(figs.get('goal')) and finished and in_time and closest > 0.0
     if not placed:
         when = 'the sphere was never placed (no moving TCP seen in 20 s)'
     elif not np.isfinite(entry):
-        when = 'no link capsule inside the protective distance while approaching'
+        first = f'{1e3 * (min(after) - placed["t"]):.0f} ms after placing' if after else 'never after placing'
+        when = (f'placed at {placed["speed"]:.2f} m/s; PROTECTIVE_STOP {first}; no link capsule inside the '
+                'protective distance while approaching (the stop came first)')
     else:
         when = (f'placed at {placed["speed"]:.2f} m/s; a capsule inside the protective distance while approaching '
                 f'{1e3 * (entry - placed["t"]):.0f} ms after placing, PROTECTIVE_STOP {1e3 * lag:+.0f} ms from that')
     return Result('9 obstacle appears inside the protective distance (live, ahead of the moving brush)',
                   f'PROTECTIVE_STOP no later than 1 period + 20 ms recording = {1e3 * bound:.0f} ms after a link '
                   f'capsule is closer than protective_stop_distance {cv["protective_stop_distance"]} m while '
-                  'approaching (/proximity/links as recorded); no capsule contact (the sphere appears within '
+                  'approaching (/proximity/links as recorded), or before any is; no capsule contact (the sphere appears within '
                   'the safety margin by construction: collisions are counted, not judged); goal reached '
                   'once the sphere has gone',
                   f'PROTECTIVE_STOP {f"{len(stops)} times" if stops else "never"}; {when}; closest capsule '

@@ -117,6 +117,18 @@ boom_controller:
     unit: 1/s
     description: TCP PD damping per axis [x y z rx ry rz] (critically damped, kd = 2 sqrt(kp), with kp = 16)
     validation: {fixed_size<>: [6], element_bounds<>: [0.0, 1.0e+3]}
+  rest_gain_fraction:
+    type: double
+    default_value: 0.25
+    unit: '-'
+    description: 'PD gains for a setpoint at rest: kp x this, kd x its square root (same damping ratio); 1: the full gains always (kp 16 hunted at rest, 0.3 mm/s in lockstep; kp 4 settles)'
+    validation: {bounds<>: [0.01, 1.0]}
+  rest_gain_speed:
+    type: double
+    default_value: 0.05
+    unit: m/s or rad/s
+    description: 'setpoint speed (the larger of linear and angular, time-scaled) from which the full kp/kd act; blended linearly below (0: always the full gains)'
+    validation: {bounds<>: [0.0, 10.0]}
   kv:
     type: double_array
     default_value: [3.0, 3.0, 3.0, 3.0, 3.0, 3.0]

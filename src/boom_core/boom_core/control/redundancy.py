@@ -330,7 +330,7 @@ def _sns(first: KktSolution, p_diag: np.ndarray, jac: np.ndarray, p: np.ndarray,
         qdd = np.minimum(np.maximum(qdd, lo), hi)
         return SaturatedSolution(qdd, s, bsat, False, bit, smin, damp, _residual(jac, qdd, task_acc, bias, s))
     # nothing feasible even at s = 0: the closest the box allows to the s = 0 task
-    free, sol = last
+    sol = last[1]
     qdd = _box_least_squares(p_diag, jac, -bias, first.qdd[:, 0], lo, hi)
     return SaturatedSolution(qdd, 0.0, (qdd <= lo + tol) | (qdd >= hi - tol), True, it, sol.sigma_min,
                              sol.damping, _residual(jac, qdd, task_acc, bias, 0.0))
@@ -355,15 +355,12 @@ def _box_least_squares(p_diag: np.ndarray, jac: np.ndarray, b: np.ndarray, x_ref
     w = np.sqrt(_LSQ_REGULARISATION * p_diag)
     a = np.vstack((jac, np.diag(w)))
     rhs = np.concatenate((b, w * x_ref))
-    degenerate = hi - lo <= 0.0                  # a fixed coordinate: BVLS wants lo < hi
-    if degenerate.any():
-        x = lo.copy()
-        keep = ~degenerate
-        if keep.any():
-            x[keep] = lsq_linear(a[:, keep], rhs - a[:, degenerate] @ lo[degenerate],
-                                 bounds=(lo[keep], hi[keep]), method='bvls').x
-        return np.minimum(np.maximum(x, lo), hi)
-    return np.minimum(np.maximum(lsq_linear(a, rhs, bounds=(lo, hi), method='bvls').x, lo), hi)
+    x = lo.copy()
+    free = hi > lo                               # a fixed coordinate (lo == hi) stays; BVLS wants lo < hi
+    if free.any():
+        x[free] = lsq_linear(a[:, free], rhs - a[:, ~free] @ lo[~free], bounds=(lo[free], hi[free]),
+                             method='bvls').x
+    return np.minimum(np.maximum(x, lo), hi)
 
 
 #: weighted sigma_min below which a reduced (saturated) Jacobian counts as rank deficient

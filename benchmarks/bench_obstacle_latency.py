@@ -6,7 +6,8 @@ Starts the drive, the proximity sensors and the controller (``boom launch --only
 --no-record``, the shipped params files; no planner: the controller holds the boom at its start) in a fresh ROS
 domain. Each trial publishes on /obstacles (latched, as the obstacle publisher does) a sphere 0.35 m from
 the surface of a sensor's link (at the configuration of the first /joint_states: the drive starts at the
-launch file's scenario start), alternately next to arm3 and arm4, and waits for the first
+launch file's scenario start), alternately next to arm3 and arm4 (the latency starts at ``publish``: the
+MarkerArray is built before), and waits for the first
 /drive/command stamped after the publication whose acceleration differs from the hold's (|qdd| > 1e-3
 in some axis: the repulsion of paper eq. 4 acts); then it clears the obstacles and waits until the
 commands are back at rest. Latency = reception of that command here - the publication (both this
@@ -72,7 +73,9 @@ def main(argv=None) -> dict:
     def on_state(data: bytes) -> None:
         if not measured:
             measured.append(joint_state_from_bytes(data).q)
-    node.create_subscription(JointState, '/joint_states', on_state, 10, raw=True)
+    # only the first is needed: destroyed once it came, so that this process's own receive work (part of
+    # the measured latency) is the /drive/command stream alone
+    state_sub = node.create_subscription(JointState, '/joint_states', on_state, 10, raw=True)
     ex = EventsExecutor()
     ex.add_node(node)
 
@@ -92,6 +95,7 @@ def main(argv=None) -> dict:
     try:
         if not spin_until(lambda: len(got) > 200 and at_rest() and measured, 60.0):
             raise RuntimeError('the controller does not command a resting boom')
+        node.destroy_subscription(state_sub)
         kin.update(measured[0])
         points = kin.sensor_points()
         for k in range(a.trials):
@@ -99,9 +103,10 @@ def main(argv=None) -> dict:
             up = np.array([0.0, 0.0, 1.0])
             centre = points[i] + up * (radius[names[i]] + GAP + RADIUS)
             sphere = Sphere(id=1, pose=Pose.from_orientation(centre, [0, 0, 0, 1]), radius=RADIUS)
+            msg = obstacles_to_marker_array([sphere], node.get_clock().now().to_msg())   # built before the clock starts
             got.clear()
             t_pub = time.time()
-            pub.publish(obstacles_to_marker_array([sphere], node.get_clock().now().to_msg()))
+            pub.publish(msg)
             if spin_until(lambda t=t_pub: any(g[1] >= t and g[2] > THRESHOLD for g in got), 1.0):
                 first = next(g for g in got if g[1] >= t_pub and g[2] > THRESHOLD)
                 lat.append(first[0] - t_pub)

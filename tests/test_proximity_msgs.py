@@ -8,6 +8,8 @@ from boom_core.world.proximity import SensorDistances
 from boom_ros.proximity_msgs import (
     FIELDS,
     ProximityMsgError,
+    proximity_bytes,
+    proximity_from_bytes,
     proximity_from_msg,
     proximity_to_msg,
 )
@@ -147,3 +149,52 @@ def test_valid_mask_excludes_stale_and_out_of_range_sensors(rng):
         sd.distance, sd.vector, sd.obstacle_id, flags)))
     np.testing.assert_array_equal(r.valid(), [(f & 1) == 0 and (f & 4) == 0 for f in range(8)])
     np.testing.assert_array_equal(r.sensor_distances().obstacle_id, -1)
+
+
+# -- the serialized form (raw publish and subscription) ---------------------------------------------
+
+def _same(a, b):
+    assert a.stamp == b.stamp
+    for f in ('sensor_id', 'points', 'vector', 'distance', 'flags'):
+        np.testing.assert_array_equal(getattr(a, f), getattr(b, f))
+
+
+@pytest.mark.parametrize('ns', [0, 1, 5, 16])
+@pytest.mark.parametrize('stamp', [0.0, 7.25, 1798129056.298516])
+def test_serialized_encoder_is_the_message_rclpy_deserializes_and_decodes_like_rclpy(rng, ns, stamp):
+    points, sd = _reading(rng, ns)
+    data = proximity_bytes(stamp, points, sd)
+    msg = proximity_to_msg(stamp, points, sd)
+    assert deserialize_message(data, PointCloud2) == msg
+    assert len(data) == len(serialize_message(msg))
+    _same(proximity_from_bytes(data, ns), proximity_from_msg(msg, ns))
+    # rclpy's own serialization (uninitialised padding: either path) decodes to the same reading
+    _same(proximity_from_bytes(serialize_message(msg), ns), proximity_from_msg(msg, ns))
+
+
+@pytest.mark.parametrize('sensor,field,value,match', [
+    (3, 'distance', math.nan, r'distance\[point 3\]: must be finite'),
+    (1, 'dy', -math.inf, r'dy\[point 1\]: must be finite'),
+    (2, 'id', 0.0, 'id: expected each sensor index 0..4 exactly once'),
+    (0, 'flags', 1.5, r'flags\[sensor 0\]: 1.5'),
+])
+def test_direct_decoder_refuses_bad_values_as_the_validating_decoder(rng, sensor, field, value, match):
+    points, sd = _reading(rng, 5)
+    data = bytearray(proximity_bytes(2.0, points, sd))
+    struct.pack_into('<d', data, len(data) - 1 - 72 * 5 + 72 * sensor + 8 * FIELDS.index(field), value)
+    with pytest.raises(ProximityMsgError, match=match):
+        proximity_from_bytes(bytes(data), 5)
+    with pytest.raises(ProximityMsgError, match=match):
+        proximity_from_msg(deserialize_message(bytes(data), PointCloud2), 5)
+
+
+def test_foreign_layouts_take_the_validating_path(rng):
+    """Another field order (located by name: the same reading), a wrong width, a wrong frame."""
+    points, sd = _reading(rng, 5)
+    msg = proximity_to_msg(2.0, points, sd)
+    msg.fields = list(reversed(msg.fields))
+    _same(proximity_from_bytes(serialize_message(msg), 5), proximity_from_msg(proximity_to_msg(2.0, points, sd), 5))
+    with pytest.raises(ProximityMsgError, match='width: expected 16 points .* got 5'):
+        proximity_from_bytes(proximity_bytes(2.0, points, sd), 16)
+    with pytest.raises(ProximityMsgError, match="frame_id: expected 'world', got 'map'"):
+        proximity_from_bytes(proximity_bytes(2.0, points, sd, frame_id='map'), 5)

@@ -165,10 +165,10 @@ def test_sensor_list_accepts_names_and_indices_and_rejects_unknown(model):
 # -- node as a process ----------------------------------------------------------
 
 class JointStream:
-    """Publishes the home configuration on /joint_states every JS_PERIOD s from a thread."""
+    """Publishes the home configuration on ``topic`` every JS_PERIOD s from a thread."""
 
-    def __init__(self, node, q):
-        self.node, self.q = node, np.asarray(q, dtype=float)
+    def __init__(self, node, q, topic='/joint_states'):
+        self.node, self.q, self.topic = node, np.asarray(q, dtype=float), topic
         self.stamps: list[float] = []
         self.last_wall = None
         self._stop = threading.Event()
@@ -180,7 +180,7 @@ class JointStream:
         self._thread.start()
 
     def _run(self):
-        pub = self.node.publisher('/joint_states', type(joint_state_to_msg(0.0, self.q, self.q)))
+        pub = self.node.publisher(self.topic, type(joint_state_to_msg(0.0, self.q, self.q)))
         while not self._stop.is_set():
             stamp = 100.0 + 0.5 * len(self.stamps)      # distinct, exactly representable
             pub.publish(joint_state_to_msg(stamp, self.q, np.zeros_like(self.q)))
@@ -396,3 +396,40 @@ def test_unknown_frozen_sensor_is_a_configuration_error_exit_1(launch_nodes):  #
     proc = launch_nodes(MODULE, params={'frozen_sensors': 'nosuch'}, expected_returncodes=(1,))
     assert proc.wait_for_exit(20.0) == 1
     assert "'nosuch' is neither a sensor name" in proc.output
+
+
+def test_an_obstacle_change_is_published_at_once_not_at_the_next_period(launch_nodes, ros_node, model,  # noqa: F811
+                                                                          home_points):
+    """At rate 1 Hz, each of five changes of /obstacles (the sphere near SENSOR appears, is cleared;
+    0.55-1.55 s apart at random: more than the woken calls' gap of half a period, and no phase lock to
+    the deadlines) reaches /proximity well within the period: the change wakes the update loop.
+    Without that, each change waits for the next deadline, uniformly 0-1 s: all five within 0.2 s by
+    chance p = 0.2^5 = 3e-4 (checked: without the wake the delays are 0.39-0.40 s with a fixed 0.6 s
+    spacing)."""
+    remaps = {t: '/wake' + t for t in ('/joint_states', '/obstacles', '/proximity', '/proximity/links')}
+    launch_nodes(MODULE, name='proximity_wake', params={'rate': 1.0}, remaps=remaps)
+    prox = ros_node.subscribe('/wake/proximity', PointCloud2, qos=10)
+    ros_node.wait_for_subscribers('/wake/obstacles', 1, timeout=20.0)
+    stream = JointStream(ros_node, model.q_home, topic='/wake/joint_states')
+    stream.start()
+    try:
+        prox.wait(1, timeout=20.0)
+        sphere, _ = sphere_array(home_points)
+        cleared = obstacles_to_marker_array(ObstacleSet(), Marker().header.stamp)
+        ros_node.publish('/wake/obstacles', cleared, qos=LATCHED, wait_for_subscribers=1)   # matched first
+        delays = []
+        rng = np.random.default_rng(5)
+        for k in range(5):
+            present = k % 2 == 0
+            time.sleep(rng.uniform(0.55, 1.55))
+            start, t_pub = len(prox.items), time.monotonic()
+            ros_node.publish('/wake/obstacles', sphere if present else cleared, qos=LATCHED)
+
+            def changed(items, start=start, present=present):
+                return any((reading_of(i).flags[SENSOR] == 0) == present for i in items[start:])
+            items = prox.wait(changed, timeout=5.0)
+            first = next(i for i in items[start:] if (reading_of(i).flags[SENSOR] == 0) == present)
+            delays.append(first.t - t_pub)
+    finally:
+        stream.stop()
+    assert max(delays) < 0.2, f'publication -> /proximity showing the change [s]: {delays}'

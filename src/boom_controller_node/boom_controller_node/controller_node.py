@@ -86,13 +86,12 @@ from boom_ros.node_utils import (
     run_node,
 )
 from boom_ros.plausibility import JointPlausibility
-from boom_ros.proximity_msgs import ProximityMsgError, proximity_from_msg
+from boom_ros.proximity_msgs import ProximityMsgError, proximity_from_bytes
 from boom_ros.trajectory_msgs import TrajectoryMsgError, trajectory_from_msg
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
-from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState, Joy, PointCloud2, TimeReference
 from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory
@@ -170,10 +169,10 @@ class ControllerNode(Node):
         self.loop = FixedRateLoop(self.period, self._tick, 'control_loop', self.p['rt_priority'],
                                   warn=self.get_logger().warning)
         self.loops = (self.loop,)             # started by run_node once the node is spun
-        # markers and the status republish (~0.6 ms) run in the slack right after a control tick,
-        # never as an independent timer callback that could delay the next tick
-        self._slow_every = max(1, round(self.p['rate'] / self.p['viz_rate']))
-        self._ticks_since_slow = 0
+        # markers and the status republish: an executor timer, not part of a tick. In a tick their
+        # ~2 ms made every viz_rate-th tick miss the next deadline (docs/controller.md); from the
+        # executor thread they delay a tick by at most the GIL switch interval (0.5 ms) while they run
+        self.create_timer(1.0 / self.p['viz_rate'], self._publish_slow)
         self.create_timer(self.p['diagnostics_period'], self._publish_diagnostics)
         self.get_logger().info(f'controller running at {self.p["rate"]:.0f} Hz, {self.ns} sensors')
 
@@ -225,7 +224,7 @@ class ControllerNode(Node):
 
     def _on_proximity(self, data: bytes, now: float) -> bool:
         try:
-            self.prox = (now, proximity_from_msg(deserialize_message(data, PointCloud2), self.ns))
+            self.prox = (now, proximity_from_bytes(data, self.ns))
             return True
         except (ProximityMsgError, ValueError, TypeError) as exc:
             self.counts['proximity_refused'] += 1
@@ -235,7 +234,7 @@ class ControllerNode(Node):
 
     def _on_links(self, data: bytes, now: float) -> bool:
         try:
-            reading = proximity_from_msg(deserialize_message(data, PointCloud2), self.n_links)
+            reading = proximity_from_bytes(data, self.n_links)
             self.links = (now, None if (reading.flags & _STALE_FLAG).any()
                           else replace(reading.sensor_distances(), points=reading.points))
             return True
@@ -371,20 +370,19 @@ class ControllerNode(Node):
             if status in (ControlStatus.PROTECTIVE_STOP, ControlStatus.PATH_TOLERANCE_VIOLATED):
                 why = out.info.get('path_tolerance') or f'point {out.info.get("protective_stop")} in the stop zone'
                 self._warn(status.value, f'{status.value}: {why}')
-        self._ticks_since_slow += 1
-        if self._ticks_since_slow >= self._slow_every:
-            self._ticks_since_slow = 0
-            self._publish_slow()
 
     def _publish_slow(self) -> None:
-        if self.status is not None:
-            self.pub_status.publish(String(data=self.status.value))
+        """Executor thread, at ``viz_rate``: the status republish and the markers of the last step."""
+        with self._lock:                 # a consistent snapshot (the step replaces these references)
+            status, setpoint, prox = self.status, self.setpoint, self.prox
+        if status is not None:
+            self.pub_status.publish(String(data=status.value))
         stamp = self.get_clock().now().to_msg()
         sp_p = sp_r = pts = vec = ok = None
-        if self.setpoint is not None:
-            sp_p, sp_r = self.setpoint.p, self.setpoint.R
-        if self.prox is not None:
-            r = self.prox[1]
+        if setpoint is not None:
+            sp_p, sp_r = setpoint.p, setpoint.R
+        if prox is not None:
+            r = prox[1]
             pts, vec, ok = r.points, r.vector, (r.flags & int(ProximityFlag.NO_OBSTACLE_IN_RANGE)) == 0
         self.pub_viz.publish(visualization_markers(stamp, sp_p, sp_r, pts, vec, ok))
 

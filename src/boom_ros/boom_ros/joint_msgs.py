@@ -197,9 +197,12 @@ def command_bytes(stamp: float, q, qd, qdd, effort=None) -> bytes:
     """:func:`command_to_msg` (names ``JOINT_NAMES``) serialized, for a raw publish; same checks."""
     n = len(JOINT_NAMES)
     sec_to_stamp(stamp)
-    return cdr.encode_command(stamp, _finite_array(q, n, 'positions'), _finite_array(qd, n, 'velocities'),
-                              _finite_array(qdd, n, 'accelerations'), _NAMES_BLOB,
-                              None if effort is None else _finite_array(effort, n, 'effort'))
+    arrays = [np.asarray(v, dtype=float) for v in ((q, qd, qdd) if effort is None else (q, qd, qdd, effort))]
+    if not (all(a.shape == (n,) for a in arrays) and np.isfinite(arrays).all()):   # one check for the usual case
+        arrays = [_finite_array(v, n, f) for v, f in zip(arrays, ('positions', 'velocities', 'accelerations', 'effort'),
+                                                         strict=False)]
+    return cdr.encode_command(stamp, arrays[0], arrays[1], arrays[2], _NAMES_BLOB,
+                              None if effort is None else arrays[3])
 
 
 def joint_state_from_bytes(data: bytes, require_velocity: bool = True) -> JointSample:

@@ -25,10 +25,13 @@ sensor and value.
 """
 from __future__ import annotations
 
+import functools
+import struct
 from dataclasses import dataclass
 
 import numpy as np
 from boom_core.world.proximity import ProximityFlag, SensorDistances
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import PointCloud2, PointField
 
 from boom_ros.joint_msgs import JointMsgError, sec_to_stamp, stamp_to_sec
@@ -88,16 +91,9 @@ def _finite(name: str, arr: np.ndarray, shape: tuple) -> np.ndarray:
     return a
 
 
-def proximity_to_msg(stamp: float, points, distances: SensorDistances,
-                     frame_id: str = FRAME_ID) -> PointCloud2:
-    """The /proximity PointCloud2 of one update.
-
-    :param stamp: [s] stamp of the joint_states configuration used (finite, >= 0).
-    :param points: (ns,3) [m] sensor points in world.
-    :param distances: ``distance`` (ns,), ``vector`` (ns,3), ``flags`` (ns,) for the same sensors
-        (``obstacle_id`` is not transmitted). Row i is sensor index i.
-    :raises ProximityMsgError: wrong shapes, non-finite values, flags outside 0..7.
-    """
+def _wire_table(stamp: float, points, distances: SensorDistances):
+    """(stamp as ``builtin_interfaces/Time``, (ns, 9) little-endian float64 table) of one update, checked
+    as :func:`proximity_to_msg` documents."""
     pts = np.asarray(points, dtype=float)
     ns = pts.shape[0] if pts.ndim == 2 else -1
     if ns < 0:
@@ -118,6 +114,24 @@ def proximity_to_msg(stamp: float, points, distances: SensorDistances,
         header_stamp = sec_to_stamp(float(stamp))
     except JointMsgError as exc:
         raise ProximityMsgError(str(exc)) from None
+    return header_stamp, cols
+
+
+def proximity_to_msg(stamp: float, points, distances: SensorDistances,
+                     frame_id: str = FRAME_ID) -> PointCloud2:
+    """The /proximity PointCloud2 of one update.
+
+    :param stamp: [s] stamp of the joint_states configuration used (finite, >= 0).
+    :param points: (ns,3) [m] sensor points in world.
+    :param distances: ``distance`` (ns,), ``vector`` (ns,3), ``flags`` (ns,) for the same sensors
+        (``obstacle_id`` is not transmitted). Row i is sensor index i.
+    :raises ProximityMsgError: wrong shapes, non-finite values, flags outside 0..7.
+    """
+    header_stamp, cols = _wire_table(stamp, points, distances)
+    return _cloud(header_stamp, frame_id, cols.shape[0], cols.tobytes())
+
+
+def _cloud(header_stamp, frame_id: str, ns: int, data: bytes) -> PointCloud2:
     msg = PointCloud2()
     msg.header.stamp = header_stamp
     msg.header.frame_id = frame_id
@@ -128,8 +142,72 @@ def proximity_to_msg(stamp: float, points, distances: SensorDistances,
     msg.point_step = POINT_STEP
     msg.row_step = POINT_STEP * ns
     msg.is_dense = True
-    msg.data = cols.tobytes()
+    msg.data = data
     return msg
+
+
+# -- the serialized form (raw publish / subscription): rclpy converts a PointCloud2 field by field
+#    (~0.3-0.4 ms per message each way in the loaded graph); the stack's own layout is written and read
+#    directly. XCDR1 little endian: 4-byte encapsulation, header.stamp (int32 sec, uint32 nanosec),
+#    then everything up to the data bytes is fixed for a given frame_id and width (the template, with
+#    zero padding: Fast CDR leaves its padding uninitialised), then the data, then is_dense.
+_ENCAPSULATION_LE = b'\x00\x01\x00\x00'
+_STAMP = struct.Struct('<iI')
+_HEAD = len(_ENCAPSULATION_LE) + _STAMP.size
+
+
+@functools.lru_cache(maxsize=16)
+def _wire_template(ns: int, frame_id: str) -> bytes:
+    """The serialized bytes between header.stamp and the data of a stack-layout cloud of ``ns`` points
+    (body offsets relative to the byte after the encapsulation; the stamp took 0..7)."""
+    body = bytearray(8)
+
+    def u32(v: int) -> None:
+        body.extend(b'\x00' * ((-len(body)) % 4))
+        body.extend(struct.pack('<I', v))
+
+    def string(text: str) -> None:
+        raw = text.encode('utf-8') + b'\x00'
+        u32(len(raw))
+        body.extend(raw)
+
+    string(frame_id)
+    u32(1)                                   # height
+    u32(ns)                                  # width
+    u32(len(FIELDS))
+    for i, name in enumerate(FIELDS):        # PointField: name, offset, datatype (uint8), count
+        string(name)
+        u32(8 * i)
+        body.append(PointField.FLOAT64)
+        u32(1)
+    body.append(0)                           # is_bigendian
+    u32(POINT_STEP)
+    u32(POINT_STEP * ns)                     # row_step
+    u32(POINT_STEP * ns)                     # data: sequence<uint8> length
+    return bytes(body[8:])
+
+
+def proximity_bytes(stamp: float, points, distances: SensorDistances, frame_id: str = FRAME_ID) -> bytes:
+    """:func:`proximity_to_msg` serialized (for a raw publish; what rclpy's ``serialize_message`` of
+    that message gives, padding zeroed), the same checks."""
+    header_stamp, cols = _wire_table(stamp, points, distances)
+    return b''.join((_ENCAPSULATION_LE, _STAMP.pack(header_stamp.sec, header_stamp.nanosec),
+                     _wire_template(cols.shape[0], frame_id), cols.tobytes(), b'\x01'))
+
+
+def proximity_from_bytes(data: bytes, n_sensors: int, frame_id: str = FRAME_ID) -> ProximityReading:
+    """:func:`proximity_from_msg` of a serialized PointCloud2: read directly when everything but the
+    stamp, the data and is_dense is byte for byte the stack's own layout of ``n_sensors`` points, else
+    through rclpy's deserializer (a foreign layout, another padding); the same values, the same checks
+    and :class:`ProximityMsgError` either way."""
+    template = _wire_template(n_sensors, frame_id)
+    end = _HEAD + len(template)
+    if (len(data) == end + POINT_STEP * n_sensors + 1 and data[:4] == _ENCAPSULATION_LE
+            and data[_HEAD:end] == template):
+        sec, nsec = _STAMP.unpack_from(data, 4)
+        table = np.frombuffer(data, '<f8', n_sensors * len(FIELDS), end).reshape(n_sensors, len(FIELDS))
+        return _reading(sec + 1e-9 * nsec, table.astype(float))
+    return proximity_from_msg(deserialize_message(data, PointCloud2), n_sensors, frame_id)
 
 
 def _layout(msg: PointCloud2) -> np.dtype:
@@ -189,22 +267,29 @@ def proximity_from_msg(msg: PointCloud2, n_sensors: int | None = None,
         raise ProximityMsgError(f'data: expected {msg.row_step} bytes, got {len(data)}')
     rec = np.frombuffer(data, dtype=layout, count=ns)
     table = np.stack([rec[n].astype(float) for n in FIELDS], axis=1) if ns else np.zeros((0, 9))
+    return _reading(stamp_to_sec(msg.header.stamp), table)
+
+
+def _reading(stamp: float, table: np.ndarray) -> ProximityReading:
+    """The checked :class:`ProximityReading` of a decoded (ns, 9) table in :data:`FIELDS` order."""
+    ns = table.shape[0]
     bad = ~np.isfinite(table)
     if bad.any():
         i, j = np.argwhere(bad)[0]
         raise ProximityMsgError(f'{FIELDS[j]}[point {int(i)}]: must be finite, got {float(table[i, j])!r}')
     ids = table[:, 7]
-    if (ids != np.round(ids)).any() or not np.array_equal(np.sort(ids), np.arange(ns)):
-        raise ProximityMsgError(f'id: expected each sensor index 0..{ns - 1} exactly once, '
-                                f'got {ids.tolist()}')
-    table = table[np.argsort(ids, kind='stable')]
+    if not np.array_equal(ids, np.arange(ns)):          # the stack's own order needs no sorting
+        if (ids != np.round(ids)).any() or not np.array_equal(np.sort(ids), np.arange(ns)):
+            raise ProximityMsgError(f'id: expected each sensor index 0..{ns - 1} exactly once, '
+                                    f'got {ids.tolist()}')
+        table = table[np.argsort(ids, kind='stable')]
     flags = table[:, 8]
     bad = (flags != np.round(flags)) | (flags < 0) | (flags > _ALL_FLAGS)
     if bad.any():
         i = int(np.argmax(bad))
         raise ProximityMsgError(f'flags[sensor {i}]: {float(flags[i])!r} is not an integral bitmask of 1|2|4')
     return ProximityReading(
-        stamp=stamp_to_sec(msg.header.stamp),
+        stamp=stamp,
         sensor_id=_readonly(np.arange(ns)),
         points=_readonly(table[:, 0:3]),
         vector=_readonly(table[:, 3:6]),

@@ -14,14 +14,18 @@ Thin wrapper: kinematics (:class:`boom_core.robot.kinematics.Kinematics`), dista
   warning naming its ns and id and the rest of the array is applied);
 * publishes ``/proximity`` (PointCloud2, one point per sensor) at ``rate``, computed
   from the latest joint state (``header.stamp`` = its stamp), and at once when ``/obstacles``
-  changes (an obstacle that appears reaches the controller without waiting for the next period). Before the first valid
+  changes (an obstacle that appears reaches the controller without waiting for the next period:
+  the callback only queues the serialized array and wakes the loop thread, which applies every
+  queued array in order and publishes; a burst of changes costs at most one extra update per
+  half period, :data:`WAKE_GAP`). Before the first valid
   joint state nothing is published. When the last one was *received* more than
   ``joint_state_timeout`` s ago, every point is published stale: last known sensor
   point, zero vector, ``distance = sensing_range``, ``flags = 1 | 4`` -- distances of an
   old configuration are never published;
 * the updates run in a loop thread at ``rate`` (:class:`boom_ros.node_utils.FixedRateLoop`, SCHED_FIFO
-  ``rt_priority`` where the OS allows it: the distances are an input of the control loop);
-  the obstacle callback and the loop share one lock;
+  ``rt_priority`` where the OS allows it: the distances are an input of the control loop), the
+  obstacle changes too (at normal priority in the executor thread, a change took 4-18 ms of wall
+  time on the loaded 2 cores for 2-4 ms of CPU); the loop and the executor's timers share one lock;
 * publishes ``/proximity/links`` with every ``/proximity``: the same PointCloud2 format, one point per
   link capsule (``id`` = the link index of the robot description): the closest point on the
   capsule axis to the obstacles that count for that link, its signed distance (capsule clearance =
@@ -37,6 +41,7 @@ Thin wrapper: kinematics (:class:`boom_core.robot.kinematics.Kinematics`), dista
 """
 from __future__ import annotations
 
+import collections
 import math
 import sys
 import threading
@@ -49,7 +54,7 @@ from boom_core.world.allowed_contacts import allowed_contacts_from_config
 from boom_core.world.scenario import ScenarioError, load_scenario
 from boom_core.world.obstacles import ObstacleError, ObstacleSet
 from boom_core.world.proximity import ProximityFlag, ProximityWorld
-from boom_ros.joint_msgs import JointMsgError, joint_state_from_bytes
+from boom_ros.joint_msgs import JointMsgError, joint_state_from_bytes, sec_to_stamp
 from boom_ros.node_utils import (
     LATCHED_QOS,
     ConfigError,
@@ -62,9 +67,10 @@ from boom_ros.node_utils import (
 )
 from boom_ros.plausibility import JointPlausibility
 from boom_ros.obstacle_msgs import apply_marker_array
-from boom_ros.proximity_msgs import ProximityMsgError, proximity_to_msg
+from boom_ros.proximity_msgs import ProximityMsgError, proximity_bytes
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState, PointCloud2
 from visualization_msgs.msg import MarkerArray
 
@@ -93,6 +99,9 @@ def parse_allowed_contacts(text: str, link_names):
         entries.append({'link': link.strip(), 'group': group.strip()})
     return allowed_contacts_from_config(entries, link_names)
 LOG_THROTTLE = 1.0  # [s] between repeated warnings of one kind
+#: shortest time between two loop updates woken by /obstacles changes, in periods: a burst of changes
+#: (1000 /s) costs at most two extra updates per period at the loop's priority
+WAKE_GAP = 0.5
 
 class ProximitySensorSim(Node):
     """See the module docstring."""
@@ -133,6 +142,7 @@ class ProximitySensorSim(Node):
         self.js_received = -math.inf   # time.monotonic() of the last valid joint state
         self.points = None             # (ns,3) of the latest configuration
         self.cache_key = None
+        self.link_key = None           # the cache_key link_truth was computed for
         self.truth = None              # SensorDistances of (js_seq, obstacle_rev, range)
         self.last = None               # (points, SensorDistances, stamp msg) last published
         self.published = 0
@@ -144,10 +154,11 @@ class ProximitySensorSim(Node):
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.inputs = input_node(self)
         self.js_in = LatestInput(self.inputs, JointState, '/joint_states', 10)
-        self.create_subscription(MarkerArray, '/obstacles', self._on_obstacles, LATCHED_QOS)
+        self._obstacle_queue: collections.deque[bytes] = collections.deque()   # serialized, in arrival order
+        self.create_subscription(MarkerArray, '/obstacles', self._on_obstacles, LATCHED_QOS, raw=True)
         self._lock = threading.Lock()
         self.loop = FixedRateLoop(1.0 / self.p['rate'], self._tick, 'proximity_loop', self.p['rt_priority'],
-                                  warn=self.get_logger().warning)
+                                  warn=self.get_logger().warning, min_wake_gap=WAKE_GAP / self.p['rate'])
         self.loops = (self.loop,)              # started by run_node once the node is spun
         if self.p['visualization_rate'] > 0.0:
             self.create_timer(1.0 / self.p['visualization_rate'], self._publish_markers)
@@ -198,9 +209,16 @@ class ProximitySensorSim(Node):
         self.js_sample, self.js_received = sample, now
         self.js_seq += 1
 
-    def _on_obstacles(self, msg: MarkerArray) -> None:
-        with self._lock:
-            self._apply_obstacles(msg)
+    def _on_obstacles(self, data: bytes) -> None:
+        """Executor thread: queue the change for the loop thread and wake it (no decoding here)."""
+        self._obstacle_queue.append(data)
+        self.loop.wake()
+
+    def _take_obstacles(self) -> None:
+        """Loop thread (lock held): apply every queued /obstacles array in arrival order."""
+        queue = self._obstacle_queue
+        while queue:
+            self._apply_obstacles(deserialize_message(queue.popleft(), MarkerArray))
 
     def _apply_obstacles(self, msg: MarkerArray) -> None:
         obstacles, errors = apply_marker_array(self.obstacles, msg)
@@ -210,7 +228,6 @@ class ProximitySensorSim(Node):
         self.rejected_total += len(errors)
         self.obstacles = obstacles
         self.obstacle_rev += 1
-        self._update()                # publish the changed distances now, not at the next period
 
     # -- outputs ----------------------------------------------------------
     def _stale(self) -> bool:
@@ -226,13 +243,21 @@ class ProximitySensorSim(Node):
                 self.points = self.kin.sensor_points()
             self.world.sync(self.obstacles)
             self.truth = self.world.sensor_distances(self.points, self.p['sensing_range'])
-            self.link_truth = self.world.link_distances(*self.kin.link_capsules(), self.p['sensing_range'])
-            self.link_points = self.link_truth.points
             self.cache_key = key
         return self.points, self.truth
 
+    def _true_links(self):
+        """The link capsules' closest points of the configuration and world of :meth:`_true_reading`
+        (cached; computed after /proximity is out: the repulsion's input first)."""
+        if self.link_key != self.cache_key:
+            self.link_truth = self.world.link_distances(*self.kin.link_capsules(), self.p['sensing_range'])
+            self.link_points = self.link_truth.points
+            self.link_key = self.cache_key
+        return self.link_points, self.link_truth
+
     def _tick(self) -> None:
         with self._lock:
+            self._take_obstacles()
             self._update()
 
     def _update(self) -> None:
@@ -250,26 +275,29 @@ class ProximitySensorSim(Node):
         else:
             points, truth = self._true_reading()
             sd = self.faults.apply(truth, rng)
-            link_points, link_sd = self.link_points, self.link_truth
+            link_points = link_sd = None           # after /proximity is published
+        stamp = self.js_sample.stamp
         try:
-            msg = proximity_to_msg(self.js_sample.stamp, points, sd)
+            data = proximity_bytes(stamp, points, sd)          # serialized: a raw publish
         except ProximityMsgError as exc:  # never publish non-finite values
             self._warn('encode', f'/proximity not published: {exc}')
             points, sd = np.nan_to_num(points), stale_reading(self.ns, rng)
-            msg = proximity_to_msg(self.js_sample.stamp, points, sd)
-        self.pub.publish(msg)
+            data = proximity_bytes(stamp, points, sd)
+        self.pub.publish(data)
         self.published += 1
+        if link_sd is None:
+            link_points, link_sd = self._true_links()
         if link_points is not None:
             try:
-                self.pub_links.publish(proximity_to_msg(self.js_sample.stamp, link_points, link_sd))
+                self.pub_links.publish(proximity_bytes(stamp, link_points, link_sd))
             except ProximityMsgError as exc:
                 self._warn('encode_links', f'/proximity/links not published: {exc}')
-        self.last = (points, sd, msg.header.stamp)
+        self.last = (points, sd, stamp)
 
     def _publish_markers(self) -> None:
         if self.last is not None:
             points, sd, stamp = self.last
-            self.viz_pub.publish(proximity_markers(points, sd, stamp, self.p['sensing_range']))
+            self.viz_pub.publish(proximity_markers(points, sd, sec_to_stamp(stamp), self.p['sensing_range']))
 
     def _publish_diagnostics(self) -> None:
         stale = self._stale()

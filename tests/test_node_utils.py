@@ -168,41 +168,6 @@ def test_fixed_rate_loop_keeps_its_period_skips_missed_deadlines_and_reports_a_r
     assert isinstance(boom.error, ZeroDivisionError) and not boom.running
 
 
-def test_a_woken_loop_calls_at_once_and_a_burst_of_wakes_costs_one_call_per_gap():
-    """period 10 s: without wake() nothing is called for 10 s; each wake() is served within the
-    (generous, loaded-machine) 1 s; 1 s of continuous wakes with a 0.25 s gap: at most 1 / 0.25 + 1 calls."""
-    import time
-
-    import pytest
-    from boom_ros.node_utils import ConfigError, FixedRateLoop
-
-    calls = []
-    loop = FixedRateLoop(10.0, lambda: calls.append(time.monotonic()), min_wake_gap=0.25).start()
-    try:
-        for k in range(3):
-            time.sleep(0.3)
-            t = time.monotonic()
-            loop.wake()
-            while len(calls) <= k and time.monotonic() - t < 1.0:
-                time.sleep(0.005)
-            assert len(calls) == k + 1, f'wake {k} not served within 1 s'
-        n = len(calls)
-        end = time.monotonic() + 1.0
-        while time.monotonic() < end:
-            loop.wake()
-            time.sleep(0.001)
-        time.sleep(0.3)                         # the last pending wake is served after its gap
-        burst = len(calls) - n
-        assert 2 <= burst <= 5, f'{burst} calls for ~1000 wakes in 1 s with a 0.25 s gap'
-        assert loop.woken == len(calls) and loop.periods == []
-    finally:
-        loop.stop()
-    with pytest.raises(RuntimeError, match='not wakeable'):
-        FixedRateLoop(0.01, lambda: None).wake()
-    with pytest.raises(ConfigError, match='min_wake_gap'):
-        FixedRateLoop(0.01, lambda: None, min_wake_gap=-1.0)
-
-
 def test_enforced_security_is_refused_with_one_sentence():
     """DDS Security is compiled out of the wheels' Fast DDS: Enforce must refuse, not run open."""
     from boom_ros.node_utils import security_refusal

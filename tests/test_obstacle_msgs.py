@@ -282,3 +282,48 @@ def test_coalesced_arrays_apply_like_the_sequence_with_fewer_markers(rng):
     burst = [MarkerArray(markers=[_marker(Marker.SPHERE, 'g', 1, (k, 0, 0))]) for k in range(1000)]
     (only,) = coalesce_marker_arrays(burst).markers
     assert only.pose.position.x == 999
+
+
+def test_a_serialized_array_that_starts_with_deleteall_is_recognised_without_decoding():
+    """The raw peek agrees with the decoded first marker, for frame ids and namespaces of every
+    length modulo 4 (the CDR padding), and is False for empty, foreign or truncated bytes."""
+    from boom_ros.obstacle_msgs import starts_with_deleteall
+    for frame in ('', 'w', 'wo', 'world', 'worl'):
+        for ns in ('', 'g', 'gr', 'grp', 'obstacles'):
+            for action in (Marker.ADD, Marker.DELETE, Marker.DELETEALL):
+                first = Marker(action=action, ns=ns, id=7, type=Marker.SPHERE)
+                first.header.frame_id = frame
+                data = serialize_message(MarkerArray(markers=[first, _marker(Marker.SPHERE, 'g', 1, (0, 0, 0))]))
+                assert starts_with_deleteall(data) == (action == Marker.DELETEALL), (frame, ns, action)
+    data = serialize_message(MarkerArray(markers=[Marker(action=Marker.DELETEALL)]))
+    assert starts_with_deleteall(data)
+    assert not starts_with_deleteall(data[:20])
+    assert not starts_with_deleteall(serialize_message(MarkerArray()))
+    assert not starts_with_deleteall(b'\x00\x00\x00\x00' + data[4:])     # big endian / foreign
+
+
+def test_arrays_before_the_last_complete_one_are_superseded(rng):
+    """Random sequences of complete (DELETEALL first) and incremental arrays: applying what
+    ``unsuperseded`` keeps gives the obstacles of applying all of them in order."""
+    from boom_ros.obstacle_msgs import unsuperseded
+    for _ in range(100):
+        msgs = []
+        for _ in range(int(rng.integers(1, 8))):
+            markers = [Marker(action=Marker.DELETEALL)] if rng.random() < 0.4 else []
+            for _ in range(int(rng.integers(0, 3))):
+                markers.append(_marker(Marker.SPHERE, 'g', int(rng.integers(1, 4)), tuple(rng.uniform(-5, 5, 3)),
+                                       scale=(1, 1, 1)))
+            msgs.append(MarkerArray(markers=markers))
+        raws = [serialize_message(m) for m in msgs]
+        kept = unsuperseded(raws)
+        assert kept == raws[len(raws) - len(kept):] and len(kept) >= 1
+        full, part = ObstacleSet(), ObstacleSet()
+        for m in msgs:
+            full, _ = apply_marker_array(full, m)
+        for r in kept:
+            part, _ = apply_marker_array(part, deserialize_message(r, MarkerArray))
+        assert sorted(full.ids) == sorted(part.ids)
+        for i in full.ids:
+            assert full.get(i).pose.position.tolist() == part.get(i).pose.position.tolist()
+    complete = serialize_message(MarkerArray(markers=[Marker(action=Marker.DELETEALL)]))
+    assert unsuperseded([complete] * 1000) == [complete]

@@ -401,11 +401,10 @@ def test_unknown_frozen_sensor_is_a_configuration_error_exit_1(launch_nodes):  #
 def test_an_obstacle_change_is_published_at_once_not_at_the_next_period(launch_nodes, ros_node, model,  # noqa: F811
                                                                           home_points):
     """At rate 1 Hz, each of five changes of /obstacles (the sphere near SENSOR appears, is cleared;
-    0.55-1.55 s apart at random: more than the woken calls' gap of half a period, and no phase lock to
-    the deadlines) reaches /proximity well within the period: the change wakes the update loop.
-    Without that, each change waits for the next deadline, uniformly 0-1 s: all five within 0.2 s by
-    chance p = 0.2^5 = 3e-4 (checked: without the wake the delays are 0.39-0.40 s with a fixed 0.6 s
-    spacing)."""
+    0.55-1.55 s apart at random: no phase lock to the deadlines) reaches /proximity well within the
+    period: the obstacle callback publishes the change. Published only at the deadlines, each change
+    would wait uniformly 0-1 s: all five within 0.2 s by chance p = 0.2^5 = 3e-4 (checked with a
+    deadline-only variant: delays 0.16-0.94 s)."""
     remaps = {t: '/wake' + t for t in ('/joint_states', '/obstacles', '/proximity', '/proximity/links')}
     launch_nodes(MODULE, name='proximity_wake', params={'rate': 1.0}, remaps=remaps)
     prox = ros_node.subscribe('/wake/proximity', PointCloud2, qos=10)

@@ -169,10 +169,10 @@ class ControllerNode(Node):
         self.loop = FixedRateLoop(self.period, self._tick, 'control_loop', self.p['rt_priority'],
                                   warn=self.get_logger().warning)
         self.loops = (self.loop,)             # started by run_node once the node is spun
-        # markers and the status republish: an executor timer, not part of a tick. In a tick their
-        # ~2 ms made every viz_rate-th tick miss the next deadline (docs/controller.md); from the
-        # executor thread they delay a tick by at most the GIL switch interval (0.5 ms) while they run
-        self.create_timer(1.0 / self.p['viz_rate'], self._publish_slow)
+        # markers and the status republish (~0.6 ms) run in the slack right after a control tick,
+        # never as an independent timer callback that could delay the next tick
+        self._slow_every = max(1, round(self.p['rate'] / self.p['viz_rate']))
+        self._ticks_since_slow = 0
         self.create_timer(self.p['diagnostics_period'], self._publish_diagnostics)
         self.get_logger().info(f'controller running at {self.p["rate"]:.0f} Hz, {self.ns} sensors')
 
@@ -370,19 +370,20 @@ class ControllerNode(Node):
             if status in (ControlStatus.PROTECTIVE_STOP, ControlStatus.PATH_TOLERANCE_VIOLATED):
                 why = out.info.get('path_tolerance') or f'point {out.info.get("protective_stop")} in the stop zone'
                 self._warn(status.value, f'{status.value}: {why}')
+        self._ticks_since_slow += 1
+        if self._ticks_since_slow >= self._slow_every:
+            self._ticks_since_slow = 0
+            self._publish_slow()
 
     def _publish_slow(self) -> None:
-        """Executor thread, at ``viz_rate``: the status republish and the markers of the last step."""
-        with self._lock:                 # a consistent snapshot (the step replaces these references)
-            status, setpoint, prox = self.status, self.setpoint, self.prox
-        if status is not None:
-            self.pub_status.publish(String(data=status.value))
+        if self.status is not None:
+            self.pub_status.publish(String(data=self.status.value))
         stamp = self.get_clock().now().to_msg()
         sp_p = sp_r = pts = vec = ok = None
-        if setpoint is not None:
-            sp_p, sp_r = setpoint.p, setpoint.R
-        if prox is not None:
-            r = prox[1]
+        if self.setpoint is not None:
+            sp_p, sp_r = self.setpoint.p, self.setpoint.R
+        if self.prox is not None:
+            r = self.prox[1]
             pts, vec, ok = r.points, r.vector, (r.flags & int(ProximityFlag.NO_OBSTACLE_IN_RANGE)) == 0
         self.pub_viz.publish(visualization_markers(stamp, sp_p, sp_r, pts, vec, ok))
 

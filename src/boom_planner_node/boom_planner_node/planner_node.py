@@ -59,7 +59,7 @@ from boom_ros.node_utils import (
     input_node,
     run_node,
 )
-from boom_ros.obstacle_msgs import apply_marker_array, coalesce_marker_arrays
+from boom_ros.obstacle_msgs import apply_marker_array, coalesce_marker_arrays, unsuperseded
 from boom_ros.trajectory_msgs import FRAME_ID, TrajectoryMsgError, trajectory_to_msg
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.serialization import deserialize_message
@@ -239,7 +239,7 @@ class PlannerNode(Node):
         raws = self.obstacles_in.take_all()
         if not raws:
             return
-        msg = coalesce_marker_arrays([deserialize_message(r, MarkerArray) for r in raws])
+        msg = coalesce_marker_arrays([deserialize_message(r, MarkerArray) for r in unsuperseded(raws)])
         now = self._now()
         obstacles, errors = apply_marker_array(self.obstacles, msg)
         if self._obstacles_time is not None and now - self._obstacles_time > 1e-3:

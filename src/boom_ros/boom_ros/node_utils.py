@@ -202,24 +202,13 @@ class FixedRateLoop:
     skips the deadlines already missed (no burst of catch-up calls) and counts an overrun. The thread
     runs at SCHED_FIFO ``rt_priority`` when the OS allows it (``warn`` gets one message when it does
     not); it never spins: between calls it sleeps. ``periods`` keeps the last ``keep`` measured
-    periods [s] of the deadline calls (for benchmarks and diagnostics).
-
-    ``min_wake_gap`` [s] (None: not wakeable) lets another thread ask for an extra call at once
-    (:meth:`wake`, e.g. an input that changed and should not wait for the next deadline): it runs at
-    once, or ``min_wake_gap`` after the previous woken call started, however many wakes arrive (a
-    burst costs at most one extra call per gap); the deadline calls keep their schedule.
+    periods [s] (for benchmarks and diagnostics).
     """
 
     def __init__(self, period: float, callback: Callable[[], None], name: str = 'loop',
-                 rt_priority: int = 0, warn: Callable[[str], None] | None = None, keep: int = 0,
-                 min_wake_gap: float | None = None):
+                 rt_priority: int = 0, warn: Callable[[str], None] | None = None, keep: int = 0):
         if not (period > 0.0 and math.isfinite(period)):
             raise ConfigError(f'{name}: period must be finite and > 0, got {period!r} s')
-        if min_wake_gap is not None and not (0.0 <= min_wake_gap < math.inf):
-            raise ConfigError(f'{name}: min_wake_gap must be finite and >= 0, got {min_wake_gap!r} s')
-        self.min_wake_gap = min_wake_gap
-        self.woken = 0                 # calls made by wake() (not counted as periods)
-        self._wake = threading.Event()
         self.period = float(period)
         self.callback = callback
         self.name = name
@@ -244,12 +233,6 @@ class FixedRateLoop:
         if self._thread is not None and self._thread is not threading.current_thread():
             self._thread.join(timeout)
 
-    def wake(self) -> None:
-        """Ask for one extra call as soon as ``min_wake_gap`` allows (thread safe, never blocks)."""
-        if self.min_wake_gap is None:
-            raise RuntimeError(f'{self.name}: not wakeable (constructed without min_wake_gap)')
-        self._wake.set()
-
     @property
     def running(self) -> bool:
         return self._thread is not None and self._thread.is_alive()
@@ -267,32 +250,10 @@ class FixedRateLoop:
         period = self.period
         deadline = time.monotonic() + period
         last = None
-        started = -math.inf            # start of the previous woken call
-        wake = self._wake
         while not self._stop.is_set():
-            now = time.monotonic()
-            if self.min_wake_gap is not None:
-                # an early call for wake(), unless the deadline comes first
-                early = started + self.min_wake_gap
-                if wake.is_set() and now >= early and now < deadline:
-                    wake.clear()
-                    started = now
-                    if not self._call():
-                        return
-                    self.woken += 1
-                    continue
-                delay = deadline - now
-                if delay > 0.0:
-                    if wake.is_set():          # woken within the gap: sleep until it has passed
-                        time.sleep(max(0.0, min(delay, early - now)))
-                    else:
-                        wake.wait(delay)
-                    continue
-                wake.clear()                   # this deadline call serves a pending wake too
-            else:
-                delay = deadline - now
-                if delay > 0.0:
-                    time.sleep(delay)
+            delay = deadline - time.monotonic()
+            if delay > 0.0:
+                time.sleep(delay)
             now = time.monotonic()
             if self.keep:
                 if last is not None:
@@ -300,23 +261,17 @@ class FixedRateLoop:
                     if len(self.periods) > 2 * self.keep:
                         del self.periods[:-self.keep]
                 last = now
-            if not self._call():
+            try:
+                self.callback()
+            except Exception as exc:  # noqa: BLE001 - reported by run_node, which stops the node
+                self.error = exc
                 return
+            self.calls += 1
             deadline += period
             late = time.monotonic() - deadline
             if late > 0.0:          # missed one or more deadlines: skip them
                 self.overruns += 1
                 deadline += period * math.ceil(late / period)
-
-    def _call(self) -> bool:
-        """One call of the callback; False (and ``error`` set) when it raised."""
-        try:
-            self.callback()
-        except Exception as exc:  # noqa: BLE001 - reported by run_node, which stops the node
-            self.error = exc
-            return False
-        self.calls += 1
-        return True
 
 
 class LatestInput:

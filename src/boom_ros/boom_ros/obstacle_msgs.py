@@ -44,6 +44,7 @@ from __future__ import annotations
 
 import json
 import math
+import struct
 
 import numpy as np
 from boom_core.world.obstacles import (
@@ -277,6 +278,37 @@ def coalesce_marker_arrays(msgs) -> MarkerArray:
                 last_add.pop(marker.id, None)
             out.append(marker)
     return MarkerArray(markers=[m for m in out if m is not None])
+
+
+def starts_with_deleteall(data: bytes) -> bool:
+    """Whether a *serialized* MarkerArray's first marker is a DELETEALL (the array is then the
+    complete set: the arrays queued before it are superseded), read without deserializing it.
+
+    XCDR1 little endian (encapsulation ``00 01 00 00``; offsets relative to the byte after it):
+    ``markers`` count (uint32), then marker 0: header.stamp (8 bytes), header.frame_id and ns
+    (strings: uint32 length incl. NUL + bytes, 4-aligned), id, type, action (int32). False for
+    anything else (another encoding, an empty or truncated array): such an array is applied in order.
+    """
+    try:
+        if data[:4] != b'\x00\x01\x00\x00' or struct.unpack_from('<I', data, 4)[0] < 1:
+            return False
+        pos = 4 + 4 + 8                                  # count, stamp
+        for _ in range(2):                               # frame_id, ns
+            pos += 4 + struct.unpack_from('<I', data, pos)[0]
+            pos += (-(pos - 4)) % 4
+        return struct.unpack_from('<i', data, pos + 8)[0] == Marker.DELETEALL   # after id, type
+    except struct.error:
+        return False
+
+
+def unsuperseded(raws: list[bytes]) -> list[bytes]:
+    """The serialized arrays of ``raws`` (in arrival order) that still matter: from the last one that
+    starts with a DELETEALL on (:func:`starts_with_deleteall`); all of them when none does. Applying
+    these in order gives the same obstacles as applying all (a burst of complete sets costs one)."""
+    for i in range(len(raws) - 1, 0, -1):
+        if starts_with_deleteall(raws[i]):
+            return raws[i:]
+    return raws
 
 
 def obstacles_from_marker_array(msg: MarkerArray) -> tuple[ObstacleSet, list[str]]:

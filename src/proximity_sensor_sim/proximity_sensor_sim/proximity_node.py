@@ -14,18 +14,15 @@ Thin wrapper: kinematics (:class:`boom_core.robot.kinematics.Kinematics`), dista
   warning naming its ns and id and the rest of the array is applied);
 * publishes ``/proximity`` (PointCloud2, one point per sensor) at ``rate``, computed
   from the latest joint state (``header.stamp`` = its stamp), and at once when ``/obstacles``
-  changes (an obstacle that appears reaches the controller without waiting for the next period:
-  the callback only queues the serialized array and wakes the loop thread, which applies every
-  queued array in order and publishes; a burst of changes costs at most one extra update per
-  half period, :data:`WAKE_GAP`). Before the first valid
+  changes (an obstacle that appears reaches the controller without waiting for the next period;
+  /proximity/links is computed after /proximity is out). Before the first valid
   joint state nothing is published. When the last one was *received* more than
   ``joint_state_timeout`` s ago, every point is published stale: last known sensor
   point, zero vector, ``distance = sensing_range``, ``flags = 1 | 4`` -- distances of an
   old configuration are never published;
 * the updates run in a loop thread at ``rate`` (:class:`boom_ros.node_utils.FixedRateLoop`, SCHED_FIFO
-  ``rt_priority`` where the OS allows it: the distances are an input of the control loop), the
-  obstacle changes too (at normal priority in the executor thread, a change took 4-18 ms of wall
-  time on the loaded 2 cores for 2-4 ms of CPU); the loop and the executor's timers share one lock;
+  ``rt_priority`` where the OS allows it: the distances are an input of the control loop);
+  the obstacle callback and the loop share one lock;
 * publishes ``/proximity/links`` with every ``/proximity``: the same PointCloud2 format, one point per
   link capsule (``id`` = the link index of the robot description): the closest point on the
   capsule axis to the obstacles that count for that link, its signed distance (capsule clearance =
@@ -41,7 +38,6 @@ Thin wrapper: kinematics (:class:`boom_core.robot.kinematics.Kinematics`), dista
 """
 from __future__ import annotations
 
-import collections
 import math
 import sys
 import threading
@@ -70,7 +66,6 @@ from boom_ros.obstacle_msgs import apply_marker_array
 from boom_ros.proximity_msgs import ProximityMsgError, proximity_bytes
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
-from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState, PointCloud2
 from visualization_msgs.msg import MarkerArray
 
@@ -99,9 +94,6 @@ def parse_allowed_contacts(text: str, link_names):
         entries.append({'link': link.strip(), 'group': group.strip()})
     return allowed_contacts_from_config(entries, link_names)
 LOG_THROTTLE = 1.0  # [s] between repeated warnings of one kind
-#: shortest time between two loop updates woken by /obstacles changes, in periods: a burst of changes
-#: (1000 /s) costs at most two extra updates per period at the loop's priority
-WAKE_GAP = 0.5
 
 class ProximitySensorSim(Node):
     """See the module docstring."""
@@ -154,11 +146,10 @@ class ProximitySensorSim(Node):
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.inputs = input_node(self)
         self.js_in = LatestInput(self.inputs, JointState, '/joint_states', 10)
-        self._obstacle_queue: collections.deque[bytes] = collections.deque()   # serialized, in arrival order
-        self.create_subscription(MarkerArray, '/obstacles', self._on_obstacles, LATCHED_QOS, raw=True)
+        self.create_subscription(MarkerArray, '/obstacles', self._on_obstacles, LATCHED_QOS)
         self._lock = threading.Lock()
         self.loop = FixedRateLoop(1.0 / self.p['rate'], self._tick, 'proximity_loop', self.p['rt_priority'],
-                                  warn=self.get_logger().warning, min_wake_gap=WAKE_GAP / self.p['rate'])
+                                  warn=self.get_logger().warning)
         self.loops = (self.loop,)              # started by run_node once the node is spun
         if self.p['visualization_rate'] > 0.0:
             self.create_timer(1.0 / self.p['visualization_rate'], self._publish_markers)
@@ -209,16 +200,9 @@ class ProximitySensorSim(Node):
         self.js_sample, self.js_received = sample, now
         self.js_seq += 1
 
-    def _on_obstacles(self, data: bytes) -> None:
-        """Executor thread: queue the change for the loop thread and wake it (no decoding here)."""
-        self._obstacle_queue.append(data)
-        self.loop.wake()
-
-    def _take_obstacles(self) -> None:
-        """Loop thread (lock held): apply every queued /obstacles array in arrival order."""
-        queue = self._obstacle_queue
-        while queue:
-            self._apply_obstacles(deserialize_message(queue.popleft(), MarkerArray))
+    def _on_obstacles(self, msg: MarkerArray) -> None:
+        with self._lock:
+            self._apply_obstacles(msg)
 
     def _apply_obstacles(self, msg: MarkerArray) -> None:
         obstacles, errors = apply_marker_array(self.obstacles, msg)
@@ -228,6 +212,7 @@ class ProximitySensorSim(Node):
         self.rejected_total += len(errors)
         self.obstacles = obstacles
         self.obstacle_rev += 1
+        self._update()                # publish the changed distances now, not at the next period
 
     # -- outputs ----------------------------------------------------------
     def _stale(self) -> bool:
@@ -257,7 +242,6 @@ class ProximitySensorSim(Node):
 
     def _tick(self) -> None:
         with self._lock:
-            self._take_obstacles()
             self._update()
 
     def _update(self) -> None:

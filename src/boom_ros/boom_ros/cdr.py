@@ -19,9 +19,9 @@ import struct
 
 import numpy as np
 
-_ENCAPSULATION_LE = b'\x00\x01\x00\x00'
+ENCAPSULATION_LE = b'\x00\x01\x00\x00'
 _U32 = struct.Struct('<I')
-_STAMP = struct.Struct('<iI')
+STAMP = struct.Struct('<iI')
 
 
 def _pad(n: int, align: int) -> int:
@@ -39,7 +39,7 @@ def string_sequence(names) -> bytes:
     return bytes(out)
 
 
-class _Writer:
+class Writer:
     def __init__(self):
         self.body = bytearray()
 
@@ -51,7 +51,13 @@ class _Writer:
         nsec = int(round((t - sec) * 1e9))
         if nsec >= 1_000_000_000:
             sec, nsec = sec + 1, nsec - 1_000_000_000
-        self.body += _STAMP.pack(sec, nsec)
+        self.body += STAMP.pack(sec, nsec)
+
+    def string(self, text: str) -> None:
+        """A CDR string: uint32 length (with the NUL), the UTF-8 bytes, NUL."""
+        raw = text.encode('utf-8') + b'\x00'
+        self.u32(len(raw))
+        self.body += raw
 
     def raw4(self, blob: bytes) -> None:
         """Bytes that start 4-aligned (a string, a string sequence)."""
@@ -70,7 +76,7 @@ class _Writer:
         self.body += _U32.pack(v)
 
     def bytes(self) -> bytes:
-        return _ENCAPSULATION_LE + bytes(self.body)
+        return ENCAPSULATION_LE + bytes(self.body)
 
 
 _EMPTY_STRING = _U32.pack(1) + b'\x00'
@@ -80,7 +86,7 @@ def encode_joint_state(stamp: float, q: np.ndarray, qd: np.ndarray, names_blob: 
                        effort: np.ndarray | None = None) -> bytes:
     """Serialized ``sensor_msgs/JointState``: header (``stamp`` [s], frame_id ''), names
     (``names_blob`` = :func:`string_sequence`), position ``q``, velocity ``qd``, ``effort`` (None: empty)."""
-    w = _Writer()
+    w = Writer()
     w.stamp(stamp)
     w.raw4(_EMPTY_STRING)
     w.raw4(names_blob)
@@ -95,7 +101,7 @@ def encode_command(stamp: float, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
     """Serialized one-point ``trajectory_msgs/JointTrajectory``: header (``stamp``, frame_id ''),
     joint_names (``names_blob``), one point (positions, velocities, accelerations, ``effort`` (None:
     empty), time_from_start 0)."""
-    w = _Writer()
+    w = Writer()
     w.stamp(stamp)
     w.raw4(_EMPTY_STRING)
     w.raw4(names_blob)
@@ -105,11 +111,11 @@ def encode_command(stamp: float, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
     w.doubles(qdd)
     w.doubles(np.zeros(0) if effort is None else effort)
     w.align(4)
-    w.body += _STAMP.pack(0, 0)
+    w.body += STAMP.pack(0, 0)
     return w.bytes()
 
 
-class _Reader:
+class Reader:
     def __init__(self, data: bytes):
         self.data = data
         self.pos = 4       # body offset 0
@@ -125,7 +131,7 @@ class _Reader:
 
     def stamp(self) -> float:
         self.align(4)
-        sec, nsec = _STAMP.unpack_from(self.data, self.pos)
+        sec, nsec = STAMP.unpack_from(self.data, self.pos)
         self.pos += 8
         return sec + 1e-9 * nsec
 
@@ -161,8 +167,8 @@ class _Reader:
         return arr.copy() if np.isfinite(arr).all() else None
 
 
-def _reader(data: bytes) -> _Reader | None:
-    return _Reader(data) if data[:4] == _ENCAPSULATION_LE else None
+def reader(data: bytes) -> Reader | None:
+    return Reader(data) if data[:4] == ENCAPSULATION_LE else None
 
 
 def encoded_names(names) -> tuple[bytes, ...]:
@@ -175,7 +181,7 @@ def decode_joint_state(data: bytes, names: tuple[bytes, ...], n: int):
     (:func:`encoded_names`) and whose
     position and velocity hold ``n`` finite values each; None otherwise (use the full decoder)."""
     try:
-        r = _reader(data)
+        r = reader(data)
         if r is None:
             return None
         stamp = r.stamp()
@@ -194,7 +200,7 @@ def decode_command(data: bytes, names: tuple[bytes, ...], n: int):
     ``n`` finite values in positions, velocities and accelerations and an effort that is empty (None)
     or ``n`` finite values; None otherwise."""
     try:
-        r = _reader(data)
+        r = reader(data)
         if r is None:
             return None
         stamp = r.stamp()

@@ -58,6 +58,7 @@ from boom_core.world.obstacles import (
     Sphere,
     quaternion_to_rotation,
 )
+from boom_ros import cdr
 from geometry_msgs.msg import Pose as PoseMsg
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -290,13 +291,15 @@ def starts_with_deleteall(data: bytes) -> bool:
     anything else (another encoding, an empty or truncated array): such an array is applied in order.
     """
     try:
-        if data[:4] != b'\x00\x01\x00\x00' or struct.unpack_from('<I', data, 4)[0] < 1:
+        r = cdr.reader(data)
+        if r is None or r.u32() < 1:
             return False
-        pos = 4 + 4 + 8                                  # count, stamp
-        for _ in range(2):                               # frame_id, ns
-            pos += 4 + struct.unpack_from('<I', data, pos)[0]
-            pos += (-(pos - 4)) % 4
-        return struct.unpack_from('<i', data, pos + 8)[0] == Marker.DELETEALL   # after id, type
+        r.stamp()
+        r.skip_string()                                  # frame_id
+        r.skip_string()                                  # ns
+        r.u32()                                          # id
+        r.u32()                                          # type
+        return r.u32() == Marker.DELETEALL
     except struct.error:
         return False
 

@@ -26,7 +26,6 @@ sensor and value.
 from __future__ import annotations
 
 import functools
-import struct
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,6 +33,7 @@ from boom_core.world.proximity import ProximityFlag, SensorDistances
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import PointCloud2, PointField
 
+from boom_ros import cdr
 from boom_ros.joint_msgs import JointMsgError, sec_to_stamp, stamp_to_sec
 
 FRAME_ID = 'world'
@@ -151,47 +151,36 @@ def _cloud(header_stamp, frame_id: str, ns: int, data: bytes) -> PointCloud2:
 #    directly. XCDR1 little endian: 4-byte encapsulation, header.stamp (int32 sec, uint32 nanosec),
 #    then everything up to the data bytes is fixed for a given frame_id and width (the template, with
 #    zero padding: Fast CDR leaves its padding uninitialised), then the data, then is_dense.
-_ENCAPSULATION_LE = b'\x00\x01\x00\x00'
-_STAMP = struct.Struct('<iI')
-_HEAD = len(_ENCAPSULATION_LE) + _STAMP.size
+_HEAD = len(cdr.ENCAPSULATION_LE) + cdr.STAMP.size
 
 
 @functools.lru_cache(maxsize=16)
 def _wire_template(ns: int, frame_id: str) -> bytes:
     """The serialized bytes between header.stamp and the data of a stack-layout cloud of ``ns`` points
-    (body offsets relative to the byte after the encapsulation; the stamp took 0..7)."""
-    body = bytearray(8)
-
-    def u32(v: int) -> None:
-        body.extend(b'\x00' * ((-len(body)) % 4))
-        body.extend(struct.pack('<I', v))
-
-    def string(text: str) -> None:
-        raw = text.encode('utf-8') + b'\x00'
-        u32(len(raw))
-        body.extend(raw)
-
-    string(frame_id)
-    u32(1)                                   # height
-    u32(ns)                                  # width
-    u32(len(FIELDS))
+    (written with :mod:`boom_ros.cdr`'s writer; alignment relative to the byte after the encapsulation)."""
+    w = cdr.Writer()
+    w.stamp(0.0)
+    w.string(frame_id)
+    w.u32(1)                                 # height
+    w.u32(ns)                                # width
+    w.u32(len(FIELDS))
     for i, name in enumerate(FIELDS):        # PointField: name, offset, datatype (uint8), count
-        string(name)
-        u32(8 * i)
-        body.append(PointField.FLOAT64)
-        u32(1)
-    body.append(0)                           # is_bigendian
-    u32(POINT_STEP)
-    u32(POINT_STEP * ns)                     # row_step
-    u32(POINT_STEP * ns)                     # data: sequence<uint8> length
-    return bytes(body[8:])
+        w.string(name)
+        w.u32(8 * i)
+        w.body.append(PointField.FLOAT64)
+        w.u32(1)
+    w.body.append(0)                         # is_bigendian
+    w.u32(POINT_STEP)
+    w.u32(POINT_STEP * ns)                   # row_step
+    w.u32(POINT_STEP * ns)                   # data: sequence<uint8> length
+    return w.bytes()[_HEAD:]
 
 
 def proximity_bytes(stamp: float, points, distances: SensorDistances, frame_id: str = FRAME_ID) -> bytes:
     """:func:`proximity_to_msg` serialized (for a raw publish; what rclpy's ``serialize_message`` of
     that message gives, padding zeroed), the same checks."""
     header_stamp, cols = _wire_table(stamp, points, distances)
-    return b''.join((_ENCAPSULATION_LE, _STAMP.pack(header_stamp.sec, header_stamp.nanosec),
+    return b''.join((cdr.ENCAPSULATION_LE, cdr.STAMP.pack(header_stamp.sec, header_stamp.nanosec),
                      _wire_template(cols.shape[0], frame_id), cols.tobytes(), b'\x01'))
 
 
@@ -202,9 +191,9 @@ def proximity_from_bytes(data: bytes, n_sensors: int, frame_id: str = FRAME_ID) 
     and :class:`ProximityMsgError` either way."""
     template = _wire_template(n_sensors, frame_id)
     end = _HEAD + len(template)
-    if (len(data) == end + POINT_STEP * n_sensors + 1 and data[:4] == _ENCAPSULATION_LE
+    if (len(data) == end + POINT_STEP * n_sensors + 1 and data[:4] == cdr.ENCAPSULATION_LE
             and data[_HEAD:end] == template):
-        sec, nsec = _STAMP.unpack_from(data, 4)
+        sec, nsec = cdr.STAMP.unpack_from(data, 4)
         table = np.frombuffer(data, '<f8', n_sensors * len(FIELDS), end).reshape(n_sensors, len(FIELDS))
         return _reading(sec + 1e-9 * nsec, table.astype(float))
     return proximity_from_msg(deserialize_message(data, PointCloud2), n_sensors, frame_id)

@@ -128,10 +128,7 @@ def proximity_to_msg(stamp: float, points, distances: SensorDistances,
     :raises ProximityMsgError: wrong shapes, non-finite values, flags outside 0..7.
     """
     header_stamp, cols = _wire_table(stamp, points, distances)
-    return _cloud(header_stamp, frame_id, cols.shape[0], cols.tobytes())
-
-
-def _cloud(header_stamp, frame_id: str, ns: int, data: bytes) -> PointCloud2:
+    ns = cols.shape[0]
     msg = PointCloud2()
     msg.header.stamp = header_stamp
     msg.header.frame_id = frame_id
@@ -142,7 +139,7 @@ def _cloud(header_stamp, frame_id: str, ns: int, data: bytes) -> PointCloud2:
     msg.point_step = POINT_STEP
     msg.row_step = POINT_STEP * ns
     msg.is_dense = True
-    msg.data = data
+    msg.data = cols.tobytes()
     return msg
 
 

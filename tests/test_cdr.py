@@ -77,3 +77,20 @@ def test_effort_round_trips_in_commands_and_joint_states():
     assert command_from_bytes(command_bytes(2.0, q, qd, qdd)).effort is None
     js = deserialize_message(joint_state_bytes(2.0, q, qd, effort=effort), JointState)
     assert np.array_equal(js.effort, effort)
+
+
+def _decoders():
+    from boom_ros.joint_msgs import JointMsgError, command_from_bytes, joint_state_from_bytes
+    from boom_ros.proximity_msgs import ProximityMsgError, proximity_from_bytes
+    from boom_ros.trajectory_msgs import TrajectoryMsgError, points_from_bytes
+    return [(joint_state_from_bytes, JointMsgError), (command_from_bytes, JointMsgError),
+            (lambda data: proximity_from_bytes(data, 16), ProximityMsgError), (points_from_bytes, TrajectoryMsgError)]
+
+
+@pytest.mark.parametrize('data', [b'', b'\x00\x01\x00\x00', b'\x00\x01\x00\x00' + b'\xff' * 64, b'not cdr at all'])
+def test_bytes_that_are_no_message_are_refused_with_the_decoders_own_error(data):
+    """A raw publisher may send any bytes: each decoder refuses them like a malformed message (rclpy's
+    RMWError would end the node that called it)."""
+    for decode, error in _decoders():
+        with pytest.raises(error, match='not a serialized'):
+            decode(data)

@@ -461,3 +461,28 @@ def test_a_group_the_tcp_link_may_touch_is_ignored_by_the_band_and_others_are_no
     allowed.set_task(start, goal, np.vstack([start.position, goal.position]))
     ignored, last = path_length(allowed)
     assert ignored == pytest.approx(straight, abs=1e-3) and last.clearance == math.inf and last.status is PlanStatus.OK
+
+
+def test_a_replan_at_a_plan_time_before_the_active_start_continues_the_active_motion_not_its_hold(model, task):
+    """The planner's time is the controller's clock (extrapolated between reports): it can go back
+    by a few ms. A replan then must not start before the active trajectory's t0, where that one
+    only holds its first pose at rest while the controller is still moving along the previous one."""
+    obstacles = ObstacleSet([Sphere(id=2, pose=Pose([0.0, 0.0, -60.0]), radius=0.6)])
+    planner = _planner(model, task)
+    t, published, _ = _run(planner, obstacles, updates=30)
+    first = published[0].trajectory
+    ahead = first.state_at(t + 6.0).p
+    obstacles.move(2, Pose(ahead + [0.0, 0.1, 0.1]), velocity=[0.0, 0.0, 0.0])
+    _, later, _ = _run(planner, obstacles, t=t + 2.0, updates=60, until=lambda u: u.trajectory is not None)
+    active = later[0].trajectory
+    assert np.linalg.norm(active.velocities[0]) > 0.05           # replanned while moving
+    obstacles.move(2, Pose(ahead + [0.0, -0.4, 0.3]), velocity=[0.0, 0.0, 0.0])
+    lead = PlannerParams.from_dict({}, model).lead_time
+    back = active.t0 - lead - 0.03                                # 30 ms before: t_now + lead < t0
+    _, again, _ = _run(planner, obstacles, t=back, updates=60, until=lambda u: u.trajectory is not None)
+    new = again[0].trajectory
+    assert new.t0 >= active.t0
+    a, b = active.state_at(new.t0), new.state_at(new.t0)
+    np.testing.assert_allclose(b.p, a.p, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(b.v, a.v, rtol=0, atol=1e-6)
+    assert np.linalg.norm(new.velocities[0]) > 0.05             # not a start from rest

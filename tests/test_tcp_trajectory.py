@@ -209,7 +209,7 @@ def _replan_from(traj, t0):
 
 def test_follower_executes_a_late_first_trajectory_from_its_start():
     traj = _plan(t0=2.0)[3]
-    follower = PlanFollower()
+    follower = PlanFollower(0.2, 0.25, 0.3)
     follower.push(traj, now=5.0)           # received 3 s after its start time
     assert follower.clock == traj.t0
     np.testing.assert_allclose(follower.sample().p, traj.positions[0])
@@ -217,7 +217,7 @@ def test_follower_executes_a_late_first_trajectory_from_its_start():
 
 def test_follower_switches_at_the_new_t0_on_its_own_clock_continuously():
     traj = _plan(t0=0.0)[3]
-    follower = PlanFollower()
+    follower = PlanFollower(0.2, 0.25, 0.3)
     follower.push(traj, now=0.0)
     for _ in range(100):                   # the controller's time scaling: clock at half speed
         follower.advance(0.005)
@@ -236,7 +236,7 @@ def test_follower_switches_at_the_new_t0_on_its_own_clock_continuously():
 
 def test_a_newer_trajectory_supersedes_queued_ones_that_start_later():
     traj = _plan(t0=0.0)[3]
-    follower = PlanFollower()
+    follower = PlanFollower(0.2, 0.25, 0.3)
     follower.push(traj, now=0.0)
     later, earlier = traj.from_state_at(3.0), traj.from_state_at(2.0)
     follower.push(later, now=0.1)
@@ -258,7 +258,7 @@ def test_start_offset_is_the_distance_to_the_first_position():
 
 def test_a_restart_follows_the_new_trajectory_from_its_start_at_once_whatever_the_clock():
     traj = _plan(t0=0.0)[3]
-    follower = PlanFollower()
+    follower = PlanFollower(0.2, 0.25, 0.3)
     follower.push(traj, now=0.0)
     follower.advance(1.0)                  # then the clock stands still (a stopped controller)
     later = traj.from_state_at(3.0)        # starts after the stopped clock: queued, it would never start
@@ -269,3 +269,103 @@ def test_a_restart_follows_the_new_trajectory_from_its_start_at_once_whatever_th
     np.testing.assert_allclose(follower.sample().p, later.positions[0])
     follower.advance(100.0)
     assert follower.done
+
+
+def _other_plan(t0):
+    """A trajectory on another path with another orientation change (not a continuation of _plan's)."""
+    th = np.linspace(0.0, 1.2, 7)
+    nodes = np.stack([1.5 * np.cos(th) + 0.3, 1.8 * np.sin(th) - 0.2, 0.2 - 0.3 * th], 1)
+    spline = BezierSpline.from_nodes(nodes)
+    geo = Geodesic.between(Rotation.from_rotvec([-0.2, 0.4, 0.1]).as_matrix(),
+                           Rotation.from_rotvec([0.3, 0.9, -1.1]).as_matrix())
+    law = plan_time_law(spline, TcpLimits(0.8, 1.0, 0.6, 0.8), geo.angle, t0=t0)
+    return TcpTrajectory.from_plan(spline, law, geo, 0.05)
+
+
+def _blend_case():
+    from boom_core.planning.tcp_trajectory import SwitchBlend
+    old, new = _plan(t0=0.0)[3], _other_plan(t0=0.5)
+    t = 1.3
+    return old, new, SwitchBlend.between(old.state_at(t), new.state_at(t), 0.2, 0.25, 0.3)
+
+
+def _assert_states_equal(a, b, atol):
+    for name in ('p', 'R', 'v', 'a', 'omega', 'omega_dot'):
+        np.testing.assert_allclose(getattr(a, name), getattr(b, name), atol=atol, err_msg=name)
+
+
+def test_a_switch_blend_starts_at_the_old_setpoint_and_ends_on_the_new_trajectory():
+    old, new, blend = _blend_case()
+    assert blend is not None and blend.start == 1.3
+    _assert_states_equal(blend.apply(new.state_at(1.3)), old.state_at(1.3), 1e-9)
+    _assert_states_equal(blend.apply(new.state_at(blend.end)), new.state_at(blend.end), 1e-9)
+
+
+def test_switch_blend_rates_are_the_derivatives_of_its_pose_and_velocities():
+    old, new, blend = _blend_case()
+    h = 1e-5
+    for t in blend.start + blend.duration * np.array([0.05, 0.3, 0.55, 0.9]):
+        sm, s, sp = (blend.apply(new.state_at(t + d)) for d in (-h, 0.0, h))
+        w_skew = (sp.R - sm.R) / (2 * h) @ s.R.T
+        np.testing.assert_allclose((sp.p - sm.p) / (2 * h), s.v, atol=1e-6)
+        np.testing.assert_allclose((sp.v - sm.v) / (2 * h), s.a, atol=1e-5)
+        np.testing.assert_allclose([w_skew[2, 1], w_skew[0, 2], w_skew[1, 0]], s.omega, atol=1e-6)
+        np.testing.assert_allclose((sp.omega - sm.omega) / (2 * h), s.omega_dot, atol=1e-5)
+
+
+def test_switch_blend_adds_no_more_acceleration_than_the_limit_beyond_the_acceleration_offset():
+    from boom_core.planning.tcp_trajectory import quintic_basis
+    old, new, blend = _blend_case()
+    e_a = old.state_at(1.3).a - new.state_at(1.3).a
+    # blend_time's bound: H0''|e|/T^2 + H1''|e_v|/T <= acc; the acceleration offset's basis is <= 1
+    accel = [np.linalg.norm(quintic_basis(t)[2] @ blend.coefficients[:, :3])
+             for t in np.linspace(0.0, blend.duration, 400)]
+    assert max(accel) <= 0.25 + np.linalg.norm(e_a) + 1e-9
+    assert blend.duration > 0.2        # the 0.2 s minimum would exceed the limit for this offset
+
+
+def test_follower_blends_a_plan_that_arrives_after_its_start_time_instead_of_jumping():
+    traj = _plan(t0=0.0)[3]
+    follower = PlanFollower(0.2, 0.25, 0.3)
+    follower.push(traj, now=0.0)
+    dt = 0.002
+    while follower.clock < 1.3 - 1e-12:
+        follower.advance(dt)
+    late = _other_plan(t0=1.0)          # its start time passed 0.3 s ago (a loaded planner)
+    jump = np.linalg.norm(traj.state_at(follower.clock).p - late.state_at(follower.clock).p)
+    assert jump > 0.1                   # what switching outright would do
+    before = follower.sample()
+    follower.push(late, now=1.3)
+    assert follower.active is late
+    _assert_states_equal(follower.sample(), before, 1e-9)
+    assert follower.switches == 1 and follower.blended == 1
+    assert abs(follower.largest_lateness - 0.3) < dt and abs(follower.largest_offset - jump) < 1e-9
+    # the setpoint moves continuously: no step larger than its own speed allows
+    prev = follower.sample()
+    while True:
+        follower.advance(dt)
+        s = follower.sample()
+        assert np.linalg.norm(s.p - prev.p) <= dt * max(np.linalg.norm(s.v), np.linalg.norm(prev.v)) + 1e-6
+        prev = s
+        if follower.clock >= 1.3 + 0.2 and follower._blend is None:
+            break
+    _assert_states_equal(follower.sample(), late.state_at(follower.clock), 1e-12)
+    follower.advance(100.0)
+    assert follower.done
+
+
+def test_follower_does_not_report_done_before_the_switch_blend_has_ended():
+    from boom_core.geometry.orientation import quat_to_matrix
+    traj = _plan(t0=0.0)[3]
+    follower = PlanFollower(0.2, 0.25, 0.3)
+    follower.push(traj, now=0.0)
+    follower.advance(1.0)
+    hold = TcpTrajectory.hold(0.5, traj.positions[-1], quat_to_matrix(traj.quaternions[-1]))
+    follower.push(hold, now=1.0)                   # late, and it ends (at rest) before its blend
+    assert follower.active is hold and follower.blended == 1
+    end = follower._blend.end
+    follower.advance(end - follower.clock - 0.01)
+    assert not follower.done
+    follower.advance(0.02)
+    assert follower.done
+    _assert_states_equal(follower.sample(), hold.state_at(follower.clock), 1e-12)

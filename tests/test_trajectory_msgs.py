@@ -7,8 +7,12 @@ from boom_core.planning.tcp_trajectory import TcpTrajectory
 from boom_ros.trajectory_msgs import (
     TcpPoints,
     TrajectoryMsgError,
+    points_bytes,
+    points_from_bytes,
     points_from_msg,
     points_to_msg,
+    trajectory_bytes,
+    trajectory_from_bytes,
     trajectory_from_msg,
     trajectory_to_msg,
 )
@@ -90,7 +94,8 @@ def test_trajectory_must_start_at_its_stamp(rng):
         trajectory_from_msg(msg)
 
 
-@pytest.mark.parametrize('edit, field', [
+#: (edit of a valid message, the field the error names)
+MALFORMED = [
     (lambda m: setattr(m, 'joint_names', ['tool']), 'joint_names'),
     (lambda m: setattr(m.header, 'frame_id', 'map'), 'frame_id'),
     (lambda m: setattr(m, 'points', []), 'points'),
@@ -99,7 +104,11 @@ def test_trajectory_must_start_at_its_stamp(rng):
     (lambda m: setattr(m.points[3].transforms[0].rotation, 'w', 2.0), r'quaternion\[3\]'),
     (lambda m: setattr(m.points[2], 'time_from_start', m.points[1].time_from_start), r'time_from_start\[2\]'),
     (lambda m: m.points[0].accelerations.append(m.points[0].accelerations[0]), r'points\[0\].accelerations'),
-])
+    (lambda m: m.points[4].transforms.clear(), r'points\[4\].transforms'),
+]
+
+
+@pytest.mark.parametrize('edit, field', MALFORMED)
 def test_malformed_messages_are_refused_naming_the_field(rng, edit, field):
     msg = _wire(points_to_msg(_random_points(rng)))
     edit(msg)
@@ -122,3 +131,47 @@ def test_non_finite_or_non_unit_data_is_never_encoded(rng):
     with pytest.raises(TrajectoryMsgError, match='strictly increase'):
         TcpPoints(good.t0, good.time_from_start[::-1], good.position, good.quaternion, good.velocity,
                   good.angular_velocity, good.acceleration, good.angular_acceleration)
+
+
+def _assert_points_equal(a, b):
+    assert a.t0 == b.t0
+    for name in ('time_from_start', 'position', 'quaternion', 'velocity', 'angular_velocity', 'acceleration',
+                 'angular_acceleration'):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+
+
+@pytest.mark.parametrize('n, t0', [(1, 0.0), (2, 12.25), (7, 1798139697.4499004), (64, 3.000000001)])
+def test_the_direct_writer_makes_the_message_rclpy_serializes(rng, n, t0):
+    pts = _random_points(rng, n=n, t0=t0)
+    data = points_bytes(pts)
+    assert deserialize_message(data, MultiDOFJointTrajectory) == _wire(points_to_msg(pts))
+    assert len(data) == len(serialize_message(points_to_msg(pts)))
+
+
+@pytest.mark.parametrize('n, t0', [(1, 0.0), (2, 12.25), (7, 1798139697.4499004), (64, 3.000000001)])
+def test_the_direct_reader_gives_what_the_validating_reader_gives(rng, n, t0):
+    pts = _random_points(rng, n=n, t0=t0)
+    from boom_ros.trajectory_msgs import _direct_points
+    for data in (serialize_message(points_to_msg(pts)), points_bytes(pts)):     # rclpy's and its own bytes
+        assert _direct_points(data) is not None                                 # the direct path read it
+        _assert_points_equal(points_from_bytes(data),
+                             points_from_msg(deserialize_message(data, MultiDOFJointTrajectory)))
+    traj = trajectory_from_bytes(trajectory_bytes(trajectory_from_msg(_wire(points_to_msg(pts)))))
+    np.testing.assert_array_equal(traj.positions, pts.position)
+
+
+@pytest.mark.parametrize('edit, field', MALFORMED)
+def test_serialized_malformed_messages_are_refused_naming_the_field(rng, edit, field):
+    msg = _wire(points_to_msg(_random_points(rng)))
+    edit(msg)
+    with pytest.raises(TrajectoryMsgError, match=field):
+        points_from_bytes(serialize_message(msg))
+
+
+def test_the_direct_writer_refuses_what_the_message_path_refuses(rng):
+    pts = _random_points(rng, n=3)
+    close = TcpPoints(pts.t0, np.array([0.0, 1.0, 1.0 + 2e-10]), pts.position, pts.quaternion, pts.velocity,
+                      pts.angular_velocity, pts.acceleration, pts.angular_acceleration)
+    for encode in (points_to_msg, points_bytes):
+        with pytest.raises(TrajectoryMsgError, match='collapse'):
+            encode(close)

@@ -71,7 +71,7 @@ from boom_core.geometry.tcp_state import TcpState
 from boom_core.robot.model import ModelError, load_model
 from boom_core.geometry.orientation import matrix_to_quat
 from boom_core.planning.tcp_trajectory import PlanFollower, start_offset
-from boom_core.robot.kinematics import forward_tcp
+from boom_core.robot.kinematics import Kinematics, forward_tcp
 from boom_core.world.proximity import ProximityFlag
 from boom_ros.joint_msgs import JointMsgError, command_bytes, joint_state_from_bytes, sec_to_stamp
 from boom_ros.node_utils import (
@@ -87,7 +87,7 @@ from boom_ros.node_utils import (
 )
 from boom_ros.plausibility import JointPlausibility
 from boom_ros.proximity_msgs import ProximityMsgError, proximity_from_bytes
-from boom_ros.trajectory_msgs import TrajectoryMsgError, trajectory_from_msg
+from boom_ros.trajectory_msgs import TrajectoryMsgError, trajectory_from_bytes
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
@@ -136,8 +136,10 @@ class ControllerNode(Node):
         self.refused_at: dict[str, float] = {}
         self.n_links = len(self.model.link_names)
         self.joy = None                     # (receive time, twist | None)
-        self.follower = PlanFollower()      # trajectories and the trajectory clock
+        lim = self.model.tcp_limits         # trajectories, the trajectory clock and its switch blends
+        self.follower = PlanFollower(self.p['switch_blend_time'], lim['acc'], lim['ang_acc'])
         self._pending = None                # a trajectory received before any valid joint state
+        self._offer_kin = Kinematics(self.model)   # _offer's FK (building one takes ms, with the lock held)
         self.setpoint = None                # TcpState of the last step
         self._setpoint_every = max(1, round(self.p['rate'] / self.p['setpoint_rate']))
         self._ticks_since_setpoint = self._setpoint_every
@@ -164,7 +166,8 @@ class ControllerNode(Node):
         self.pub_setpoint = self.create_publisher(PoseStamped, '/boom_controller/setpoint', 10)
         self.pub_progress = self.create_publisher(TimeReference, '~/progress', 10)  # /<node name>/progress
         plan_qos = QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self.create_subscription(MultiDOFJointTrajectory, '/tcp/trajectory', self._on_trajectory, plan_qos)
+        self.create_subscription(MultiDOFJointTrajectory, '/tcp/trajectory', self._on_trajectory, plan_qos,
+                                 raw=True)
         self.create_subscription(Joy, '/joy', self._on_joy, 10)
         self.loop = FixedRateLoop(self.period, self._tick, 'control_loop', self.p['rt_priority'],
                                   warn=self.get_logger().warning)
@@ -255,9 +258,9 @@ class ControllerNode(Node):
                 if accept(raw, now):
                     break
 
-    def _on_trajectory(self, msg: MultiDOFJointTrajectory) -> None:
+    def _on_trajectory(self, data: bytes) -> None:
         try:
-            traj = trajectory_from_msg(msg)
+            traj = trajectory_from_bytes(data)
         except (TrajectoryMsgError, ValueError, TypeError) as exc:
             self.counts['trajectory_refused'] += 1
             self._warn('trajectory', f'/tcp/trajectory refused (previous plan kept): {exc}')
@@ -278,7 +281,7 @@ class ControllerNode(Node):
                 if not stopped:
                     self._pending = traj
                 return
-            offset = start_offset(traj, forward_tcp(self.model, joint[1])[0])
+            offset = start_offset(traj, forward_tcp(self.model, joint[1], self._offer_kin)[0])
             if offset > self.p['max_start_offset']:
                 self.counts['trajectory_refused'] += 1
                 self._warn('trajectory', f'/tcp/trajectory refused (holding): it starts {offset:.3f} m from the '
@@ -401,7 +404,10 @@ class ControllerNode(Node):
                           reason=out.info.get('reason', '') or out.info.get('path_tolerance', ''),
                           protective_stop=out.info.get('protective_stop', ''))
         values.update(loop_overruns=self.loop.overruns, rt_priority=self.loop.rt_priority if self.loop.rt_active else 0,
-                      trajectory_clock=f'{self.follower.clock:.3f}' if self.follower.clock is not None else 'none')
+                      trajectory_clock=f'{self.follower.clock:.3f}' if self.follower.clock is not None else 'none',
+                      plan_switches=self.follower.switches, plan_switches_blended=self.follower.blended,
+                      plan_switch_largest_offset=round(self.follower.largest_offset, 4),
+                      plan_switch_largest_lateness=round(self.follower.largest_lateness, 4))
         if self.joint is not None:   # the measured state (viewers, the demo monitor)
             values['q'] = ' '.join(f'{v:.5f}' for v in self.joint[1])
         values['last_problem'] = self.last_problem

@@ -59,10 +59,10 @@ from boom_ros.node_utils import (
     input_node,
     run_node,
 )
-from boom_ros.obstacle_msgs import apply_marker_array, coalesce_marker_arrays, unsuperseded
-from boom_ros.trajectory_msgs import FRAME_ID, TrajectoryMsgError, trajectory_to_msg
+from boom_ros import cdr
+from boom_ros.obstacle_msgs import ObstacleMsgError, apply_marker_array, coalesce_marker_arrays, unsuperseded
+from boom_ros.trajectory_msgs import FRAME_ID, TrajectoryMsgError, trajectory_bytes
 from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.serialization import deserialize_message
 from geometry_msgs.msg import Point, PoseStamped
 from nav_msgs.msg import Path
 from rclpy.node import Node
@@ -154,6 +154,7 @@ class PlannerNode(Node):
             self.planner = Planner(self.model, self._planner_params())
         except (ModelError, PlannerError) as exc:
             raise ConfigError(str(exc)) from exc
+        self._kin = Kinematics(self.model)     # one for every FK in this node (building one costs ms)
         self.obstacles = ObstacleSet()
         self._obstacles_time: float | None = None
         self.have_obstacles = False
@@ -181,7 +182,6 @@ class PlannerNode(Node):
         # the start comes from the first joint state without a scenario; with one, the measured state is
         # kept until the task is set (a restarted planner plans from it); the subscription ends then
         self.q_measured = self.qd_measured = None
-        self._kin = Kinematics(self.model)
         self._js_sub = self.create_subscription(JointState, '/joint_states', self._on_joint_states, 10)
         self.controller_status: str | None = None
         self._resuming = False      # restarted while a trajectory was active (_resume)
@@ -214,10 +214,10 @@ class PlannerNode(Node):
             raise ConfigError(f'scenario: {exc}') from exc
         self.allowed = sc.allowed_contacts
         self.q_start = np.array(sc.q_start)
-        self.start_pose = Pose(*forward_tcp(self.model, self.q_start))
+        self.start_pose = Pose(*forward_tcp(self.model, self.q_start, self._kin))
         if sc.q_goal is not None:
             self.q_goal = np.array(sc.q_goal)
-            self.goal_pose = Pose(*forward_tcp(self.model, self.q_goal))
+            self.goal_pose = Pose(*forward_tcp(self.model, self.q_goal, self._kin))
         else:
             self.goal_pose = Pose.from_orientation(sc.goal_position, sc.goal_orientation)
 
@@ -239,7 +239,15 @@ class PlannerNode(Node):
         raws = self.obstacles_in.take_all()
         if not raws:
             return
-        msg = coalesce_marker_arrays([deserialize_message(r, MarkerArray) for r in unsuperseded(raws)])
+        msgs = []
+        for raw in unsuperseded(raws):
+            try:
+                msgs.append(cdr.deserialize(raw, MarkerArray, ObstacleMsgError))
+            except ObstacleMsgError as exc:
+                self._refuse(f'/obstacles: {exc}')
+        if not msgs:
+            return
+        msg = coalesce_marker_arrays(msgs)
         now = self._now()
         obstacles, errors = apply_marker_array(self.obstacles, msg)
         if self._obstacles_time is not None and now - self._obstacles_time > 1e-3:
@@ -306,7 +314,7 @@ class PlannerNode(Node):
         self.q_measured, self.qd_measured = sample.q, sample.qd
         if self.start_pose is None:
             self.q_start = sample.q
-            self.start_pose = Pose(*forward_tcp(self.model, sample.q))
+            self.start_pose = Pose(*forward_tcp(self.model, sample.q, self._kin))
 
     def _measured_speed(self) -> float:
         """TCP speed :math:`\\|J_{lin}(q)\\dot q\\|` [m/s] of the last joint state (0 without one, or
@@ -328,7 +336,7 @@ class PlannerNode(Node):
 
     def _resume(self) -> bool:
         """:func:`resume_decision` applied; True while this planner waits or is done."""
-        tcp = None if self.q_measured is None else forward_tcp(self.model, self.q_measured)[0]
+        tcp = None if self.q_measured is None else forward_tcp(self.model, self.q_measured, self._kin)[0]
         goal = None if self.goal_pose is None else self.goal_pose.position
         speed = self._measured_speed()
         what = resume_decision(self.controller_status, self.task_set, self._resuming, tcp, goal,
@@ -347,7 +355,7 @@ class PlannerNode(Node):
             self._status_text('DONE: goal reached (by the trajectory active when this planner started)')
         elif what == 'plan':
             self.q_start = self.q_measured
-            self.start_pose = Pose(*forward_tcp(self.model, self.q_measured))
+            self.start_pose = Pose(*forward_tcp(self.model, self.q_measured, self._kin))
         return self._resuming
 
     def _on_controller_status(self, msg: String) -> None:
@@ -438,7 +446,7 @@ class PlannerNode(Node):
         self.last = update
         if update.trajectory is not None:
             try:
-                self.pub_traj.publish(trajectory_to_msg(update.trajectory))
+                self.pub_traj.publish(trajectory_bytes(update.trajectory))
                 self.counts['trajectories'] += 1
             except TrajectoryMsgError as exc:       # never publish a bad trajectory
                 self.get_logger().error(f'trajectory not published: {exc}')

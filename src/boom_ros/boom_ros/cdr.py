@@ -82,6 +82,19 @@ class Writer:
 _EMPTY_STRING = _U32.pack(1) + b'\x00'
 
 
+def deserialize(data: bytes, msg_type, error: type[ValueError]):
+    """``rclpy.serialization.deserialize_message``, its RMWError for bytes that are no serialized
+    ``msg_type`` (truncated, garbage: a raw publisher may send any bytes) raised as ``error`` (the
+    caller's malformed-message error), which every consumer counts and refuses like any other
+    malformed message instead of ending the node."""
+    from rclpy.serialization import deserialize_message
+    try:
+        return deserialize_message(data, msg_type)
+    except RuntimeError as exc:
+        raise error(f'not a serialized {msg_type.__name__} ({len(data)} bytes): '
+                    f'{str(exc).split(",")[0]}') from None
+
+
 def encode_joint_state(stamp: float, q: np.ndarray, qd: np.ndarray, names_blob: bytes,
                        effort: np.ndarray | None = None) -> bytes:
     """Serialized ``sensor_msgs/JointState``: header (``stamp`` [s], frame_id ''), names

@@ -17,7 +17,6 @@ from dataclasses import dataclass
 import numpy as np
 from boom_core.robot.model import JOINT_NAMES
 from builtin_interfaces.msg import Time
-from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
@@ -213,7 +212,7 @@ def joint_state_from_bytes(data: bytes, require_velocity: bool = True) -> JointS
     if fast is not None:
         stamp, q, qd = fast
         return JointSample(stamp, q, qd, np.zeros(len(JOINT_NAMES)))
-    return joint_state_from_msg(deserialize_message(data, JointState), require_velocity=require_velocity)
+    return joint_state_from_msg(cdr.deserialize(data, JointState, JointMsgError), require_velocity=require_velocity)
 
 
 def command_from_bytes(data: bytes) -> JointSample:
@@ -222,4 +221,4 @@ def command_from_bytes(data: bytes) -> JointSample:
     fast = cdr.decode_command(data, _NAMES_ENCODED, len(JOINT_NAMES))
     if fast is not None:
         return JointSample(*fast)
-    return command_from_msg(deserialize_message(data, JointTrajectory))
+    return command_from_msg(cdr.deserialize(data, JointTrajectory, JointMsgError))

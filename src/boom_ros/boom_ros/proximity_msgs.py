@@ -30,7 +30,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from boom_core.world.proximity import ProximityFlag, SensorDistances
-from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import PointCloud2, PointField
 
 from boom_ros import cdr
@@ -193,7 +192,7 @@ def proximity_from_bytes(data: bytes, n_sensors: int, frame_id: str = FRAME_ID) 
         sec, nsec = cdr.STAMP.unpack_from(data, 4)
         table = np.frombuffer(data, '<f8', n_sensors * len(FIELDS), end).reshape(n_sensors, len(FIELDS))
         return _reading(sec + 1e-9 * nsec, table.astype(float))
-    return proximity_from_msg(deserialize_message(data, PointCloud2), n_sensors, frame_id)
+    return proximity_from_msg(cdr.deserialize(data, PointCloud2, ProximityMsgError), n_sensors, frame_id)
 
 
 def _layout(msg: PointCloud2) -> np.dtype:

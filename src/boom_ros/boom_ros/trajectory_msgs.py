@@ -20,6 +20,14 @@ for :class:`boom_core.planning.tcp_trajectory.TcpTrajectory` (the same samples; 
 between the points). Decoding validates joint names, frame, counts, finiteness,
 unit quaternions and increasing times and raises :class:`TrajectoryMsgError` naming the
 field, point index and value; nothing non-finite is ever encoded.
+
+:func:`trajectory_bytes` / :func:`trajectory_from_bytes` are the same two conversions on the serialized
+message (what the planner publishes and the controller's raw subscription receives): rclpy builds
+and serializes ~400 nested point objects in ~50 ms and deserializes them in ~15 ms, enough to use up
+a good part of the planner's 0.2 s ``lead_time`` on a loaded machine; the stack's own layout (frame
+"world", joint "tcp", one transform and twist per point) is written and read with numpy structured
+arrays instead, anything else goes through rclpy's deserializer and :func:`points_from_msg` (the
+same checks and messages either way).
 """
 from __future__ import annotations
 
@@ -33,6 +41,7 @@ from builtin_interfaces.msg import Duration
 from geometry_msgs.msg import Transform, Twist
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
+from boom_ros import cdr
 from boom_ros.joint_msgs import JointMsgError, sec_to_stamp, stamp_to_sec
 
 FRAME_ID = 'world'
@@ -194,13 +203,17 @@ def points_from_msg(msg: MultiDOFJointTrajectory) -> TcpPoints:
                      **{name: np.array(v) for name, v in cols.items()})
 
 
-def trajectory_to_msg(trajectory: TcpTrajectory) -> MultiDOFJointTrajectory:
-    """Encode the samples of a :class:`TcpTrajectory` (t0 = header.stamp); validates like :class:`TcpPoints`."""
-    tr = trajectory
-    return points_to_msg(TcpPoints(
+def _points_of(tr: TcpTrajectory) -> TcpPoints:
+    """The samples of ``tr`` as :class:`TcpPoints` (validated)."""
+    return TcpPoints(
         t0=tr.t0, time_from_start=tr.times, position=tr.positions, quaternion=tr.quaternions,
         velocity=tr.velocities, angular_velocity=tr.angular_velocities, acceleration=tr.accelerations,
-        angular_acceleration=tr.angular_accelerations))
+        angular_acceleration=tr.angular_accelerations)
+
+
+def trajectory_to_msg(trajectory: TcpTrajectory) -> MultiDOFJointTrajectory:
+    """Encode the samples of a :class:`TcpTrajectory` (t0 = header.stamp); validates like :class:`TcpPoints`."""
+    return points_to_msg(_points_of(trajectory))
 
 
 def trajectory_from_msg(msg: MultiDOFJointTrajectory) -> TcpTrajectory:
@@ -209,7 +222,10 @@ def trajectory_from_msg(msg: MultiDOFJointTrajectory) -> TcpTrajectory:
     The first point must have ``time_from_start = 0`` (the trajectory starts at header.stamp).
     Raises :class:`TrajectoryMsgError` naming the field.
     """
-    pts = points_from_msg(msg)
+    return _trajectory(points_from_msg(msg))
+
+
+def _trajectory(pts: TcpPoints) -> TcpTrajectory:
     if pts.time_from_start[0] != 0.0:
         raise TrajectoryMsgError(f'time_from_start[0]: expected 0 (start at header.stamp), got '
                                  f'{float(pts.time_from_start[0])!r} s')
@@ -220,3 +236,101 @@ def trajectory_from_msg(msg: MultiDOFJointTrajectory) -> TcpTrajectory:
             angular_velocities=pts.angular_velocity, angular_accelerations=pts.angular_acceleration)
     except ValueError as exc:
         raise TrajectoryMsgError(str(exc)) from None
+
+
+# -- serialized form (module docstring) ------------------------------------------------------------
+# One point of the stack's layout: transforms (count 1, Transform = 7 doubles), velocities (count 1,
+# Twist = 6 doubles), accelerations (the same), time_from_start (int32 sec, uint32 nanosec). The
+# points sequence begins at body offset 36 (stamp, "world", ["tcp"], count): the first point's
+# doubles are 8-aligned right after its count, every later point starts 8-aligned and pads 4 bytes
+# after each count.
+_FIRST = np.dtype([('c1', '<u4'), ('tf', '<f8', 7), ('c2', '<u4'), ('p2', '<u4'), ('vel', '<f8', 6),
+                   ('c3', '<u4'), ('p3', '<u4'), ('acc', '<f8', 6), ('sec', '<i4'), ('nsec', '<u4')])
+_NEXT = np.dtype([('c1', '<u4'), ('p1', '<u4'), ('tf', '<f8', 7), ('c2', '<u4'), ('p2', '<u4'),
+                  ('vel', '<f8', 6), ('c3', '<u4'), ('p3', '<u4'), ('acc', '<f8', 6), ('sec', '<i4'),
+                  ('nsec', '<u4')])
+
+
+def _header_parts() -> tuple[bytes, bytes, bytes]:
+    """(frame_id string, padding, joint_names sequence) as they follow the stamp."""
+    w = cdr.Writer()
+    w.string(FRAME_ID)
+    frame = bytes(w.body)
+    w.align(4)
+    return frame, bytes(w.body[len(frame):]), cdr.string_sequence(JOINT_NAMES_TCP)
+
+
+_FRAME, _PAD, _NAMES = _header_parts()
+_HEADER = _FRAME + _PAD + _NAMES
+_NAMES_AT = 4 + 8 + len(_FRAME) + len(_PAD)     # after encapsulation, stamp, frame_id, padding
+_POINTS_AT = _NAMES_AT + len(_NAMES)            # the points count (then 4-aligned: no padding)
+assert (_POINTS_AT - 4) % 4 == 0 and (_POINTS_AT - 4 + 8) % 8 == 0, \
+    'the first point layout assumes 8-aligned doubles after its count'
+
+
+def points_bytes(points: TcpPoints) -> bytes:
+    """The serialized /tcp/trajectory message of ``points`` (what rclpy's serializer makes of
+    :func:`points_to_msg`, padding zero); the same rounding and the same error for collapsing times."""
+    ns = np.rint(points.time_from_start * 1e9).astype(np.int64)
+    if np.any(np.diff(ns) <= 0):
+        raise TrajectoryMsgError('time_from_start: samples closer than 1 ns collapse in the message')
+    try:
+        stamp = sec_to_stamp(points.t0)
+    except JointMsgError as exc:
+        raise TrajectoryMsgError(f't0: {exc}') from None
+    n = len(points)
+    first, rest = np.zeros(1, _FIRST), np.zeros(n - 1, _NEXT)
+    tf = np.hstack((points.position, points.quaternion))
+    vel = np.hstack((points.velocity, points.angular_velocity))
+    acc = np.hstack((points.acceleration, points.angular_acceleration))
+    for table, rows in ((first, slice(0, 1)), (rest, slice(1, n))):
+        table['c1'] = table['c2'] = table['c3'] = 1
+        table['tf'], table['vel'], table['acc'] = tf[rows], vel[rows], acc[rows]
+        table['sec'], table['nsec'] = ns[rows] // 1_000_000_000, ns[rows] % 1_000_000_000
+    return b''.join((cdr.ENCAPSULATION_LE, cdr.STAMP.pack(stamp.sec, stamp.nanosec), _HEADER,
+                     n.to_bytes(4, 'little'), first.tobytes(), rest.tobytes()))
+
+
+def trajectory_bytes(trajectory: TcpTrajectory) -> bytes:
+    """:func:`trajectory_to_msg`, serialized (:func:`points_bytes`)."""
+    return points_bytes(_points_of(trajectory))
+
+
+def _direct_points(data: bytes) -> TcpPoints | None:
+    """The points of a serialized message in the stack's own layout, None for any other (or a count
+    per point other than 1: the validating path names it)."""
+    # padding is not compared (Fast CDR leaves it uninitialised)
+    if (data[:4] != cdr.ENCAPSULATION_LE or data[12:12 + len(_FRAME)] != _FRAME
+            or data[_NAMES_AT:_POINTS_AT] != _NAMES or len(data) < _POINTS_AT + 4):
+        return None
+    n = int.from_bytes(data[_POINTS_AT:_POINTS_AT + 4], 'little')
+    if n < 1 or len(data) != _POINTS_AT + 4 + _FIRST.itemsize + (n - 1) * _NEXT.itemsize:
+        return None
+    first = np.frombuffer(data, _FIRST, 1, _POINTS_AT + 4)
+    rest = np.frombuffer(data, _NEXT, n - 1, _POINTS_AT + 4 + _FIRST.itemsize)
+    cols = {}
+    for name in ('c1', 'c2', 'c3'):
+        if first[name][0] != 1 or np.any(rest[name] != 1):
+            return None
+    for name in ('tf', 'vel', 'acc', 'sec', 'nsec'):
+        cols[name] = np.concatenate((first[name], rest[name]))
+    sec, nsec = cdr.STAMP.unpack_from(data, 4)
+    times = cols['sec'].astype(float) + 1e-9 * cols['nsec']
+    tf, vel, acc = cols['tf'], cols['vel'], cols['acc']
+    return TcpPoints(t0=sec + 1e-9 * nsec, time_from_start=times, position=tf[:, :3], quaternion=tf[:, 3:],
+                     velocity=vel[:, :3], angular_velocity=vel[:, 3:], acceleration=acc[:, :3],
+                     angular_acceleration=acc[:, 3:])
+
+
+def points_from_bytes(data: bytes) -> TcpPoints:
+    """:func:`points_from_msg` of a serialized message: directly for the stack's own layout, else
+    through rclpy's deserializer; the same values and :class:`TrajectoryMsgError` either way."""
+    points = _direct_points(data)
+    if points is not None:
+        return points
+    return points_from_msg(cdr.deserialize(data, MultiDOFJointTrajectory, TrajectoryMsgError))
+
+
+def trajectory_from_bytes(data: bytes) -> TcpTrajectory:
+    """:func:`trajectory_from_msg` of a serialized message (:func:`points_from_bytes`)."""
+    return _trajectory(points_from_bytes(data))

@@ -11,10 +11,11 @@ Pure core (no ROS). One :class:`Planner` per task:
 3. When the band moved by more than ``replan_tolerance`` (largest node-to-polyline distance
    between the current band and the band of the last published trajectory,
    :func:`band_deviation`), a new trajectory is built that starts at
-   :math:`t_s = t_{now} + ` ``lead_time`` from the setpoint the active trajectory commands at
-   :math:`t_s`: the band is cut there (:func:`remaining_band`, first node = setpoint position), the
-   spline's start tangent is set along the setpoint velocity :math:`v_s` (clamped interpolating
-   spline, or a first approximating-spline node along :math:`v_s`), and the time law starts at
+   :math:`t_s = t_{now} + ` ``lead_time`` (never before the active trajectory's t0) from the
+   setpoint the active trajectory commands at :math:`t_s`: the band is cut there
+   (:func:`remaining_band`, first node = setpoint position), the spline's start tangent is set
+   along the setpoint velocity :math:`v_s` (clamped interpolating spline, or a first
+   approximating-spline node along :math:`v_s`), and the time law starts at
    :math:`\dot\mu_0 = |v_s| / |r'(0)|` (eq. 17: :math:`\dot w(t_s) = r'(0)\dot\mu_0 = v_s`), so
    position and linear velocity are continuous. Orientation: the geodesic (eq. 19-27) from the
    setpoint orientation to the goal orientation, bent during its first ``orientation_blend_time``
@@ -432,7 +433,12 @@ class Planner:
                         f'{report.clearance:.3f} m < margin {margin} m')
         self._conflict_updates = self._conflict_updates + 1 if conflict else 0
         settled = report.status is BandStatus.CONVERGED or self._updates >= self.params.patience_updates
+        # never before the active trajectory's own start: a plan time that went backwards (the
+        # controller's clock reported after an extrapolation) would continue the active trajectory's
+        # hold of its first pose at rest, not the motion the controller is in at that time
         t_start = float(t_now) + self.params.lead_time
+        if active is not None:
+            t_start = max(t_start, active.t0)
         setpoint = current_setpoint_state or self._setpoint(t_start)
         deviated = self._published_band is None or band_deviation(
             self._published_band, self._band.nodes) > self.params.replan_tolerance

@@ -285,6 +285,107 @@ def start_offset(trajectory: TcpTrajectory, position) -> float:
     return float(np.linalg.norm(trajectory.positions[0] - np.asarray(position, dtype=float)))
 
 
+#: offsets below these (position [m], velocity [m/s], rotation [rad], angular velocity [rad/s]) are not
+#: blended at a trajectory switch: an on-time switch continues the old trajectory (the planner's rule)
+SWITCH_TOLERANCE = (1e-6, 1e-5, 1e-6, 1e-5)
+#: max over s in [0, 1] of |d2/ds2| of the quintic Hermite basis functions that start at (1, 0, 0) and at
+#: (0, 1, 0) and end at (0, 0, 0): 10/sqrt(3) and 3.9402 (the blend acceleration bound of SwitchBlend)
+_H0_DD, _H1_DD = 10.0 / np.sqrt(3.0), 3.9402340
+
+
+def _left_jacobian_inv(phi: np.ndarray) -> np.ndarray:
+    """J_l(phi)^-1 = J_r(-phi)^-1: world angular velocity of exp(phi(t)) is J_l(phi) phi_dot."""
+    return right_jacobian_inv(-phi)
+
+
+def blend_time(offset: np.ndarray, rate: np.ndarray, limit: float, min_time: float) -> float:
+    r"""The shortest T >= ``min_time`` [s] at which the quintic from (offset, rate, 0) to rest adds at
+    most ``limit`` of acceleration: :math:`H_0''|e|/T^2 + H_1''|\dot e|/T \le` limit (the basis
+    maxima :data:`_H0_DD`, :data:`_H1_DD`), i.e. :math:`1/T` the positive root of
+    :math:`H_0''|e| x^2 + H_1''|\dot e| x - limit = 0`."""
+    e, ed = float(np.linalg.norm(offset)), float(np.linalg.norm(rate))
+    a, b = _H0_DD * e, _H1_DD * ed
+    if a <= 0.0:
+        return max(min_time, b / limit)
+    x = (-b + np.sqrt(b * b + 4.0 * a * limit)) / (2.0 * a)
+    return max(min_time, 1.0 / x)
+
+
+@dataclass(frozen=True)
+class SwitchBlend:
+    r"""The offset between the setpoint commanded before a trajectory switch and the new trajectory's
+    state at the switch, blended out to zero over ``duration`` [s] from ``start`` (trajectory time).
+
+    Position: :math:`p = p_n + \delta(\tau)`, :math:`\delta` the quintic Hermite from
+    :math:`(e, \dot e, \ddot e) = (p_o - p_n, v_o - v_n, a_o - a_n)` at :math:`\tau = 0` to rest at
+    :math:`\tau = T` (so v and a carry :math:`\dot\delta, \ddot\delta`). Orientation:
+    :math:`R = E R_n`, :math:`E = \exp(\phi(\tau))` with the quintic :math:`\phi` from
+    :math:`\phi_0 = \log(R_o R_n^T)` (world frame) to 0; world rates of E:
+    :math:`\omega_E = J_l(\phi)\dot\phi`, :math:`\dot\omega_E = J_l\ddot\phi + \dot J_l\dot\phi`, and
+
+    .. math:: \omega = \omega_E + E\omega_n,\quad \dot\omega = \dot\omega_E + \omega_E\times(E\omega_n) + E\dot\omega_n
+
+    (initial :math:`\dot\phi_0, \ddot\phi_0` solved from these at :math:`\tau = 0` with the old state's
+    rates). At :math:`\tau = 0` the blended state IS the old setpoint (p, R, v, a, omega, omega_dot);
+    from :math:`\tau = T` on it is the new trajectory. T (:func:`blend_time`) keeps the blend's own
+    acceleration from the position and velocity offsets within ``acc`` [m/s^2] and ``ang_acc``
+    [rad/s^2] (the acceleration offset itself decays from its value), at least ``min_time``.
+    The blended setpoint deviates from the new trajectory by at most about the offsets' size.
+    """
+
+    start: float
+    duration: float
+    coefficients: np.ndarray      # (6, 6): columns 0-2 position offset, 3-5 rotation vector offset
+
+    @classmethod
+    def between(cls, old: TcpState, new: TcpState, min_time: float, acc: float, ang_acc: float):
+        """The blend from ``old`` to ``new`` (the same time), or None when every offset is below
+        :data:`SWITCH_TOLERANCE` (an on-time switch)."""
+        e_p, e_v, e_a = old.p - new.p, old.v - new.v, old.a - new.a
+        rot = old.R @ new.R.T
+        phi = log_so3(rot)
+        w_n = rot @ new.omega
+        w_e = old.omega - w_n
+        tol = SWITCH_TOLERANCE
+        if (np.linalg.norm(e_p) < tol[0] and np.linalg.norm(e_v) < tol[1] and np.linalg.norm(phi) < tol[2]
+                and np.linalg.norm(w_e) < tol[3]):
+            return None
+        jinv = _left_jacobian_inv(phi)
+        phid = jinv @ w_e
+        wd_e = old.omega_dot - np.cross(w_e, w_n) - rot @ new.omega_dot
+        # J_l-dot phid = d/dt[J_r(psi)] (-psi_dot) with psi = -phi
+        phidd = jinv @ (wd_e + right_jacobian_dot(-phi, -phid))
+        T = max(blend_time(e_p, e_v, acc, min_time), blend_time(phi, phid, ang_acc, min_time))
+        z = np.zeros(3)
+        coefficients = np.hstack((quintic_coefficients(e_p, e_v, e_a, z, z, z, T),
+                                  quintic_coefficients(phi, phid, phidd, z, z, z, T)))
+        coefficients.setflags(write=False)
+        return cls(float(new.t), float(T), coefficients)
+
+    @property
+    def end(self) -> float:
+        """Trajectory time [s] from which the new trajectory is followed unchanged."""
+        return self.start + self.duration
+
+    @property
+    def offset(self) -> float:
+        """The position offset blended [m]."""
+        return float(np.linalg.norm(self.coefficients[0, :3]))
+
+    def apply(self, state: TcpState) -> TcpState:
+        """``state`` (of the new trajectory at a time in [start, end)) with the offset added (class doc)."""
+        tau = min(max(state.t - self.start, 0.0), self.duration)
+        out = quintic_basis(tau) @ self.coefficients
+        phi, phid, phidd = out[0, 3:], out[1, 3:], out[2, 3:]
+        e = exp_so3(phi)
+        jl = right_jacobian(-phi)
+        w_e = jl @ phid
+        wd_e = jl @ phidd - right_jacobian_dot(-phi, -phid)
+        w_n = e @ state.omega
+        return TcpState(state.t, state.p + out[0, :3], e @ state.R, state.v + out[1, :3], state.a + out[2, :3],
+                        w_e + w_n, wd_e + np.cross(w_e, w_n) + e @ state.omega_dot)
+
+
 class PlanFollower:
     """The controller's side of the plan: a trajectory clock and the trajectories it switches between.
 
@@ -295,11 +396,29 @@ class PlanFollower:
     even when the clock lags the wall clock (the controller's time scaling near
     obstacles and singularities advances it by ``task_scale * dt`` per step).
     A newer trajectory supersedes queued ones that start at or after its ``t0``.
+
+    Every change of the active trajectory is setpoint-continuous: a trajectory that arrives after its
+    own t0 (a loaded planner or transport used up the lead time: the follower's clock is past the
+    point where it agrees with the old one), one that continues a trajectory this follower never
+    received, or one that replaces the active one outright starts with a :class:`SwitchBlend` from
+    the setpoint commanded so far (position, velocity and acceleration, orientation and its rates)
+    instead of a jump. ``switches``, ``blended``, ``largest_offset`` [m] and ``largest_lateness`` [s]
+    (clock - t0 at the switch) count them. ``min_blend_time`` [s], ``acc`` [m/s^2] and ``ang_acc``
+    [rad/s^2] bound the blend (:func:`blend_time`).
     """
 
-    def __init__(self):
+    def __init__(self, min_blend_time: float, acc: float, ang_acc: float):
+        for name, value in (('min_blend_time', min_blend_time), ('acc', acc), ('ang_acc', ang_acc)):
+            if not (np.isfinite(value) and value > 0.0):
+                raise ValueError(f'PlanFollower.{name}: expected a finite value > 0, got {value!r}')
+        self._blend_limits = (float(min_blend_time), float(acc), float(ang_acc))
         self.clock: float | None = None
         self._queue: list[TcpTrajectory] = []
+        self._blend: SwitchBlend | None = None
+        self.switches = 0
+        self.blended = 0
+        self.largest_offset = 0.0
+        self.largest_lateness = 0.0
 
     @property
     def active(self) -> TcpTrajectory | None:
@@ -315,7 +434,11 @@ class PlanFollower:
         """
         if self.clock is None:
             self.clock = min(float(now), trajectory.t0)
+        before = self.sample()
+        old = self.active
         self._queue = [tr for tr in self._queue if tr.t0 < trajectory.t0] + [trajectory]
+        if self.active is not old:         # it replaced the active one (it starts no later)
+            self._switched(before, old)
         self._switch()
 
     def restart(self, trajectory: TcpTrajectory) -> None:
@@ -324,16 +447,40 @@ class PlanFollower:
         trajectory queued behind it would never start)."""
         self._queue = [trajectory]
         self.clock = trajectory.t0
+        self._blend = None
 
     def _switch(self) -> None:
-        while len(self._queue) > 1 and self._queue[1].t0 <= self.clock:
-            self._queue.pop(0)
+        if len(self._queue) > 1 and self._queue[1].t0 <= self.clock:
+            before, old = self.sample(), self.active
+            while len(self._queue) > 1 and self._queue[1].t0 <= self.clock:
+                self._queue.pop(0)
+            self._switched(before, old)
+
+    def _switched(self, before: TcpState | None, old: TcpTrajectory | None) -> None:
+        """The active trajectory changed from ``old`` (whose setpoint was ``before``): blend (class doc)."""
+        if before is None or old is None:
+            return
+        new = self.active
+        self.switches += 1
+        self.largest_lateness = max(self.largest_lateness, self.clock - new.t0)
+        self._blend = SwitchBlend.between(before, new.state_at(self.clock), *self._blend_limits)
+        if self._blend is not None:
+            self.blended += 1
+            self.largest_offset = max(self.largest_offset, self._blend.offset)
 
     def sample(self) -> TcpState | None:
-        """The setpoint: :meth:`TcpTrajectory.state_at` of the active trajectory at the clock, or None
-        without a plan."""
+        """The setpoint: :meth:`TcpTrajectory.state_at` of the active trajectory at the clock (with the
+        switch blend while it lasts), or None without a plan."""
         tr = self.active
-        return None if tr is None else tr.state_at(self.clock)
+        if tr is None:
+            return None
+        state = tr.state_at(self.clock)
+        if self._blend is not None:
+            if self.clock >= self._blend.end:
+                self._blend = None
+            else:
+                state = self._blend.apply(state)
+        return state
 
     def advance(self, dt: float) -> None:
         """Advance the trajectory clock by ``dt`` [s] (the scaled period) and switch if due."""
@@ -343,11 +490,13 @@ class PlanFollower:
 
     @property
     def done(self) -> bool:
-        """True once the clock is past the end of the last trajectory."""
+        """True once the clock is past the end of the last trajectory (and of its switch blend)."""
         tr = self.active
-        return tr is not None and len(self._queue) == 1 and self.clock >= tr.t0 + tr.duration
+        return (tr is not None and len(self._queue) == 1 and self.clock >= tr.t0 + tr.duration
+                and (self._blend is None or self.clock >= self._blend.end))
 
     def clear(self) -> None:
         """Forget the plan (manual mode takes over)."""
         self.clock = None
         self._queue = []
+        self._blend = None

@@ -56,7 +56,8 @@ PARAMS_FILES = {'boom_controller': 'boom_controller.yaml', 'boom_planner': 'boom
 class SimConfig:
     """Rates [Hz] of the simulated nodes and the sensor range [m], read from the nodes' parameters
     (:meth:`from_nodes`): controller ``rate``, drive ``rate`` (joint states), proximity ``rate`` and
-    ``sensing_range``, planner ``rate`` and ``joint_line_nodes``, obstacle publisher ``rate`` (the
+    ``sensing_range``, planner ``rate`` and ``joint_line_nodes``, controller ``switch_blend_time``
+    [s] (its :class:`PlanFollower`), obstacle publisher ``rate`` (the
     world is re-sampled at it; the node itself publishes a moving obstacle at its ``timeline_rate``).
     ``log_rate``: the run log's state sampling (the simulation's own setting)."""
 
@@ -67,11 +68,12 @@ class SimConfig:
     obstacle_rate: float
     sensing_range: float
     joint_line_nodes: int
+    switch_blend_time: float
     log_rate: float = 50.0
 
     def __post_init__(self):
         for name in ('controller_rate', 'joint_state_rate', 'proximity_rate', 'planner_rate',
-                     'obstacle_rate', 'sensing_range', 'log_rate'):
+                     'obstacle_rate', 'sensing_range', 'switch_blend_time', 'log_rate'):
             finite_number(getattr(self, name), f'SimConfig.{name}', positive=True)
 
     @classmethod
@@ -87,7 +89,8 @@ class SimConfig:
                    planner_rate=float(get('boom_planner', 'rate')),
                    obstacle_rate=float(get('obstacle_publisher', 'rate')),
                    sensing_range=float(get('proximity_sensor_sim', 'sensing_range')),
-                   joint_line_nodes=int(get('boom_planner', 'joint_line_nodes')))
+                   joint_line_nodes=int(get('boom_planner', 'joint_line_nodes')),
+                   switch_blend_time=float(get('boom_controller', 'switch_blend_time')))
 
 
 def _every(rate: float, base_rate: float) -> int:
@@ -167,7 +170,7 @@ def run_scenario(model: BoomModel, scenario: Scenario, controller_params: Contro
     log = RunLog(scenario=scenario.name)
     meas_q, meas_qd = np.array(state.q), np.array(state.qd)
     sensors = links = None
-    follower = PlanFollower()
+    follower = PlanFollower(config.switch_blend_time, model.tcp_limits['acc'], model.tcp_limits['ang_acc'])
     setpoint = None
     world = None
     revision = None

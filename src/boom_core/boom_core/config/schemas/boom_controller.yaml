@@ -33,6 +33,12 @@ boom_controller:
     unit: m
     description: 'a trajectory received while none is active is refused (HOLD) when its first position is farther than this from the measured TCP, or before any joint state: a plan for another state (e.g. latched from before this controller restarted)'
     validation: {bounds<>: [0.001, 1000.0]}
+  switch_blend_time:
+    type: double
+    default_value: 0.2
+    unit: s
+    description: 'shortest blend of the setpoint offset at a trajectory switch (a plan that arrived after its own start time, or that continues a plan this controller did not follow): the setpoint goes from the old plan to the new one continuously instead of jumping; longer when the offset needs it to keep the blend within the robot''s TCP acceleration limits'
+    validation: {bounds<>: [0.001, 10.0]}
   joy_timeout:
     type: double
     default_value: 0.5

@@ -7,6 +7,7 @@ from boom_core.world.distances import (
     nearest_within,
     pack_obstacles,
     point_distances,
+    same_obstacles,
 )
 from boom_core.world.obstacle_groups import building, obstacles_from_config, power_line, tree
 from boom_core.world.obstacles import (
@@ -327,3 +328,27 @@ def test_capsule_clearance_matches_dense_segment_sampling():
     assert np.all(c.per_pair <= oracle + 1e-9)
     np.testing.assert_allclose(c.per_pair, oracle, atol=5e-3)
     assert c.minimum == pytest.approx(oracle.min(), abs=5e-3)
+
+
+def test_same_obstacles_holds_for_equal_sets_and_fails_for_any_change_of_geometry_or_speed():
+    import dataclasses
+    rng = np.random.default_rng(4)
+    prims = random_primitives(rng, 9)
+    base = pack_obstacles(prims)
+    assert same_obstacles(base, pack_obstacles([dataclasses.replace(p) for p in prims]))
+    s0, b1, c2 = prims[0], prims[1], prims[2]
+    changed = {
+        'radius': dataclasses.replace(s0, radius=s0.radius * (1 + 1e-12)),
+        'size': dataclasses.replace(b1, size=b1.size + [0.0, 1e-9, 0.0]),
+        'height': dataclasses.replace(c2, height=c2.height + 1e-9),
+        'pose': s0.moved(Pose(s0.pose.position + [0.0, 0.0, 1e-9], s0.pose.rotation)),
+        'group': dataclasses.replace(b1, group='tree'),
+        'speed': dataclasses.replace(c2, velocity=[0.0, 0.1, 0.0]),
+        'id': dataclasses.replace(s0, id=100),
+    }
+    index = {'radius': 0, 'size': 1, 'height': 2, 'pose': 0, 'group': 1, 'speed': 2, 'id': 0}
+    for what, prim in changed.items():
+        other = list(prims)
+        other[index[what]] = prim
+        assert not same_obstacles(base, pack_obstacles(other)), what
+    assert not same_obstacles(base, pack_obstacles(prims[:-1]))

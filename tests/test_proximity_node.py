@@ -28,6 +28,7 @@ from proximity_sensor_sim.sensor_faults import (
     stale_reading,
 )
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import serialize_message
 from sensor_msgs.msg import PointCloud2
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -398,6 +399,23 @@ def test_unknown_frozen_sensor_is_a_configuration_error_exit_1(launch_nodes):  #
     assert "'nosuch' is neither a sensor name" in proc.output
 
 
+def _slow_node(launch_nodes, ros_node, model, ns: str, depth: int):  # noqa: F811
+    """A proximity node at rate 1 Hz on /<ns>/... topics, fed the home configuration at 50 Hz, after its
+    first /proximity: (the /proximity collector, the running joint stream)."""
+    remaps = {t: f'/{ns}{t}' for t in ('/joint_states', '/obstacles', '/proximity', '/proximity/links')}
+    launch_nodes(MODULE, name=f'proximity_{ns}', params={'rate': 1.0}, remaps=remaps)
+    prox = ros_node.subscribe(f'/{ns}/proximity', PointCloud2, qos=depth)
+    ros_node.wait_for_subscribers(f'/{ns}/obstacles', 1, timeout=20.0)
+    stream = JointStream(ros_node, model.q_home, topic=f'/{ns}/joint_states')
+    stream.start()
+    try:
+        prox.wait(1, timeout=20.0)
+    except BaseException:
+        stream.stop()
+        raise
+    return prox, stream
+
+
 def test_an_obstacle_change_is_published_at_once_not_at_the_next_period(launch_nodes, ros_node, model,  # noqa: F811
                                                                           home_points):
     """At rate 1 Hz, each of five changes of /obstacles (the sphere near SENSOR appears, is cleared;
@@ -405,14 +423,8 @@ def test_an_obstacle_change_is_published_at_once_not_at_the_next_period(launch_n
     period: the obstacle callback publishes the change. Published only at the deadlines, each change
     would wait uniformly 0-1 s: all five within 0.2 s by chance p = 0.2^5 = 3e-4 (checked with a
     deadline-only variant: delays 0.16-0.94 s)."""
-    remaps = {t: '/wake' + t for t in ('/joint_states', '/obstacles', '/proximity', '/proximity/links')}
-    launch_nodes(MODULE, name='proximity_wake', params={'rate': 1.0}, remaps=remaps)
-    prox = ros_node.subscribe('/wake/proximity', PointCloud2, qos=10)
-    ros_node.wait_for_subscribers('/wake/obstacles', 1, timeout=20.0)
-    stream = JointStream(ros_node, model.q_home, topic='/wake/joint_states')
-    stream.start()
+    prox, stream = _slow_node(launch_nodes, ros_node, model, 'wake', depth=10)
     try:
-        prox.wait(1, timeout=20.0)
         sphere, _ = sphere_array(home_points)
         cleared = obstacles_to_marker_array(ObstacleSet(), Marker().header.stamp)
         ros_node.publish('/wake/obstacles', cleared, qos=LATCHED, wait_for_subscribers=1)   # matched first
@@ -432,3 +444,45 @@ def test_an_obstacle_change_is_published_at_once_not_at_the_next_period(launch_n
     finally:
         stream.stop()
     assert max(delays) < 0.2, f'publication -> /proximity showing the change [s]: {delays}'
+
+
+def test_a_burst_of_obstacle_arrays_costs_no_update_when_unchanged_and_bounded_updates_when_changing(
+        launch_nodes, ros_node, model, home_points):  # noqa: F811
+    """At rate 1 Hz: 300 republications of the set already applied publish nothing extra (without the
+    check each array was one more /proximity); 300 arrays that each change the set (the sphere
+    appears, is cleared, ...), one per millisecond, publish at most one update per
+    MIN_CHANGE_GAP (5 ms) plus the periodic ones, and the last change is out within 0.2 s of the
+    burst's end (the trailing update; the next period is up to 1 s away)."""
+    from proximity_sensor_sim.proximity_node import MIN_CHANGE_GAP
+    prox, stream = _slow_node(launch_nodes, ros_node, model, 'burst', depth=100)
+    try:
+        sphere, _ = sphere_array(home_points)
+        cleared = obstacles_to_marker_array(ObstacleSet(), Marker().header.stamp)
+        ros_node.publish('/burst/obstacles', sphere, qos=LATCHED, wait_for_subscribers=1)
+        prox.wait(lambda items: any(reading_of(i).flags[SENSOR] == 0 for i in items), timeout=5.0)
+        time.sleep(0.1)
+        start, t0 = len(prox.items), time.monotonic()
+        for _ in range(300):
+            ros_node.publish('/burst/obstacles', sphere, qos=LATCHED)
+        time.sleep(0.05)
+        t1 = time.monotonic()
+        unchanged = len(prox.items) - start
+        assert unchanged <= 1 + int(t1 - t0) + 1, f'{unchanged} /proximity during {t1 - t0:.2f} s of republications'
+        pub = ros_node.publisher('/burst/obstacles', MarkerArray, LATCHED)
+        raw = [serialize_message(cleared), serialize_message(sphere)]
+        start, t0 = len(prox.items), time.monotonic()
+        for k in range(300):                    # one change per millisecond (as fault 12 sends)
+            time.sleep(max(t0 + 1e-3 * k - time.monotonic(), 0.0))
+            pub.publish(raw[k % 2])
+        t1 = time.monotonic()
+        ros_node.publish('/burst/obstacles', cleared, qos=LATCHED)      # the final state: no sphere
+        t_last = time.monotonic()
+        items = prox.wait(lambda items: any(i.t > t_last and reading_of(i).flags[SENSOR] != 0
+                                            for i in items[start:]), timeout=5.0)
+        first = next(i for i in items[start:] if i.t > t_last and reading_of(i).flags[SENSOR] != 0)
+        during = sum(1 for i in items[start:] if i.t <= t1 + MIN_CHANGE_GAP)
+    finally:
+        stream.stop()
+    bound = (t1 - t0) / MIN_CHANGE_GAP + (t1 - t0) + 3
+    assert during <= bound, f'{during} /proximity during a {t1 - t0:.3f} s burst of 300 changes (bound {bound:.0f})'
+    assert first.t - t_last < 0.2, f'last change out after {first.t - t_last:.3f} s'

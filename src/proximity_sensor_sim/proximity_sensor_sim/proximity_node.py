@@ -14,8 +14,10 @@ Thin wrapper: kinematics (:class:`boom_core.robot.kinematics.Kinematics`), dista
   warning naming its ns and id and the rest of the array is applied);
 * publishes ``/proximity`` (PointCloud2, one point per sensor) at ``rate``, computed
   from the latest joint state (``header.stamp`` = its stamp), and at once when ``/obstacles``
-  changes (an obstacle that appears reaches the controller without waiting for the next period;
-  /proximity/links is computed after /proximity is out). Before the first valid
+  changes an obstacle (an obstacle that appears reaches the controller without waiting for the next
+  period; /proximity/links is computed after /proximity is out; a change within ``MIN_CHANGE_GAP`` of
+  the previous one goes out when the gap ends; an array that changes nothing, e.g. the same set
+  republished, is applied without an update). Before the first valid
   joint state nothing is published. When the last one was *received* more than
   ``joint_state_timeout`` s ago, every point is published stale: last known sensor
   point, zero vector, ``distance = sensing_range``, ``flags = 1 | 4`` -- distances of an
@@ -48,6 +50,7 @@ from boom_core.robot.kinematics import Kinematics
 from boom_core.robot.model import ModelError, load_model
 from boom_core.world.allowed_contacts import allowed_contacts_from_config
 from boom_core.world.scenario import ScenarioError, load_scenario
+from boom_core.world.distances import pack_obstacles, same_obstacles
 from boom_core.world.obstacles import ObstacleError, ObstacleSet
 from boom_core.world.proximity import ProximityFlag, ProximityWorld
 from boom_ros.joint_msgs import JointMsgError, joint_state_from_bytes, sec_to_stamp
@@ -94,6 +97,10 @@ def parse_allowed_contacts(text: str, link_names):
         entries.append({'link': link.strip(), 'group': group.strip()})
     return allowed_contacts_from_config(entries, link_names)
 LOG_THROTTLE = 1.0  # [s] between repeated warnings of one kind
+#: [s] shortest time between two updates caused by /obstacles changes: a change within it of the
+#: previous one is published when it ends (a trailing update), so a burst of changes costs at most
+#: 1 / MIN_CHANGE_GAP extra updates per second and its last change is still out within the gap
+MIN_CHANGE_GAP = 0.005
 
 class ProximitySensorSim(Node):
     """See the module docstring."""
@@ -124,6 +131,9 @@ class ProximitySensorSim(Node):
         self.link_truth = None
         self.obstacles = ObstacleSet()
         self.obstacle_rev = 0
+        self._packed = pack_obstacles(self.obstacles)   # of the obstacles the distances are computed for
+        self.obstacles_unchanged = 0   # /obstacles arrays that changed no obstacle (no update)
+        self._change_update = -math.inf  # time.monotonic() of the last update caused by a change
         self.rejected_last: list[str] = []
         self.rejected_total = 0
         self.js_errors = 0
@@ -147,6 +157,8 @@ class ProximitySensorSim(Node):
         self.inputs = input_node(self)
         self.js_in = LatestInput(self.inputs, JointState, '/joint_states', 10)
         self.create_subscription(MarkerArray, '/obstacles', self._on_obstacles, LATCHED_QOS)
+        self._trailing = self.create_timer(MIN_CHANGE_GAP, self._on_trailing)
+        self._trailing.cancel()
         self._lock = threading.Lock()
         self.loop = FixedRateLoop(1.0 / self.p['rate'], self._tick, 'proximity_loop', self.p['rt_priority'],
                                   warn=self.get_logger().warning)
@@ -211,8 +223,27 @@ class ProximitySensorSim(Node):
         self.rejected_last = [str(e) for e in errors]
         self.rejected_total += len(errors)
         self.obstacles = obstacles
+        packed = pack_obstacles(obstacles)
+        if same_obstacles(packed, self._packed):    # republished as it was: no distance changes
+            self.obstacles_unchanged += 1
+            return
+        self._packed = packed
         self.obstacle_rev += 1
-        self._update()                # publish the changed distances now, not at the next period
+        # publish the changed distances now, not at the next period; within MIN_CHANGE_GAP of the
+        # previous change, when the gap ends
+        wait = self._change_update + MIN_CHANGE_GAP - time.monotonic()
+        if wait <= 0.0:
+            self._change_update = time.monotonic()
+            self._update()
+        elif self._trailing.is_canceled():
+            self._trailing.reset()
+
+    def _on_trailing(self) -> None:
+        self._trailing.cancel()
+        with self._lock:
+            if self.cache_key is None or self.cache_key[1] != self.obstacle_rev:   # not out yet
+                self._change_update = time.monotonic()
+                self._update()
 
     # -- outputs ----------------------------------------------------------
     def _stale(self) -> bool:
@@ -306,6 +337,7 @@ class ProximitySensorSim(Node):
             'joint_state_age': f'{age:.4f}' if math.isfinite(age) else 'never',
             'rejected_markers': len(self.rejected_last),
             'rejected_markers_total': self.rejected_total,
+            'obstacle_arrays_unchanged': self.obstacles_unchanged,
             'rejected_markers_last': '; '.join(self.rejected_last),
             'rejected_joint_states': self.js_errors,
             'implausible_joint_states': self.js_implausible,

@@ -125,6 +125,16 @@ def pack_obstacles(obstacles: ObstacleSet | Iterable[Primitive] | PackedObstacle
         box_half=_ro(box_half), rounding=_ro(rounding), groups=tuple(p.group for p in prims))
 
 
+def same_obstacles(a: PackedObstacles, b: PackedObstacles) -> bool:
+    """True when ``a`` and ``b`` hold the same obstacles in the same order: ids, kinds, poses, sizes,
+    speeds and groups exactly equal (every distance to them is then the same; the rest of a
+    :class:`PackedObstacles` is derived from these)."""
+    return (a.groups == b.groups and a.cols == b.cols
+            and all(np.array_equal(x, y) for x, y in ((a.ids, b.ids), (a.kind, b.kind), (a.position, b.position),
+                                                       (a.rotation, b.rotation), (a.speed, b.speed)))
+            and all(np.array_equal(x, y) for x, y in zip(a.size, b.size)))
+
+
 def aabb_half_extents(rotation: np.ndarray, cols: tuple[slice, ...], size: tuple[np.ndarray, ...]) -> np.ndarray:
     """Half extents (K,3) [m] of the tightest world AABB of each obstacle, centred on its position.
 

@@ -182,9 +182,14 @@ def test_a_controller_stopped_by_its_path_tolerance_takes_a_new_plan_from_where_
         status.wait(lambda items: bool(items) and items[-1].msg.data == 'OK', 20.0)
         drive._stop.wait(0.5)
         drive.stuck = True
-        status.wait(lambda items: bool(items) and items[-1].msg.data == 'PATH_TOLERANCE_VIOLATED', 20.0)
+        items = status.wait(lambda items: bool(items) and items[-1].msg.data == 'PATH_TOLERANCE_VIOLATED', 20.0)
+        stopped_at = len(items) - 1
         drive._stop.wait(0.5)
-        assert status.items[-1].msg.data == 'PATH_TOLERANCE_VIOLATED'          # latched
+        since = [i.msg.data for i in status.items[stopped_at:]]
+        assert 'OK' not in since, f'the stop is latched: statuses since it {since}'
+        # (a late joint state of this test's own echo drive on a loaded machine shows as STALE_INPUT
+        # meanwhile; the latched stop is the status again once the inputs are fresh)
+        status.wait(lambda items: items[-1].msg.data == 'PATH_TOLERANCE_VIOLATED', 5.0)
         with drive._lock:
             q_stop = drive.q.copy()
         kin = Kinematics(model)

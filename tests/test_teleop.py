@@ -124,8 +124,15 @@ def test_scripted_joy_timeline_is_published_at_its_times_gated_by_deadman_and_ze
     assert checked >= 0.6 * 1.8 * rate
     n_before = len(col.items)
     assert joy.stop() == 0
-    last = col.wait(n_before + 1, timeout=5.0)[-1].msg
-    assert set(last.axes) == {0.0} and set(last.buttons) == {0}
+
+    def zeroed(items):    # every message from t > 1.5 s holds the deadman (button 4): only the exit's is all zero
+        return len(items) > n_before and set(items[-1].msg.axes) == {0.0} and set(items[-1].msg.buttons) == {0}
+    # (on a loaded machine messages published before the exit may still arrive after n_before was taken:
+    # wait for the exit's message instead of taking the next one that comes)
+    try:
+        col.wait(zeroed, timeout=5.0)
+    except AssertionError as exc:
+        raise AssertionError(f'no all-zero /joy after the node exited (last: {col.items[-1].msg}): {exc}') from None
 
 
 def _ids(arr: MarkerArray) -> list[int]:

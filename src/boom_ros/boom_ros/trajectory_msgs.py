@@ -31,7 +31,6 @@ same checks and messages either way).
 """
 from __future__ import annotations
 
-import itertools
 import math
 from dataclasses import dataclass
 
@@ -127,10 +126,17 @@ def _check_times(t: np.ndarray) -> None:
                                  f'{float(t[k - 1])!r} then {float(t[k])!r} s')
 
 
-def _duration(t: float) -> Duration:
-    """Seconds (>= 0) -> Duration, rounded to the nanosecond."""
-    ns = round(t * 1e9)
-    return Duration(sec=int(ns // 1_000_000_000), nanosec=int(ns % 1_000_000_000))
+def _stamp_and_times(points: TcpPoints):
+    """(header.stamp of ``t0``, time_from_start in whole nanoseconds (n,) int64): times rounded to
+    the Duration resolution; rounding that makes two times equal raises :class:`TrajectoryMsgError`."""
+    try:
+        stamp = sec_to_stamp(points.t0)
+    except JointMsgError as exc:
+        raise TrajectoryMsgError(f't0: {exc}') from None
+    ns = np.rint(points.time_from_start * 1e9).astype(np.int64)
+    if np.any(np.diff(ns) <= 0):
+        raise TrajectoryMsgError('time_from_start: samples closer than 1 ns collapse in the message')
+    return stamp, ns
 
 
 def _seconds(d: Duration) -> float:
@@ -144,16 +150,10 @@ def points_to_msg(points: TcpPoints) -> MultiDOFJointTrajectory:
     times equal raises :class:`TrajectoryMsgError`.
     """
     msg = MultiDOFJointTrajectory()
-    try:
-        msg.header.stamp = sec_to_stamp(points.t0)
-    except JointMsgError as exc:
-        raise TrajectoryMsgError(f't0: {exc}') from None
+    msg.header.stamp, ns = _stamp_and_times(points)
     msg.header.frame_id = FRAME_ID
     msg.joint_names = list(JOINT_NAMES_TCP)
-    durations = [_duration(float(t)) for t in points.time_from_start]
-    ns = [d.sec * 1_000_000_000 + d.nanosec for d in durations]
-    if any(b <= a for a, b in itertools.pairwise(ns)):
-        raise TrajectoryMsgError('time_from_start: samples closer than 1 ns collapse in the message')
+    durations = [Duration(sec=int(v // 1_000_000_000), nanosec=int(v % 1_000_000_000)) for v in ns.tolist()]
     pts = []
     for k, dur in enumerate(durations):
         p, q = points.position[k].tolist(), points.quaternion[k].tolist()
@@ -271,13 +271,7 @@ assert (_POINTS_AT - 4) % 4 == 0 and (_POINTS_AT - 4 + 8) % 8 == 0, \
 def points_bytes(points: TcpPoints) -> bytes:
     """The serialized /tcp/trajectory message of ``points`` (what rclpy's serializer makes of
     :func:`points_to_msg`, padding zero); the same rounding and the same error for collapsing times."""
-    ns = np.rint(points.time_from_start * 1e9).astype(np.int64)
-    if np.any(np.diff(ns) <= 0):
-        raise TrajectoryMsgError('time_from_start: samples closer than 1 ns collapse in the message')
-    try:
-        stamp = sec_to_stamp(points.t0)
-    except JointMsgError as exc:
-        raise TrajectoryMsgError(f't0: {exc}') from None
+    stamp, ns = _stamp_and_times(points)
     n = len(points)
     first, rest = np.zeros(1, _FIRST), np.zeros(n - 1, _NEXT)
     tf = np.hstack((points.position, points.quaternion))
@@ -308,15 +302,11 @@ def _direct_points(data: bytes) -> TcpPoints | None:
         return None
     first = np.frombuffer(data, _FIRST, 1, _POINTS_AT + 4)
     rest = np.frombuffer(data, _NEXT, n - 1, _POINTS_AT + 4 + _FIRST.itemsize)
-    cols = {}
-    for name in ('c1', 'c2', 'c3'):
-        if first[name][0] != 1 or np.any(rest[name] != 1):
-            return None
-    for name in ('tf', 'vel', 'acc', 'sec', 'nsec'):
-        cols[name] = np.concatenate((first[name], rest[name]))
+    if any(first[c][0] != 1 or np.any(rest[c] != 1) for c in ('c1', 'c2', 'c3')):
+        return None
+    tf, vel, acc, secs, nsecs = (np.concatenate((first[f], rest[f])) for f in ('tf', 'vel', 'acc', 'sec', 'nsec'))
     sec, nsec = cdr.STAMP.unpack_from(data, 4)
-    times = cols['sec'].astype(float) + 1e-9 * cols['nsec']
-    tf, vel, acc = cols['tf'], cols['vel'], cols['acc']
+    times = secs.astype(float) + 1e-9 * nsecs
     return TcpPoints(t0=sec + 1e-9 * nsec, time_from_start=times, position=tf[:, :3], quaternion=tf[:, 3:],
                      velocity=vel[:, :3], angular_velocity=vel[:, 3:], acceleration=acc[:, :3],
                      angular_acceleration=acc[:, 3:])

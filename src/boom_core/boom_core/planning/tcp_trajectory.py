@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from boom_core.config.checks import finite_array
+from boom_core.config.checks import finite_array, finite_number
 from boom_core.geometry.orientation import (
     Geodesic,
     exp_so3,
@@ -293,11 +293,6 @@ SWITCH_TOLERANCE = (1e-6, 1e-5, 1e-6, 1e-5)
 _H0_DD, _H1_DD = 10.0 / np.sqrt(3.0), 3.9402340
 
 
-def _left_jacobian_inv(phi: np.ndarray) -> np.ndarray:
-    """J_l(phi)^-1 = J_r(-phi)^-1: world angular velocity of exp(phi(t)) is J_l(phi) phi_dot."""
-    return right_jacobian_inv(-phi)
-
-
 def blend_time(offset: np.ndarray, rate: np.ndarray, limit: float, min_time: float) -> float:
     r"""The shortest T >= ``min_time`` [s] at which the quintic from (offset, rate, 0) to rest adds at
     most ``limit`` of acceleration: :math:`H_0''|e|/T^2 + H_1''|\dot e|/T \le` limit (the basis
@@ -350,7 +345,7 @@ class SwitchBlend:
         if (np.linalg.norm(e_p) < tol[0] and np.linalg.norm(e_v) < tol[1] and np.linalg.norm(phi) < tol[2]
                 and np.linalg.norm(w_e) < tol[3]):
             return None
-        jinv = _left_jacobian_inv(phi)
+        jinv = right_jacobian_inv(-phi)          # J_l(phi)^-1 = J_r(-phi)^-1
         phid = jinv @ w_e
         wd_e = old.omega_dot - np.cross(w_e, w_n) - rot @ new.omega_dot
         # J_l-dot phid = d/dt[J_r(psi)] (-psi_dot) with psi = -phi
@@ -378,7 +373,7 @@ class SwitchBlend:
         out = quintic_basis(tau) @ self.coefficients
         phi, phid, phidd = out[0, 3:], out[1, 3:], out[2, 3:]
         e = exp_so3(phi)
-        jl = right_jacobian(-phi)
+        jl = right_jacobian(-phi)                 # J_l(phi) = J_r(-phi)
         w_e = jl @ phid
         wd_e = jl @ phidd - right_jacobian_dot(-phi, -phid)
         w_n = e @ state.omega
@@ -408,10 +403,8 @@ class PlanFollower:
     """
 
     def __init__(self, min_blend_time: float, acc: float, ang_acc: float):
-        for name, value in (('min_blend_time', min_blend_time), ('acc', acc), ('ang_acc', ang_acc)):
-            if not (np.isfinite(value) and value > 0.0):
-                raise ValueError(f'PlanFollower.{name}: expected a finite value > 0, got {value!r}')
-        self._blend_limits = (float(min_blend_time), float(acc), float(ang_acc))
+        self._blend_limits = tuple(finite_number(v, f'PlanFollower.{name}', positive=True) for name, v in
+                                   (('min_blend_time', min_blend_time), ('acc', acc), ('ang_acc', ang_acc)))
         self.clock: float | None = None
         self._queue: list[TcpTrajectory] = []
         self._blend: SwitchBlend | None = None

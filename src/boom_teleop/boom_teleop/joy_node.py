@@ -13,6 +13,7 @@ import time
 
 import yaml
 from boom_ros.node_utils import ConfigError, declare_parameters, run_node
+from rclpy.duration import Duration
 from rclpy.node import Node
 from sensor_msgs.msg import Joy
 
@@ -27,6 +28,8 @@ from boom_teleop.joystick import (
 )
 
 NODE_NAME = 'joy_teleop'
+#: [s] longest wait on exit for the subscribers to acknowledge the all-zero /joy
+EXIT_ACK_TIMEOUT = 1.0
 
 
 def joy_message(state: JoyState, stamp, frame_id: str = 'joy') -> Joy:
@@ -121,6 +124,9 @@ class JoyTeleop(Node):
         """Publish one all-zero Joy and release the input device / terminal."""
         zero = JoyState.zero(self.p['n_axes'], self.p['n_buttons'])
         self.pub.publish(joy_message(zero, self.get_clock().now().to_msg()))
+        # a reliable writer destroyed right after its last write can lose it (a fresh-clone suite next
+        # to a CPU hog received no all-zero /joy after the exit): wait until the readers have it
+        self.pub.wait_for_all_acked(Duration(seconds=EXIT_ACK_TIMEOUT))
         if self.source is not None:
             self.source.close()
 

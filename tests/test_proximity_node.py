@@ -45,6 +45,7 @@ LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
 SENSOR = 4          # sensor the test sphere is placed near
 RADIUS = 0.3        # [m]
 GAP = 0.45          # [m] sphere surface -> sensor SENSOR
+FAR = 0.2           # [m] farther out: a second sphere reading
 
 
 @pytest.fixture(scope='module')
@@ -451,13 +452,17 @@ def test_a_burst_of_obstacle_arrays_costs_no_update_when_unchanged_and_bounded_u
     """At rate 1 Hz: 300 republications of the set already applied publish nothing extra (without the
     check each array was one more /proximity); 300 arrays that each change the set (the sphere
     appears, is cleared, ...), one per millisecond, publish at most one update per
-    MIN_CHANGE_GAP (5 ms) plus the periodic ones, and the last change is out within 0.2 s of the
-    burst's end (the trailing update; the next period is up to 1 s away)."""
+    MIN_CHANGE_GAP (5 ms) plus the periodic ones, and the burst's last change (the sphere FAR out: a
+    reading no other state gives, so no update before it counts) is out within 0.2 s (the trailing
+    update; the next period is up to 1 s away). A last state equal to an earlier one could be out
+    before it was sent: the node keeps only the latest array (depth 1), the one before may be lost."""
     from proximity_sensor_sim.proximity_node import MIN_CHANGE_GAP
     prox, stream = _slow_node(launch_nodes, ros_node, model, 'burst', depth=100)
     try:
-        sphere, _ = sphere_array(home_points)
+        sphere, centre = sphere_array(home_points)
         cleared = obstacles_to_marker_array(ObstacleSet(), Marker().header.stamp)
+        far = obstacles_to_marker_array(ObstacleSet([Sphere(id=3, radius=RADIUS, pose=Pose.from_orientation(
+            centre + np.array([0.0, 0.0, FAR])))]), Marker().header.stamp)
         ros_node.publish('/burst/obstacles', sphere, qos=LATCHED, wait_for_subscribers=1)
         prox.wait(lambda items: any(reading_of(i).flags[SENSOR] == 0 for i in items), timeout=5.0)
         time.sleep(0.1)
@@ -469,20 +474,22 @@ def test_a_burst_of_obstacle_arrays_costs_no_update_when_unchanged_and_bounded_u
         unchanged = len(prox.items) - start
         assert unchanged <= 1 + int(t1 - t0) + 1, f'{unchanged} /proximity during {t1 - t0:.2f} s of republications'
         pub = ros_node.publisher('/burst/obstacles', MarkerArray, LATCHED)
-        raw = [serialize_message(cleared), serialize_message(sphere)]
+        raw = [serialize_message(cleared), serialize_message(sphere)] * 150
+        raw[-1] = serialize_message(far)        # the final state, 1 ms after the one before
         start, t0 = len(prox.items), time.monotonic()
-        for k in range(300):                    # one change per millisecond (as fault 12 sends)
+        for k, data in enumerate(raw):          # one change per millisecond (as fault 12 sends)
             time.sleep(max(t0 + 1e-3 * k - time.monotonic(), 0.0))
-            pub.publish(raw[k % 2])
+            pub.publish(data)
         t1 = time.monotonic()
-        ros_node.publish('/burst/obstacles', cleared, qos=LATCHED)      # the final state: no sphere
-        t_last = time.monotonic()
-        items = prox.wait(lambda items: any(i.t > t_last and reading_of(i).flags[SENSOR] != 0
-                                            for i in items[start:]), timeout=5.0)
-        first = next(i for i in items[start:] if i.t > t_last and reading_of(i).flags[SENSOR] != 0)
+
+        def far_seen(item):
+            r = reading_of(item)
+            return r.flags[SENSOR] == 0 and r.distance[SENSOR] > GAP + FAR / 2
+        items = prox.wait(lambda items: any(far_seen(i) for i in items[start:]), timeout=5.0)
+        first = next(i for i in items[start:] if far_seen(i))
         during = sum(1 for i in items[start:] if i.t <= t1 + MIN_CHANGE_GAP)
     finally:
         stream.stop()
     bound = (t1 - t0) / MIN_CHANGE_GAP + (t1 - t0) + 3
     assert during <= bound, f'{during} /proximity during a {t1 - t0:.3f} s burst of 300 changes (bound {bound:.0f})'
-    assert first.t - t_last < 0.2, f'last change out after {first.t - t_last:.3f} s'
+    assert first.t - t1 < 0.2, f'last change out after {first.t - t1:.3f} s'

@@ -50,6 +50,7 @@ hydraulic:
   integral_limit: 0.5         # [-] the position integral shifts the force reference by at most 50 % of the stall force
   own_load_kp_factor: 0.3     # [-] kp scale for commands without an effort (own load estimate; docs/drives.md)
   correction_limit: 0.5       # [-] position correction kp e + z clamped to +-0.5 x the velocity limit: a drive resuming 0.05 m|rad from its command reached 2.7x the limit without it
+  accel_feedforward_time: 0.02  # [s] first-order filter of the commanded acceleration in the spool-lag feedforward tau qdd: unfiltered, the controller's feedback in qdd drove beta2's hydraulic mode (18-20 Hz) to 2.5x its velocity limit in a replay of fault 12's recorded timing (docs/drives.md)
   hold_pressure: 3.0e+6        # [Pa] pressure of the unloaded chamber when the plant starts at rest (30 bar)
   friction: true              # viscous and smoothed Coulomb friction (false: none)
   deadband_compensation: 1.0  # [-] fraction of the valve overlap the amplifier compensates (as the kinematic plant)

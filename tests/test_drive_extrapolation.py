@@ -2,9 +2,9 @@
 import math
 
 import numpy as np
-from boom_core.plant.base import DriveCommand
+from boom_core.plant.base import DriveCommand, extrapolate_command
 from boom_core.robot.model import load_model
-from hydraulic_drive_sim.drive_node import DriveMode, drive_mode, extrapolate_command
+from hydraulic_drive_sim.drive_node import DriveMode, drive_mode
 
 
 def test_extrapolation_is_the_constant_acceleration_motion_and_stays_inside_the_limits():

@@ -471,3 +471,50 @@ def test_the_position_integral_removes_the_offset_of_a_misestimated_payload_and_
     plant.advance(DriveCommand(target, np.zeros(12), np.zeros(12), wrong.effort(target, np.zeros(12),
                                                                                 np.zeros(12))), 0.004)
     assert np.abs(plant._z).max() < np.abs(z_own).max()                 # mode change: restarted from 0
+
+
+def test_the_acceleration_feedforward_filter_is_the_exact_first_order_lag():
+    """lowpass_step over held inputs of varying durations equals scipy's solution of T y' = u - y."""
+    from scipy.integrate import solve_ivp
+
+    from boom_core.plant.dynamic import lowpass_step
+    rng = np.random.default_rng(3)
+    T = 0.02
+    spans = rng.uniform(0.001, 0.012, 40)
+    inputs = rng.normal(0.0, 1.5, (40, 3))
+    y = np.zeros(3)
+    state = np.zeros(3)
+    for span, u in zip(spans, inputs):
+        y = lowpass_step(y, u, span, T)
+        state = solve_ivp(lambda _t, s, u=u: (u - s) / T, (0.0, span), state, rtol=1e-11, atol=1e-13).y[:, -1]
+        np.testing.assert_allclose(y, state, atol=1e-9)
+    np.testing.assert_array_equal(lowpass_step(y, inputs[0], 0.004, 0.0), inputs[0])     # T = 0: no filter
+
+
+def _qdd_response(model, params, frequency, seconds=2.0, amplitude=1.5, joint=7):
+    """RMS velocity [rad/s] of ``joint`` (beta2) after 0.5 s when the command holds q, qd at home and
+    its acceleration alone oscillates (``amplitude`` rad/s^2 at ``frequency`` Hz), 250 Hz commands."""
+    inverse = InverseDynamics(model, model.payload)
+    plant = DynamicPlant(model, params, model.q_home)
+    q0, still = np.array(model.q_home), np.zeros(12)
+    effort = inverse.effort(q0, still, still)
+    out = []
+    for k in range(int(seconds / 0.004)):
+        qdd = np.zeros(12)
+        qdd[joint] = amplitude * math.sin(2.0 * math.pi * frequency * k * 0.004)
+        plant.advance(DriveCommand(q0, still, qdd, effort), 0.004)
+        if k * 0.004 > 0.5:
+            out.append(plant.measure().qd[joint])
+    return float(np.sqrt(np.mean(np.square(out))))
+
+
+def test_the_acceleration_feedforward_passes_slow_accelerations_and_blocks_those_at_the_wrist_mode(model, params):
+    """The command's acceleration carries the controller's feedback; fed forward unfiltered through
+    the spool lag it moved beta2 at its hydraulic mode (18-20 Hz in fault 12's recording). With the
+    shipped filter (accel_feedforward_time) an acceleration oscillating at 19 Hz moves beta2 at most
+    0.3x as much as unfiltered (measured 0.14x), one at 5 Hz at least 0.7x (measured 0.84x)."""
+    assert params.accel_feedforward_time > 0.0
+    unfiltered = dataclasses.replace(params, accel_feedforward_time=0.0)
+    for frequency, low, high in ((19.0, 0.0, 0.3), (5.0, 0.7, 1.0)):
+        ratio = _qdd_response(model, params, frequency) / _qdd_response(model, unfiltered, frequency)
+        assert low <= ratio <= high, (frequency, ratio)

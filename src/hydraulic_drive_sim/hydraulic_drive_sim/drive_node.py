@@ -13,12 +13,12 @@ chosen by the ``plant`` parameter from :data:`boom_core.plant.registry.PLANT_KIN
   in the time since; a stamp in the future) are **dropped** (counted ``commands_implausible``, WARN):
   the last accepted command goes on ageing. Set points outside the limits within the tolerance are
   **clamped** to the end stops (feedforward zeroed on those actuators) and reported (WARN);
-* the command is a trajectory point, not a set point (:func:`extrapolate_command`): each tick drives
-  the plant with the last command extrapolated to the middle of the integrated interval,
-  q + qd tau + qdd tau^2 / 2 and qd + qdd tau, tau = that time minus the command's stamp, for
-  tau <= ``extrapolation_horizon``; a late command (a busy
-  controller) is thus followed on its path instead of stopping the boom and jumping when the next
-  arrives. Past the horizon the valves close and the actuators brake and hold (LATE), past
+* the command is a trajectory point, not a set point
+  (:func:`boom_core.plant.base.extrapolate_command`): each tick drives the plant with the last
+  command extrapolated to the middle of the integrated interval, q + qd tau + qdd tau^2 / 2 and
+  qd + qdd tau, tau = that time minus the command's stamp, for tau <= ``extrapolation_horizon``; a
+  late command (a busy controller) is thus followed on its path instead of stopping the boom and
+  jumping when the next arrives. Past the horizon the valves close and the actuators brake and hold (LATE), past
   ``command_timeout`` the state is TIMEOUT;
 * a loop thread at ``rate`` (:class:`boom_ros.node_utils.FixedRateLoop`, SCHED_FIFO ``rt_priority``
   where the OS allows it) advances the model to the node clock in fixed
@@ -46,7 +46,7 @@ import time
 
 import numpy as np
 from boom_core.plant.persist import StateFile, resume_state
-from boom_core.plant.base import CommandStatus, DriveCommand, PlantError, check_command
+from boom_core.plant.base import CommandStatus, DriveCommand, PlantError, check_command, extrapolate_command
 from boom_core.plant.registry import make_plant
 from boom_core.robot.model import JOINT_NAMES, ModelError, load_model
 from boom_core.world.scenario import ScenarioError, load_scenario
@@ -107,19 +107,6 @@ def drive_mode(stopped: bool, has_command: bool, command_age: float, timeout: fl
     if command_age > horizon:
         return DriveMode.LATE
     return DriveMode.RUNNING
-
-
-def extrapolate_command(command: DriveCommand, tau: float, q_min: np.ndarray, q_max: np.ndarray,
-                        qd_max: np.ndarray) -> DriveCommand:
-    r"""The trajectory point ``command`` (q, qd, qdd at its stamp) ``tau`` [s] later, at constant
-    acceleration: :math:`q + \dot q\tau + \ddot q\tau^2/2`, :math:`\dot q + \ddot q\tau`, :math:`\ddot q`
-    (shapes (12,)); q clipped to [q_min, q_max], qd to :math:`\pm` qd_max. ``tau`` <= 0 returns it unchanged.
-    """
-    if tau <= 0.0:
-        return command
-    qd = np.clip(command.qd + command.qdd * tau, -qd_max, qd_max)
-    q = np.clip(command.q + command.qd * tau + command.qdd * (0.5 * tau * tau), q_min, q_max)
-    return DriveCommand(q=q, qd=qd, qdd=command.qdd, effort=command.effort)
 
 
 def scenario_initial_q(path: str, model) -> np.ndarray:

@@ -238,3 +238,16 @@ class Plant(abc.ABC):
     def sensor_offsets(self) -> np.ndarray | None:
         """Per-actuator measured-position offsets (12,) of the injected faults, or None when all are 0."""
         return None if not self._offset.any() else self._offset.copy()
+
+
+def extrapolate_command(command: DriveCommand, tau: float, q_min: np.ndarray, q_max: np.ndarray,
+                        qd_max: np.ndarray) -> DriveCommand:
+    r"""The trajectory point ``command`` (q, qd, qdd at its stamp) ``tau`` [s] later, at constant
+    acceleration: :math:`q + \dot q\tau + \ddot q\tau^2/2`, :math:`\dot q + \ddot q\tau`, :math:`\ddot q`
+    (shapes (12,)); q clipped to [q_min, q_max], qd to :math:`\pm` qd_max. ``tau`` <= 0 returns it unchanged.
+    """
+    if tau <= 0.0:
+        return command
+    qd = np.clip(command.qd + command.qdd * tau, -qd_max, qd_max)
+    q = np.clip(command.q + command.qd * tau + command.qdd * (0.5 * tau * tau), q_min, q_max)
+    return DriveCommand(q=q, qd=qd, qdd=command.qdd, effort=command.effort)

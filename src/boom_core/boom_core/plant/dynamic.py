@@ -99,14 +99,23 @@ def correction_bound(p: HydraulicParams, qd_max: np.ndarray) -> np.ndarray:
     return p.correction_limit * np.asarray(qd_max, dtype=float)
 
 
+def lowpass_step(y: np.ndarray, u: np.ndarray, elapsed: float, time_constant: float) -> np.ndarray:
+    r"""The first-order lag :math:`T\dot y = u - y` after ``elapsed`` [s] with the input u held,
+    exactly: :math:`y^+ = u + (y - u)\,e^{-elapsed/T}` (shapes (n,), u's unit); :math:`T \le 0`: u."""
+    if not time_constant > 0.0:
+        return u
+    return u + (y - u) * math.exp(-max(elapsed, 0.0) / time_constant)
+
+
 def drive_control(p: HydraulicParams, kf: np.ndarray, q: np.ndarray, qd: np.ndarray, force: np.ndarray,
                   target: tuple, force_ref: np.ndarray, supply: float, integral: Any = 0.0,
                   kp: np.ndarray | None = None, v_corr: np.ndarray | None = None) -> np.ndarray:
     r"""Spool command u (12,) in [-1, 1] of the decentralised force controllers (hydraulics module doc):
-    :math:`w = \\dot q_{cmd} + \\tau\\ddot q_{cmd} + c + k_d\\dot e + k_f (F_{ff} - F)` with the
+    :math:`w = \\dot q_{cmd} + \\tau\\ddot q_{ff} + c + k_d\\dot e + k_f (F_{ff} - F)` with the
     position correction :math:`c = \\mathrm{clip}(k_p e + z, \\pm v_{corr})` (:func:`correction`),
     :math:`u = w / v_{max}(F)`, then the valve amplifier's deadband compensation.
-    ``target`` = (q_cmd, qd_cmd, qdd_cmd, w_c) (12,) each with :math:`w_c = \dot F_{ff} / k_h` the flow that
+    ``target`` = (q_cmd, qd_cmd, qdd_ff, w_c) (12,) each with :math:`\ddot q_{ff}` the commanded
+    acceleration through the feedforward filter (:func:`lowpass_step`), :math:`w_c = \dot F_{ff} / k_h` the flow that
     compresses the oil to the changing feedforward force; ``force_ref`` the feedforward force (12,);
     ``integral`` z (12,) the integral of the position error (:func:`position_integral`); ``kp`` the
     position gain (default ``p.kp``; :func:`position_gain`); ``v_corr`` the bound of the correction
@@ -287,6 +296,7 @@ class DynamicPlant(Plant):
         self._z = np.zeros(n)                          # the position integral (position_integral)
         self._mode = None                              # None hold, 'effort', 'own' (no effort: own load)
         self._last_effort = None                       # (time, effort) of the last new feedforward
+        self._qdd_ff = None                            # (time, filtered qdd_cmd) of the spool-lag feedforward
         self._since_refresh = 0                        # steps since the mechanics (M^-1, bias) were refreshed
         self._locked_key = None
         self._bias = None
@@ -312,6 +322,7 @@ class DynamicPlant(Plant):
         p = self.params
         status = check_command(command, p.q_min, p.q_max)
         if status in (CommandStatus.NONE, CommandStatus.WRONG_SHAPE, CommandStatus.NON_FINITE):
+            self._qdd_ff = None                        # holding: no acceleration fed forward
             return None
         q = np.asarray(command.q, dtype=float)
         qd = np.asarray(command.qd, dtype=float)
@@ -321,6 +332,12 @@ class DynamicPlant(Plant):
             clamped = q_cmd != q
             qd = np.where(clamped, 0.0, qd)
             qdd = np.where(clamped, 0.0, qdd)
+        # the spool-lag feedforward tau qdd through the drive's first-order filter (from 0 after a hold):
+        # the command's acceleration carries the controller's feedback, which the lead of tau qdd would
+        # pass to the valve at the hydraulic modes (docs/drives.md)
+        last_t, last = self._qdd_ff if self._qdd_ff is not None else (self._t, np.zeros_like(qdd))
+        qdd = lowpass_step(last, qdd, self._t - last_t, p.accel_feedforward_time)
+        self._qdd_ff = (self._t, qdd)
         if command.effort is None:
             self._last_effort = None
             return (q_cmd, qd, qdd, 0.0), None

@@ -47,10 +47,12 @@ dynamics with position / velocity feedback, :math:`e = q_{cmd} - q`) is realised
 
 .. math::
 
-    w = \\dot q_{cmd} + \\tau\\ddot q_{cmd} + k_f (F_{ref} - F), \\qquad
+    w = \\dot q_{cmd} + \\tau\\ddot q_{ff} + k_f (F_{ref} - F), \\qquad
     x_{cmd} = \\frac{w}{v_{max}(F_{ref}, \\mathrm{sign}\\,w)}
 
-(flow feedforward of the commanded velocity through the spool lag plus the force error, with
+(flow feedforward of the commanded velocity and, through the spool lag, of the commanded
+acceleration filtered by a first-order lag :math:`\\ddot q_{ff}` (``accel_feedforward_time``,
+:func:`boom_core.plant.dynamic.lowpass_step`), plus the force error, with
 :math:`F_{ff}` the command's effort plus the drive's own friction :math:`F_f(\\dot q_{cmd})`; the
 valve is linearised with its load-dependent full-opening speed, :func:`full_opening_speed`).
 :math:`K_p = k_p / k_f` and :math:`K_d = k_d / k_f` so that :math:`k_p` [1/s] is the position
@@ -112,6 +114,7 @@ GLOBAL_SPEC = {
     'integral_limit': ('-', 0.0, 1.0),
     'own_load_kp_factor': ('-', 0.05, 1.0),
     'correction_limit': ('-', 0.05, 10.0),
+    'accel_feedforward_time': ('s', 0.0, 0.2),
 }
 #: per-actuator keys: (unit, lower bound, upper bound); geometry depends on the kind
 ACTUATOR_SPEC = {
@@ -205,6 +208,7 @@ class HydraulicParams:
     integral_limit: float = 0.5
     own_load_kp_factor: float = 0.5
     correction_limit: float = 0.5
+    accel_feedforward_time: float = 0.0
     friction: bool = True
     deadband_compensation: float = 1.0
     names: tuple[str, ...] = JOINT_NAMES

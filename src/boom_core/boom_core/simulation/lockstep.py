@@ -117,6 +117,50 @@ class SimResult:
     controller_steps: int
 
 
+@dataclass
+class RunParts:
+    """The simulated graph of one run before its first tick (:func:`start_run`): ``kin`` (a
+    Kinematics for the loop's own FK), the ``controller``, the ``planner`` with its task set, the
+    ``inverse`` dynamics feedforward (None: off), the ``proximity`` world, the plan ``follower``."""
+
+    kin: Kinematics
+    controller: Controller
+    planner: Planner
+    inverse: InverseDynamics | None
+    proximity: ProximityWorld
+    follower: PlanFollower
+
+
+def start_run(model: BoomModel, scenario: Scenario, controller_params: ControllerParams,
+              planner_params: PlannerParams, plant: Plant, config: SimConfig, payload: Payload | None = None,
+              payload_estimate: Payload | None = None, inverse_dynamics: bool | None = None) -> RunParts:
+    """The nodes of a run of ``scenario`` (arguments as :func:`run_scenario`): the planner's task from
+    the start to the goal pose (the joint-line band when the goal is a configuration), ``plant`` given
+    its payload and reset to the start."""
+    kin = Kinematics(model)
+    controller = Controller(model, controller_params)
+    planner = Planner(model, planner_params, allowed=scenario.allowed_contacts)
+    goal_p, goal_r = goal_pose(model, scenario, kin)
+    kin.update(scenario.q_start)
+    start_p, start_r = kin.tcp_position(), kin.tcp_rotation()
+    if scenario.q_goal is not None:
+        nodes = initial_band_from_joint_line(model, scenario.q_start, scenario.q_goal, config.joint_line_nodes)
+    else:
+        nodes = np.vstack((start_p, goal_p))
+    planner.set_task(Pose(start_p, start_r), Pose(goal_p, goal_r), nodes,
+                     seeds=[q for q in (scenario.q_start, scenario.q_goal) if q is not None])
+    truth = payload or scenario.payload or model.payload
+    plant.set_payload(truth)
+    plant.reset(scenario.q_start)
+    if inverse_dynamics is None:
+        inverse_dynamics = load_schema('boom_controller').default('inverse_dynamics')
+    inverse = InverseDynamics(model, payload_estimate or truth) if inverse_dynamics else None
+    proximity = ProximityWorld(allowed=scenario.allowed_contacts, sensor_links=[s.link for s in model.sensors],
+                               link_names=model.link_names)
+    follower = PlanFollower(config.switch_blend_time, model.tcp_limits['acc'], model.tcp_limits['ang_acc'])
+    return RunParts(kin, controller, planner, inverse, proximity, follower)
+
+
 def run_scenario(model: BoomModel, scenario: Scenario, controller_params: ControllerParams,
                  planner_params: PlannerParams, plant: Plant,
                  config: SimConfig | None = None, duration: float | None = None,
@@ -144,33 +188,15 @@ def run_scenario(model: BoomModel, scenario: Scenario, controller_params: Contro
     every_obs = _every(config.obstacle_rate, rate)
     every_log = _every(config.log_rate, rate)
 
-    kin = Kinematics(model)
-    controller = Controller(model, controller_params)
-    planner = Planner(model, planner_params, allowed=scenario.allowed_contacts)
-    goal_p, goal_r = goal_pose(model, scenario, kin)
-    kin.update(scenario.q_start)
-    start_p, start_r = kin.tcp_position(), kin.tcp_rotation()
-    if scenario.q_goal is not None:
-        nodes = initial_band_from_joint_line(model, scenario.q_start, scenario.q_goal, config.joint_line_nodes)
-    else:
-        nodes = np.vstack((start_p, goal_p))
-    planner.set_task(Pose(start_p, start_r), Pose(goal_p, goal_r), nodes,
-                     seeds=[q for q in (scenario.q_start, scenario.q_goal) if q is not None])
-
-    truth = payload or scenario.payload or model.payload
-    plant.set_payload(truth)
-    plant.reset(scenario.q_start)
-    if inverse_dynamics is None:
-        inverse_dynamics = load_schema('boom_controller').default('inverse_dynamics')
-    inverse = InverseDynamics(model, payload_estimate or truth) if inverse_dynamics else None
+    run = start_run(model, scenario, controller_params, planner_params, plant, config, payload,
+                    payload_estimate, inverse_dynamics)
+    kin, controller, planner, inverse = run.kin, run.controller, run.planner, run.inverse
+    proximity, follower = run.proximity, run.follower
     pending = sorted(faults, key=lambda item: item[0])
     state = plant.measure()
-    proximity = ProximityWorld(allowed=scenario.allowed_contacts, sensor_links=[s.link for s in model.sensors],
-                               link_names=model.link_names)
     log = RunLog(scenario=scenario.name)
     meas_q, meas_qd = np.array(state.q), np.array(state.qd)
     sensors = links = None
-    follower = PlanFollower(config.switch_blend_time, model.tcp_limits['acc'], model.tcp_limits['ang_acc'])
     setpoint = None
     world = None
     revision = None

@@ -3,6 +3,7 @@ import numpy as np
 import pytest
 from boom_core.geometry.orientation import (
     Geodesic,
+    cross3,
     exp_so3,
     log_so3,
     matrix_to_quat,
@@ -124,6 +125,26 @@ def test_quaternion_round_trip_matches_scipy_xyzw():
 def test_skew_matches_cross_product():
     a, b = RNG.normal(size=(2, 3))
     np.testing.assert_allclose(skew(a) @ b, np.cross(a, b), atol=1e-15)
+
+
+def test_the_single_vector_paths_equal_the_stacked_ones_and_scipy_on_both_sides_of_every_series_switch():
+    """exp_so3, right_jacobian and right_jacobian_dot take a (3,) vector on Python floats (the 500 Hz
+    trajectory sampling) and stacks with numpy: the two implementations agree to rounding, and the
+    exponential is scipy's rotation."""
+    rng = np.random.default_rng(5)
+    angles = [0.0, 1e-9, 9.9e-7, 1.01e-6, 1e-4, 0.05, 0.1999, 0.2001, 0.7, 2.0, 3.1]
+    phis = np.array([u / np.linalg.norm(u) * th for u, th in zip(rng.normal(size=(len(angles), 3)), angles)])
+    rates = rng.normal(size=phis.shape)
+    stacked_exp, stacked_jr = exp_so3(phis), right_jacobian(phis)
+    stacked_jd = right_jacobian_dot(phis, rates)
+    for i, (phi, rate) in enumerate(zip(phis, rates)):
+        np.testing.assert_allclose(exp_so3(phi), stacked_exp[i], rtol=0, atol=1e-15, err_msg=f'angle {angles[i]}')
+        np.testing.assert_allclose(exp_so3(phi), Rotation.from_rotvec(phi).as_matrix(), rtol=0, atol=1e-14)
+        np.testing.assert_allclose(right_jacobian(phi), stacked_jr[i], rtol=0, atol=1e-15, err_msg=f'angle {angles[i]}')
+        np.testing.assert_allclose(right_jacobian_dot(phi, rate), stacked_jd[i], rtol=0, atol=1e-14,
+                                   err_msg=f'angle {angles[i]}')
+    a, b = rng.normal(size=(2, 3))
+    np.testing.assert_allclose(cross3(a, b), np.cross(a, b), rtol=0, atol=1e-15)
 
 
 def test_invalid_rotation_is_rejected_with_the_field_name():

@@ -3,13 +3,17 @@
 Conventions: rotation matrices map body coordinates to world coordinates
 (``v_world = R @ v_body``); rotation vectors are ``axis * angle`` [rad] with the
 angle in [0, pi]; quaternions are scalar-last ``(x, y, z, w)`` (the ROS and scipy
-convention). Every function accepts stacks: leading dimensions broadcast.
+convention). Every function accepts stacks: leading dimensions broadcast. One (3,) rotation
+vector takes a Python-float path in :func:`exp_so3`, :func:`right_jacobian` and
+:func:`right_jacobian_dot` (the controller samples its trajectory with them every tick; numpy's
+per-call overhead made the stacked path ~0.25 ms of the 2 ms period).
 
 This module is the single place for the log/exp maps and quaternion conversions
 (the controller uses :func:`log_so3` for its orientation error).
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -64,6 +68,15 @@ def exp_so3(rotvec: np.ndarray) -> np.ndarray:
     below :data:`SMALL_ANGLE` so that it is exact to rounding at and near zero.
     """
     phi = np.asarray(rotvec, dtype=float)
+    if phi.shape == (3,):
+        x, y, z = phi.tolist()
+        th2 = x * x + y * y + z * z
+        th = math.sqrt(th2)
+        if th < SMALL_ANGLE:
+            a, b = 1.0 - th2 / 6.0, 0.5 - th2 / 24.0
+        else:
+            a, b = math.sin(th) / th, (1.0 - math.cos(th)) / th2
+        return _i_ak_bk2(x, y, z, th2, a, b)
     th2 = np.sum(phi * phi, axis=-1)
     th = np.sqrt(th2)
     small = th < SMALL_ANGLE
@@ -72,6 +85,28 @@ def exp_so3(rotvec: np.ndarray) -> np.ndarray:
     b = np.where(small, 0.5 - th2 / 24.0, (1.0 - np.cos(ths)) / (ths * ths))
     k = skew(phi)
     return np.eye(3) + a[..., None, None] * k + b[..., None, None] * (k @ k)
+
+
+def _i_ak_bk2(x: float, y: float, z: float, th2: float, a: float, b: float) -> np.ndarray:
+    r""":math:`I + a\tilde\phi + b\tilde\phi^2` (3, 3) of one rotation vector on Python floats, with
+    :math:`\tilde\phi^2 = \phi\phi^T - \theta^2 I` (one array, no numpy arithmetic: the single-vector
+    path of :func:`exp_so3` and :func:`right_jacobian`, ~20x faster than the stacked one)."""
+    bxy, bxz, byz = b * x * y, b * x * z, b * y * z
+    return np.array(((1.0 + b * (x * x - th2), bxy - a * z, bxz + a * y),
+                     (bxy + a * z, 1.0 + b * (y * y - th2), byz - a * x),
+                     (bxz - a * y, byz + a * x, 1.0 + b * (z * z - th2))))
+
+
+def _cross(a: tuple[float, float, float], b: tuple[float, float, float]) -> tuple[float, float, float]:
+    """:math:`a \times b` of two 3-vectors on Python floats (``np.cross`` costs ~15-25 us per call)."""
+    a0, a1, a2 = a
+    b0, b1, b2 = b
+    return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
+
+
+def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """:math:`a \times b` of two (3,) vectors, (3,) (``np.cross`` without its ~15-25 us of overhead)."""
+    return np.array(_cross(np.asarray(a, dtype=float).tolist(), np.asarray(b, dtype=float).tolist()))
 
 
 def log_so3(rot: np.ndarray) -> np.ndarray:
@@ -117,11 +152,24 @@ def _jacobian_coeffs(th2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return a, b
 
 
+def _jacobian_coeffs_one(th2: float) -> tuple[float, float]:
+    """:func:`_jacobian_coeffs` of one squared angle on Python floats."""
+    th = math.sqrt(th2)
+    if th < SMALL_ANGLE:
+        return 0.5 - th2 / 24.0, 1.0 / 6.0 - th2 / 120.0
+    return (1.0 - math.cos(th)) / th2, (th - math.sin(th)) / (th2 * th)
+
+
 def right_jacobian(rotvec: np.ndarray) -> np.ndarray:
     r"""Right Jacobian of SO(3): body angular velocity of :math:`R_0\exp(\phi(t))` is
     :math:`J_r(\phi)\dot\phi`, :math:`J_r = I - \frac{1-\cos\theta}{\theta^2}\tilde\phi
     + \frac{\theta-\sin\theta}{\theta^3}\tilde\phi^2`; (..., 3) -> (..., 3, 3)."""
     phi = np.asarray(rotvec, dtype=float)
+    if phi.shape == (3,):
+        x, y, z = phi.tolist()
+        th2 = x * x + y * y + z * z
+        a, b = _jacobian_coeffs_one(th2)
+        return _i_ak_bk2(x, y, z, th2, -a, b)
     a, b = _jacobian_coeffs(np.sum(phi * phi, axis=-1))
     k = skew(phi)
     return np.eye(3) - a[..., None, None] * k + b[..., None, None] * (k @ k)
@@ -151,6 +199,8 @@ def right_jacobian_dot(rotvec: np.ndarray, rate: np.ndarray) -> np.ndarray:
     """
     phi = np.asarray(rotvec, dtype=float)
     pd = np.asarray(rate, dtype=float)
+    if phi.shape == (3,) and pd.shape == (3,):
+        return np.array(_right_jacobian_dot_one(phi.tolist(), pd.tolist()))
     th2 = np.sum(phi * phi, axis=-1)
     th = np.sqrt(th2)
     small = th < 0.2
@@ -165,6 +215,27 @@ def right_jacobian_dot(rotvec: np.ndarray, rate: np.ndarray) -> np.ndarray:
     k2_pd = np.cross(phi, k_pd)
     dot = 2.0 * np.sum(phi * pd, axis=-1)
     return (dot * -da)[..., None] * k_pd + (dot * db)[..., None] * k2_pd + b[..., None] * np.cross(pd, k_pd)
+
+
+def _right_jacobian_dot_one(phi: list[float], pd: list[float]) -> tuple[float, float, float]:
+    """:func:`right_jacobian_dot` of one rotation vector and rate on Python floats (same series rule)."""
+    x, y, z = phi
+    th2 = x * x + y * y + z * z
+    th = math.sqrt(th2)
+    if th < 0.2:
+        da = -1 / 24 + th2 / 360 - th2 ** 2 / 13440 + th2 ** 3 / 907200
+        db = -1 / 120 + th2 / 2520 - th2 ** 2 / 120960 + th2 ** 3 / 9979200
+    else:
+        sn, cs = math.sin(th), math.cos(th)
+        da = (th * sn - 2.0 + 2.0 * cs) / (2.0 * th ** 4)
+        db = (th * (1.0 - cs) - 3.0 * th + 3.0 * sn) / (2.0 * th ** 5)
+    b = _jacobian_coeffs_one(th2)[1]
+    k_pd = _cross(phi, pd)
+    k2_pd = _cross(phi, k_pd)
+    kk = _cross(pd, k_pd)
+    dot = 2.0 * (x * pd[0] + y * pd[1] + z * pd[2])
+    ca, cb = -dot * da, dot * db
+    return tuple(ca * k_pd[i] + cb * k2_pd[i] + b * kk[i] for i in range(3))
 
 
 def matrix_to_quat(rot: np.ndarray) -> np.ndarray:

@@ -24,6 +24,7 @@ import numpy as np
 from boom_core.config.checks import finite_array, finite_number
 from boom_core.geometry.orientation import (
     Geodesic,
+    cross3,
     exp_so3,
     log_so3,
     matrix_to_quat,
@@ -347,7 +348,7 @@ class SwitchBlend:
             return None
         jinv = right_jacobian_inv(-phi)          # J_l(phi)^-1 = J_r(-phi)^-1
         phid = jinv @ w_e
-        wd_e = old.omega_dot - np.cross(w_e, w_n) - rot @ new.omega_dot
+        wd_e = old.omega_dot - cross3(w_e, w_n) - rot @ new.omega_dot
         # J_l-dot phid = d/dt[J_r(psi)] (-psi_dot) with psi = -phi
         phidd = jinv @ (wd_e + right_jacobian_dot(-phi, -phid))
         T = max(blend_time(e_p, e_v, acc, min_time), blend_time(phi, phid, ang_acc, min_time))
@@ -378,7 +379,7 @@ class SwitchBlend:
         wd_e = jl @ phidd - right_jacobian_dot(-phi, -phid)
         w_n = e @ state.omega
         return TcpState(state.t, state.p + out[0, :3], e @ state.R, state.v + out[1, :3], state.a + out[2, :3],
-                        w_e + w_n, wd_e + np.cross(w_e, w_n) + e @ state.omega_dot)
+                        w_e + w_n, wd_e + cross3(w_e, w_n) + e @ state.omega_dot)
 
 
 class PlanFollower:

@@ -27,6 +27,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from boom_core.geometry.orientation import cross3
 from boom_core.robot.linkage import transmission, transmission_lists
 from boom_core.robot.model import JOINT_NAMES, LINKAGE_NAMES, BoomModel, capsule_inertia
 
@@ -84,12 +85,6 @@ def _cross_columns(points: np.ndarray, cols: np.ndarray) -> np.ndarray:
     n = cols.shape[1]
     w = (_EPS_J @ cols).reshape(3, 3 * n)          # row j, columns (i, k)
     return (points @ w).reshape(-1, 3, n)
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """3-vector cross product :math:`a \\times b` on Python floats (``np.cross`` ~15 us here)."""
-    (a0, a1, a2), (b0, b1, b2) = a.tolist(), b.tolist()
-    return np.array((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0))
 
 
 def sensor_frame_name(index: int) -> str:
@@ -218,8 +213,8 @@ class Kinematics:
         """
         v, a = self.data.v[jid], self.data.a[jid]
         w = v.angular
-        vp = v.linear + _cross(w, offset)
-        ap = a.linear + _cross(a.angular, offset) + _cross(w, vp)
+        vp = v.linear + cross3(w, offset)
+        ap = a.linear + cross3(a.angular, offset) + cross3(w, vp)
         return rot @ ap
 
     def _sensor_frame_ids(self, index) -> list[int]:

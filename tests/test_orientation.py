@@ -147,6 +147,19 @@ def test_the_single_vector_paths_equal_the_stacked_ones_and_scipy_on_both_sides_
     np.testing.assert_allclose(cross3(a, b), np.cross(a, b), rtol=0, atol=1e-15)
 
 
+@pytest.mark.parametrize('bad', [np.inf, -np.inf, np.nan, 1e200])
+def test_a_non_finite_or_huge_single_vector_gives_what_the_stacked_path_gives_and_never_raises(bad):
+    """``math.sin(inf)`` and ``float ** 5`` overflow raise where numpy returns NaN / Inf: such a
+    vector (a corrupted trajectory) must come out as the stacked path's values, for the callers'
+    finiteness checks to refuse, not as an exception in the 500 Hz loop."""
+    phi, rate = np.array([bad, 0.1, 0.2]), np.array([0.3, bad, 0.1])
+    with np.errstate(all='ignore'):
+        for got, want in ((exp_so3(phi), exp_so3(phi[None])[0]), (right_jacobian(phi), right_jacobian(phi[None])[0]),
+                          (right_jacobian_dot(phi, rate), right_jacobian_dot(phi[None], rate[None])[0]),
+                          (right_jacobian_dot(np.full(3, 0.1), rate), right_jacobian_dot(np.full((1, 3), 0.1), rate[None])[0])):
+            np.testing.assert_array_equal(got, want)
+
+
 def test_invalid_rotation_is_rejected_with_the_field_name():
     with pytest.raises(ValueError, match='rot_goal'):
         Geodesic.between(np.eye(3), 2.0 * np.eye(3))

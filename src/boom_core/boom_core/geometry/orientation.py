@@ -18,6 +18,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+#: Largest squared angle [rad^2] the single-vector paths take on Python floats; beyond it (and for
+#: NaN / Inf, where ``math`` raises instead of returning NaN) the stacked numpy path answers.
+FLOAT_PATH_TH2 = 1e12
 #: Below this angle [rad] the log map uses its series form (no axis is needed).
 SMALL_ANGLE = 1e-6
 #: Above this angle [rad] the axis comes from the symmetric part of R (paper-notes item 5):
@@ -68,9 +71,8 @@ def exp_so3(rotvec: np.ndarray) -> np.ndarray:
     below :data:`SMALL_ANGLE` so that it is exact to rounding at and near zero.
     """
     phi = np.asarray(rotvec, dtype=float)
-    if phi.shape == (3,):
+    if phi.shape == (3,) and (th2 := _float_path_th2(phi)) is not None:
         x, y, z = phi.tolist()
-        th2 = x * x + y * y + z * z
         th = math.sqrt(th2)
         if th < SMALL_ANGLE:
             a, b = 1.0 - th2 / 6.0, 0.5 - th2 / 24.0
@@ -85,6 +87,14 @@ def exp_so3(rotvec: np.ndarray) -> np.ndarray:
     b = np.where(small, 0.5 - th2 / 24.0, (1.0 - np.cos(ths)) / (ths * ths))
     k = skew(phi)
     return np.eye(3) + a[..., None, None] * k + b[..., None, None] * (k @ k)
+
+
+def _float_path_th2(v: np.ndarray) -> float | None:
+    """|v|^2 of a (3,) vector when the Python-float paths can take it (<= :data:`FLOAT_PATH_TH2`),
+    else None (NaN, Inf or huge: ``math.sin(inf)`` and ``float ** n`` overflow raise)."""
+    x, y, z = v.tolist()
+    th2 = x * x + y * y + z * z
+    return th2 if th2 <= FLOAT_PATH_TH2 else None
 
 
 def _i_ak_bk2(x: float, y: float, z: float, th2: float, a: float, b: float) -> np.ndarray:
@@ -165,9 +175,8 @@ def right_jacobian(rotvec: np.ndarray) -> np.ndarray:
     :math:`J_r(\phi)\dot\phi`, :math:`J_r = I - \frac{1-\cos\theta}{\theta^2}\tilde\phi
     + \frac{\theta-\sin\theta}{\theta^3}\tilde\phi^2`; (..., 3) -> (..., 3, 3)."""
     phi = np.asarray(rotvec, dtype=float)
-    if phi.shape == (3,):
+    if phi.shape == (3,) and (th2 := _float_path_th2(phi)) is not None:
         x, y, z = phi.tolist()
-        th2 = x * x + y * y + z * z
         a, b = _jacobian_coeffs_one(th2)
         return _i_ak_bk2(x, y, z, th2, -a, b)
     a, b = _jacobian_coeffs(np.sum(phi * phi, axis=-1))
@@ -199,7 +208,7 @@ def right_jacobian_dot(rotvec: np.ndarray, rate: np.ndarray) -> np.ndarray:
     """
     phi = np.asarray(rotvec, dtype=float)
     pd = np.asarray(rate, dtype=float)
-    if phi.shape == (3,) and pd.shape == (3,):
+    if phi.shape == (3,) and pd.shape == (3,) and _float_path_th2(phi) is not None and _float_path_th2(pd) is not None:
         return np.array(_right_jacobian_dot_one(phi.tolist(), pd.tolist()))
     th2 = np.sum(phi * phi, axis=-1)
     th = np.sqrt(th2)

@@ -71,8 +71,8 @@ def exp_so3(rotvec: np.ndarray) -> np.ndarray:
     below :data:`SMALL_ANGLE` so that it is exact to rounding at and near zero.
     """
     phi = np.asarray(rotvec, dtype=float)
-    if phi.shape == (3,) and (th2 := _float_path_th2(phi)) is not None:
-        x, y, z = phi.tolist()
+    if phi.shape == (3,) and (one := _float_vector(phi)) is not None:
+        x, y, z, th2 = one
         th = math.sqrt(th2)
         if th < SMALL_ANGLE:
             a, b = 1.0 - th2 / 6.0, 0.5 - th2 / 24.0
@@ -89,12 +89,13 @@ def exp_so3(rotvec: np.ndarray) -> np.ndarray:
     return np.eye(3) + a[..., None, None] * k + b[..., None, None] * (k @ k)
 
 
-def _float_path_th2(v: np.ndarray) -> float | None:
-    """|v|^2 of a (3,) vector when the Python-float paths can take it (<= :data:`FLOAT_PATH_TH2`),
-    else None (NaN, Inf or huge: ``math.sin(inf)`` and ``float ** n`` overflow raise)."""
+def _float_vector(v: np.ndarray) -> tuple[float, float, float, float] | None:
+    """(x, y, z, |v|^2) of a (3,) vector on Python floats when the float paths can take it
+    (|v|^2 <= :data:`FLOAT_PATH_TH2`), else None (NaN, Inf or huge: ``math.sin(inf)`` and
+    ``float ** n`` overflow raise)."""
     x, y, z = v.tolist()
     th2 = x * x + y * y + z * z
-    return th2 if th2 <= FLOAT_PATH_TH2 else None
+    return (x, y, z, th2) if th2 <= FLOAT_PATH_TH2 else None
 
 
 def _i_ak_bk2(x: float, y: float, z: float, th2: float, a: float, b: float) -> np.ndarray:
@@ -175,8 +176,8 @@ def right_jacobian(rotvec: np.ndarray) -> np.ndarray:
     :math:`J_r(\phi)\dot\phi`, :math:`J_r = I - \frac{1-\cos\theta}{\theta^2}\tilde\phi
     + \frac{\theta-\sin\theta}{\theta^3}\tilde\phi^2`; (..., 3) -> (..., 3, 3)."""
     phi = np.asarray(rotvec, dtype=float)
-    if phi.shape == (3,) and (th2 := _float_path_th2(phi)) is not None:
-        x, y, z = phi.tolist()
+    if phi.shape == (3,) and (one := _float_vector(phi)) is not None:
+        x, y, z, th2 = one
         a, b = _jacobian_coeffs_one(th2)
         return _i_ak_bk2(x, y, z, th2, -a, b)
     a, b = _jacobian_coeffs(np.sum(phi * phi, axis=-1))
@@ -208,8 +209,9 @@ def right_jacobian_dot(rotvec: np.ndarray, rate: np.ndarray) -> np.ndarray:
     """
     phi = np.asarray(rotvec, dtype=float)
     pd = np.asarray(rate, dtype=float)
-    if phi.shape == (3,) and pd.shape == (3,) and _float_path_th2(phi) is not None and _float_path_th2(pd) is not None:
-        return np.array(_right_jacobian_dot_one(phi.tolist(), pd.tolist()))
+    if (phi.shape == (3,) and pd.shape == (3,) and (one := _float_vector(phi)) is not None
+            and (rate_one := _float_vector(pd)) is not None):
+        return np.array(_right_jacobian_dot_one(one, rate_one[:3]))
     th2 = np.sum(phi * phi, axis=-1)
     th = np.sqrt(th2)
     small = th < 0.2
@@ -226,10 +228,12 @@ def right_jacobian_dot(rotvec: np.ndarray, rate: np.ndarray) -> np.ndarray:
     return (dot * -da)[..., None] * k_pd + (dot * db)[..., None] * k2_pd + b[..., None] * np.cross(pd, k_pd)
 
 
-def _right_jacobian_dot_one(phi: list[float], pd: list[float]) -> tuple[float, float, float]:
-    """:func:`right_jacobian_dot` of one rotation vector and rate on Python floats (same series rule)."""
-    x, y, z = phi
-    th2 = x * x + y * y + z * z
+def _right_jacobian_dot_one(phi: tuple[float, float, float, float],
+                            pd: tuple[float, float, float]) -> tuple[float, float, float]:
+    """:func:`right_jacobian_dot` of one rotation vector (x, y, z, theta^2: :func:`_float_vector`) and
+    rate on Python floats (same series rule)."""
+    x, y, z, th2 = phi
+    v = (x, y, z)
     th = math.sqrt(th2)
     if th < 0.2:
         da = -1 / 24 + th2 / 360 - th2 ** 2 / 13440 + th2 ** 3 / 907200
@@ -239,8 +243,8 @@ def _right_jacobian_dot_one(phi: list[float], pd: list[float]) -> tuple[float, f
         da = (th * sn - 2.0 + 2.0 * cs) / (2.0 * th ** 4)
         db = (th * (1.0 - cs) - 3.0 * th + 3.0 * sn) / (2.0 * th ** 5)
     b = _jacobian_coeffs_one(th2)[1]
-    k_pd = _cross(phi, pd)
-    k2_pd = _cross(phi, k_pd)
+    k_pd = _cross(v, pd)
+    k2_pd = _cross(v, k_pd)
     kk = _cross(pd, k_pd)
     dot = 2.0 * (x * pd[0] + y * pd[1] + z * pd[2])
     ca, cb = -dot * da, dot * db

@@ -229,11 +229,17 @@ class ProximitySensorSim(Node):
             return
         self._packed = packed
         self.obstacle_rev += 1
-        # publish the changed distances now, not at the next period; within MIN_CHANGE_GAP of the
-        # previous change, when the gap ends
-        wait = self._change_update + MIN_CHANGE_GAP - time.monotonic()
-        if wait <= 0.0:
-            self._change_update = time.monotonic()
+        self._publish_change()
+
+    def _publish_change(self) -> None:
+        """Publish the changed distances now, not at the next period; less than MIN_CHANGE_GAP after
+        the previous change update, when the gap ends (the trailing timer). An update now carries
+        every change so far, so it cancels a pending trailing update: a trailing callback already
+        due (queued behind this one) would otherwise publish again within the gap."""
+        now = time.monotonic()
+        if now >= self._change_update + MIN_CHANGE_GAP:
+            self._trailing.cancel()
+            self._change_update = now
             self._update()
         elif self._trailing.is_canceled():
             self._trailing.reset()
@@ -242,8 +248,7 @@ class ProximitySensorSim(Node):
         self._trailing.cancel()
         with self._lock:
             if self.cache_key is None or self.cache_key[1] != self.obstacle_rev:   # not out yet
-                self._change_update = time.monotonic()
-                self._update()
+                self._publish_change()     # re-armed if an update since left the gap unfinished
 
     # -- outputs ----------------------------------------------------------
     def _stale(self) -> bool:

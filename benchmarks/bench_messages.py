@@ -1,4 +1,5 @@
-"""The /tcp/trajectory message of the paper plan: rclpy's path against the direct CDR writer and reader.
+"""rclpy's message path against the direct CDR writers: the /tcp/trajectory of the paper plan and the
+proximity node's /visualization MarkerArray.
 
 The plan of the paper scenario (the first trajectory the planner publishes, ~400 samples) is
 encoded and decoded both ways: ``trajectory_to_msg`` + ``serialize_message`` (rclpy builds and
@@ -6,6 +7,9 @@ serializes ~400 nested point objects) against ``trajectory_bytes``; ``deserializ
 ``trajectory_from_msg`` against ``trajectory_from_bytes`` (boom_ros.trajectory_msgs). Both pairs make
 and read the same message (tests/test_trajectory_msgs.py). The planner's lead time (0.2 s) must
 cover its update, the encoding, transport and the controller's decoding.
+The proximity node's markers of one reading of the boom's 16 sensors at the paper start (sphere list
++ 16 arrows) are built field by field with rclpy and serialized, against
+``proximity_sensor_sim.markers.proximity_markers`` (boom_ros.marker_cdr); the same message.
 Run: .venv/bin/python benchmarks/bench_messages.py
 """
 import numpy as np
@@ -17,8 +21,13 @@ from boom_core.simulation.lockstep import SimConfig, default_sim_setup, goal_pos
 from boom_core.world.obstacles import Pose
 from boom_core.world.scenario import load_scenario, obstacles_at
 from boom_ros.trajectory_msgs import trajectory_bytes, trajectory_from_bytes, trajectory_from_msg, trajectory_to_msg
+from builtin_interfaces.msg import Duration, Time
+from geometry_msgs.msg import Point
+from proximity_sensor_sim.markers import distance_colours, proximity_markers
 from rclpy.serialization import deserialize_message, serialize_message
+from std_msgs.msg import ColorRGBA
 from trajectory_msgs.msg import MultiDOFJointTrajectory
+from visualization_msgs.msg import Marker, MarkerArray
 
 REPEATS = 100
 
@@ -42,6 +51,46 @@ def paper_plan():
     raise RuntimeError('the planner published no trajectory in 10 s')
 
 
+def paper_reading():
+    """Sensor points and distances of the paper scenario's start (its obstacles at t = 0)."""
+    from boom_core.world.proximity import ProximityWorld
+    model = load_model()
+    scenario = load_scenario('paper', model)
+    kin = Kinematics(model)
+    kin.update(scenario.q_start)
+    world = ProximityWorld(obstacles_at(scenario, 0.0), allowed=scenario.allowed_contacts,
+                           sensor_links=[s.link for s in model.sensors])
+    points = kin.sensor_points()
+    return points, world.sensor_distances(points, 5.0)
+
+
+def rclpy_proximity_markers(points, sd, stamp, sensing_range, lifetime=0.5):
+    """The same MarkerArray as ``proximity_markers``, built with rclpy message objects."""
+    life = Duration(sec=int(lifetime), nanosec=round((lifetime % 1.0) * 1e9))
+    colours = distance_colours(sd.distance, sensing_range).tolist()
+    hidden = (sd.flags & 5) != 0                # NO_OBSTACLE_IN_RANGE | STALE_STATE
+    sensors = Marker(ns='proximity_sensors', id=0, type=Marker.SPHERE_LIST, action=Marker.ADD, lifetime=life)
+    sensors.header.stamp, sensors.header.frame_id = stamp, 'world'
+    sensors.scale.x = sensors.scale.y = sensors.scale.z = 0.12
+    sensors.color = ColorRGBA(r=0.2, g=0.4, b=1.0, a=0.9)
+    sensors.points = [Point(x=p[0], y=p[1], z=p[2]) for p in points.tolist()]
+    sensors.colors = [ColorRGBA(r=c[0], g=c[1], b=c[2], a=c[3]) for c in colours]
+    out = [sensors]
+    for i, p in enumerate(points.tolist()):
+        m = Marker(ns='proximity', id=i, lifetime=life)
+        m.header.stamp, m.header.frame_id = stamp, 'world'
+        if hidden[i]:
+            m.action = Marker.DELETE
+        else:
+            tip = (points[i] + sd.vector[i]).tolist()
+            m.points = [Point(x=p[0], y=p[1], z=p[2]), Point(x=tip[0], y=tip[1], z=tip[2])]
+            m.scale.x, m.scale.y, m.scale.z = 0.03, 0.07, 0.10
+            c = colours[i]
+            m.color = ColorRGBA(r=c[0], g=c[1], b=c[2], a=c[3])
+        out.append(m)
+    return MarkerArray(markers=out)
+
+
 def main():
     print(machine_line())
     traj = paper_plan()
@@ -56,6 +105,17 @@ def main():
            time_calls(lambda: trajectory_from_msg(deserialize_message(data, MultiDOFJointTrajectory)), REPEATS, 5))
     report('decode: trajectory_from_bytes', time_calls(lambda: trajectory_from_bytes(data), REPEATS, 5))
     assert np.array_equal(trajectory_from_bytes(data).positions, traj.positions)
+
+    points, sd = paper_reading()
+    stamp = Time(sec=12, nanosec=345)
+    direct = proximity_markers(points, sd, stamp, 5.0)
+    reference = serialize_message(rclpy_proximity_markers(points, sd, stamp, 5.0))   # colours float32 on the wire
+    assert deserialize_message(direct, MarkerArray) == deserialize_message(reference, MarkerArray)
+    print(f'proximity markers: {len(deserialize_message(direct, MarkerArray).markers)} markers, {len(direct)} bytes')
+    report('markers: rclpy objects + serialize_message',
+           time_calls(lambda: serialize_message(rclpy_proximity_markers(points, sd, stamp, 5.0)), REPEATS, 5))
+    report('markers: proximity_markers (MarkerArrayWriter)',
+           time_calls(lambda: proximity_markers(points, sd, stamp, 5.0), REPEATS, 5))
 
 
 if __name__ == '__main__':

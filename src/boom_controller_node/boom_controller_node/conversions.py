@@ -9,8 +9,7 @@ from collections.abc import Sequence
 
 import numpy as np
 from boom_core.geometry.orientation import matrix_to_quat
-from geometry_msgs.msg import Point
-from visualization_msgs.msg import Marker, MarkerArray
+from boom_ros.marker_cdr import ADD, ARROW, DELETE, MarkerArrayWriter
 
 FRAME_ID = 'world'
 
@@ -36,44 +35,31 @@ def joy_twist(axes: Sequence[float], buttons: Sequence[int], axis_map: Sequence[
     return twist
 
 
-def _marker(ns: str, mid: int, kind: int, stamp, rgba: tuple) -> Marker:
-    m = Marker()
-    m.header.frame_id = FRAME_ID
-    m.header.stamp = stamp
-    m.ns, m.id, m.type, m.action = ns, mid, kind, Marker.ADD
-    m.color.r, m.color.g, m.color.b, m.color.a = rgba
-    m.pose.orientation.w = 1.0
-    return m
-
-
-def _point(p) -> Point:
-    return Point(x=float(p[0]), y=float(p[1]), z=float(p[2]))
+SETPOINT_COLOUR = (0.1, 0.9, 0.1, 1.0)
+DISTANCE_COLOUR = (0.9, 0.5, 0.1, 1.0)
 
 
 def visualization_markers(stamp, setpoint_p: np.ndarray | None, setpoint_r: np.ndarray | None,
                           sensor_points: np.ndarray | None, vectors: np.ndarray | None,
-                          in_range: np.ndarray | None) -> MarkerArray:
-    """Markers: the TCP setpoint (ARROW along the tool x axis, ns ``tcp_setpoint``) and one ARROW
-    per sensor from the sensor point to its nearest obstacle point (ns ``sensor_distance``;
-    DELETE for sensors with nothing in range). Non-finite data is skipped."""
-    out = MarkerArray()
+                          in_range: np.ndarray | None) -> bytes:
+    """The serialized MarkerArray (``stamp`` a builtin_interfaces/Time, frame ``world``): the TCP
+    setpoint (ARROW along the tool x axis, ns ``tcp_setpoint``) and one ARROW per sensor from the
+    sensor point to its nearest obstacle point (ns ``sensor_distance``; DELETE for sensors with
+    nothing in range). Non-finite data is skipped."""
+    out = MarkerArrayWriter(stamp, FRAME_ID)
     if setpoint_p is not None and np.all(np.isfinite(setpoint_p)) and np.all(np.isfinite(setpoint_r)):
-        m = _marker('tcp_setpoint', 0, Marker.ARROW, stamp, (0.1, 0.9, 0.1, 1.0))
-        m.pose.position = _point(setpoint_p)
-        x, y, z, w = matrix_to_quat(setpoint_r)
-        m.pose.orientation.x, m.pose.orientation.y, m.pose.orientation.z, m.pose.orientation.w = x, y, z, w
-        m.scale.x, m.scale.y, m.scale.z = 0.5, 0.06, 0.06
-        out.markers.append(m)
+        p = np.asarray(setpoint_p, dtype=float).tolist()
+        out.add('tcp_setpoint', 0, ARROW, ADD, pose=(*p, *matrix_to_quat(setpoint_r)), scale=(0.5, 0.06, 0.06),
+                colour=SETPOINT_COLOUR)
     if sensor_points is not None:
         pts, vec = np.asarray(sensor_points, dtype=float), np.asarray(vectors, dtype=float)
         show = (np.asarray(in_range, dtype=bool) & np.isfinite(pts).all(axis=1)
                 & np.isfinite(vec).all(axis=1)).tolist()
-        for i, (p, q, ok) in enumerate(zip(pts.tolist(), (pts + vec).tolist(), show)):
-            m = _marker('sensor_distance', i, Marker.ARROW, stamp, (0.9, 0.5, 0.1, 1.0))
-            if not ok:
-                m.action = Marker.DELETE
+        tips = pts + vec
+        for i, ok in enumerate(show):
+            if ok:
+                out.add('sensor_distance', i, ARROW, ADD, scale=(0.03, 0.06, 0.1), colour=DISTANCE_COLOUR,
+                        points=(pts[i], tips[i]))
             else:
-                m.points = [Point(x=p[0], y=p[1], z=p[2]), Point(x=q[0], y=q[1], z=q[2])]
-                m.scale.x, m.scale.y, m.scale.z = 0.03, 0.06, 0.1
-            out.markers.append(m)
-    return out
+                out.add('sensor_distance', i, ARROW, DELETE, colour=DISTANCE_COLOUR)
+    return out.bytes()

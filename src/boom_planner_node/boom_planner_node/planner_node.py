@@ -60,17 +60,18 @@ from boom_ros.node_utils import (
     run_node,
 )
 from boom_ros import cdr
+from boom_ros.marker_cdr import ADD, LINE_STRIP, MarkerArrayWriter
 from boom_ros.obstacle_msgs import ObstacleMsgError, apply_marker_array, coalesce_marker_arrays, unsuperseded
 from boom_ros.trajectory_msgs import FRAME_ID, TrajectoryMsgError, trajectory_bytes
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import Point, PoseStamped
+from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState, TimeReference
 from std_msgs.msg import String
 from trajectory_msgs.msg import MultiDOFJointTrajectory
-from visualization_msgs.msg import Marker, MarkerArray
+from visualization_msgs.msg import MarkerArray
 
 NODE_NAME = 'boom_planner'
 LOG_THROTTLE = 2.0  # [s]
@@ -478,13 +479,10 @@ class PlannerNode(Node):
             ps.pose.orientation.w = 1.0
             path.poses.append(ps)
         self.pub_band.publish(path)
-        mk = Marker(ns='planner_band', id=0, type=Marker.LINE_STRIP, action=Marker.ADD)
-        mk.header = path.header
-        mk.pose.orientation.w = 1.0
-        mk.scale.x = 0.05
-        mk.color.r, mk.color.g, mk.color.b, mk.color.a = 0.1, 0.8, 0.2, 1.0
-        mk.points = [Point(x=r[0], y=r[1], z=r[2]) for r in nodes.tolist()]
-        self.pub_viz.publish(MarkerArray(markers=[mk]))
+        band = MarkerArrayWriter(stamp, FRAME_ID)
+        band.add('planner_band', 0, LINE_STRIP, ADD, scale=(0.05, 0.0, 0.0), colour=(0.1, 0.8, 0.2, 1.0),
+                 points=nodes)
+        self.pub_viz.publish(band.bytes())
 
     def _publish_diagnostics(self) -> None:
         u = self.last

@@ -1,0 +1,125 @@
+"""Direct CDR serialization of the stack's own /visualization MarkerArrays.
+
+rclpy builds a ``Marker`` field by field through Python property setters and converts it field by
+field again on publish: the proximity node's 17 markers cost 2.3-2.8 ms per array that way (ten a
+second), the controller's 1.0-1.6 ms (every 50th tick at 500 Hz). :class:`MarkerArrayWriter` writes the
+serialized form (what a raw publisher sends) from plain numbers and numpy arrays, in the layout of
+:mod:`boom_ros.cdr` (XCDR1 little endian, alignment relative to the byte after the encapsulation).
+
+Only the fields the stack sets are parameters (header, ns, id, type, action, pose, scale, colour,
+lifetime, points, per-point colours); the rest are written empty (no texture, no uv coordinates, no
+text, no mesh), as a default-constructed ``Marker`` has them. tests/test_marker_cdr.py checks that
+rclpy deserializes the bytes to the message built field by field with rclpy.
+"""
+from __future__ import annotations
+
+import math
+import struct
+
+import numpy as np
+
+from boom_ros import cdr
+
+ARROW = 0            # visualization_msgs/Marker constants
+LINE_STRIP = 4
+SPHERE_LIST = 7
+ADD = 0
+DELETE = 2
+
+_IDS = struct.Struct('<iii')             # id, type, action
+_POSE_SCALE = struct.Struct('<10d')      # pose.position, pose.orientation (x, y, z, w), scale
+_COLOUR = struct.Struct('<4f')           # r, g, b, a
+_U32 = struct.Struct('<I')
+_IDENTITY = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0)
+
+
+def _tail() -> bytes:
+    """The empty fields after ``colors`` (texture_resource, texture, uv_coordinates, text,
+    mesh_resource, mesh_file, mesh_use_embedded_materials), starting at a 4-aligned offset: only
+    4-byte items, so the bytes do not depend on where they start."""
+    w = cdr.Writer()
+    w.string('')                 # texture_resource
+    w.u32(0)                     # texture.header.stamp
+    w.u32(0)
+    w.string('')                 # texture.header.frame_id
+    w.string('')                 # texture.format
+    w.u32(0)                     # texture.data
+    w.u32(0)                     # uv_coordinates
+    w.string('')                 # text
+    w.string('')                 # mesh_resource
+    w.string('')                 # mesh_file.filename
+    w.u32(0)                     # mesh_file.data
+    w.body.append(0)             # mesh_use_embedded_materials
+    return bytes(w.body)
+
+
+_TAIL = _tail()
+
+
+def _sequence(w: cdr.Writer, rows, dtype: str, width: int) -> None:
+    """A sequence of ``width``-number structs (Point: 3 float64, ColorRGBA: 4 float32): uint32 count,
+    then the rows, aligned to the element size."""
+    w.align(4)
+    if rows is None or len(rows) == 0:
+        w.body += _U32.pack(0)
+        return
+    table = np.ascontiguousarray(rows, dtype=dtype).reshape(-1, width)
+    w.body += _U32.pack(table.shape[0])
+    w.align(table.itemsize)
+    w.body += table.tobytes()
+
+
+def duration_parts(seconds: float) -> tuple[int, int]:
+    """builtin_interfaces/Duration (sec, nanosec) of ``seconds`` >= 0 (nanosec rounded, < 1e9)."""
+    sec = math.floor(seconds)
+    nsec = round((seconds - sec) * 1e9)
+    if nsec >= 1_000_000_000:
+        sec, nsec = sec + 1, nsec - 1_000_000_000
+    return int(sec), int(nsec)
+
+
+class MarkerArrayWriter:
+    """A serialized ``visualization_msgs/MarkerArray``, one :meth:`add` per marker; every marker
+    shares the header (``stamp``: a ``builtin_interfaces/Time``-like object with ``sec`` and
+    ``nanosec``; ``frame_id``) and the ``lifetime`` [s]."""
+
+    def __init__(self, stamp, frame_id: str, lifetime: float = 0.0):
+        self._w = cdr.Writer()
+        self._w.u32(0)                                    # the marker count, set by bytes()
+        self._count = 0
+        head = cdr.Writer()
+        head.body += cdr.STAMP.pack(int(stamp.sec), int(stamp.nanosec))
+        head.string(frame_id)
+        self._header = bytes(head.body)                  # 4-byte items only: position independent
+        self._lifetime = cdr.STAMP.pack(*duration_parts(lifetime)) + b'\x00'   # + frame_locked
+
+    def add(self, ns: str, mid: int, kind: int = ARROW, action: int = ADD,
+            pose: tuple = _IDENTITY, scale: tuple = (0.0, 0.0, 0.0), colour: tuple = (0.0, 0.0, 0.0, 0.0),
+            points: np.ndarray | None = None, colours: np.ndarray | None = None) -> None:
+        """One marker. ``pose`` (x, y, z, qx, qy, qz, qw) [m], ``scale`` (3,) [m], ``colour`` (r, g, b,
+        a) in 0..1; ``points`` (n, 3) [m] and ``colours`` (m, 4) optional. Values are written as
+        given: the caller keeps them finite (a Marker with NaN draws nothing useful)."""
+        w = self._w
+        w.align(4)
+        body = w.body
+        body += self._header
+        w.string(ns)
+        w.align(4)
+        body += _IDS.pack(mid, kind, action)
+        w.align(8)
+        body += _POSE_SCALE.pack(*pose, *scale)
+        body += _COLOUR.pack(*colour)
+        body += self._lifetime
+        _sequence(w, points, '<f8', 3)
+        _sequence(w, colours, '<f4', 4)
+        w.align(4)
+        body += _TAIL
+        self._count += 1
+
+    def __len__(self) -> int:
+        return self._count
+
+    def bytes(self) -> bytes:
+        """The serialized MarkerArray (encapsulation + body) of the markers added so far."""
+        _U32.pack_into(self._w.body, 0, self._count)
+        return self._w.bytes()

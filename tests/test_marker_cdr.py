@@ -38,9 +38,10 @@ def _float32(values):
 
 @pytest.mark.parametrize('frame_id,lifetime', [('world', 0.0), ('', 0.5), ('ö_frame/x', 1.999999999999)])
 def test_written_marker_arrays_deserialize_with_rclpy_to_the_markers_rclpy_builds(frame_id, lifetime):
-    """Markers with 0-5 points and 0-5 colours (every alignment case of the two sequences after the
-    odd-length strings), several namespaces, DELETE and ADD: rclpy reads the written bytes as the
-    MarkerArray built field by field, and its own serialization has the same length."""
+    """Markers with 0-5 points and 0-5 colours (as arrays, float64 colours or lists of rows), ns of 0-4
+    characters after a frame_id of 0-10 bytes (the pose's 8-alignment with and without padding),
+    DELETE and ADD: rclpy reads the written bytes as the MarkerArray built field by field, and its
+    own serialization has the same length."""
     writer = MarkerArrayWriter(STAMP, frame_id, lifetime)
     ref = MarkerArray()
     for mid in range(12):
@@ -51,13 +52,24 @@ def test_written_marker_arrays_deserialize_with_rclpy_to_the_markers_rclpy_build
         colour = _float32(RNG.uniform(size=4))
         points = RNG.normal(size=(mid % 6, 3))
         colours = RNG.uniform(size=((mid * 7) % 6, 4)).astype(np.float32)
-        writer.add(ns, mid, kind, action, pose=pose, scale=scale, colour=colour, points=points, colours=colours)
+        given_points = points.tolist() if mid % 4 == 1 else points
+        given_colours = colours.astype(float) if mid % 4 == 2 else colours
+        writer.add(ns, mid, kind, action, pose=pose, scale=scale, colour=colour, points=given_points,
+                   colours=given_colours)
         ref.markers.append(_reference(STAMP, frame_id, lifetime, ns, mid, kind, action, pose, scale, colour,
                                       points, colours))
     data = writer.bytes()
     assert len(writer) == 12
     assert deserialize_message(data, MarkerArray) == ref
     assert len(data) == len(serialize_message(ref))
+
+
+def test_points_or_colours_of_another_shape_are_refused_not_reinterpreted():
+    writer = MarkerArrayWriter(STAMP, 'world')
+    with pytest.raises(ValueError, match=r'\(2, 3\)'):
+        writer.add('x', 0, points=np.zeros((2, 6)))          # not 4 points
+    with pytest.raises(ValueError):
+        writer.add('x', 0, colours=np.zeros((3, 3)))
 
 
 def test_an_empty_writer_is_an_empty_marker_array():
@@ -108,6 +120,8 @@ def test_proximity_markers_draw_the_sensors_and_an_arrow_per_sensor_with_an_obst
             continue
         assert (a.type, a.action) == (Marker.ARROW, Marker.ADD)
         np.testing.assert_array_equal([[p.x, p.y, p.z] for p in a.points], [pts[i], pts[i] + sd.vector[i]])
+        assert (a.scale.x, a.scale.y, a.scale.z) == (0.03, 0.07, 0.10)      # shaft, head diameter, head length
+        np.testing.assert_allclose([a.color.r, a.color.g, a.color.b, a.color.a], rgba[i], atol=1e-7)
 
 
 def test_controller_markers_show_the_setpoint_pose_and_skip_non_finite_sensors():

@@ -27,7 +27,8 @@ ADD = 0
 DELETE = 2
 
 _IDS = struct.Struct('<iii')             # id, type, action
-_POSE_SCALE = struct.Struct('<10d')      # pose.position, pose.orientation (x, y, z, w), scale
+_POSE = struct.Struct('<7d')             # pose.position, pose.orientation (x, y, z, w)
+_SCALE = struct.Struct('<3d')
 _COLOUR = struct.Struct('<4f')           # r, g, b, a
 _U32 = struct.Struct('<I')
 _IDENTITY = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0)
@@ -58,12 +59,15 @@ _TAIL = _tail()
 
 def _sequence(w: cdr.Writer, rows, dtype: str, width: int) -> None:
     """A sequence of ``width``-number structs (Point: 3 float64, ColorRGBA: 4 float32): uint32 count,
-    then the rows, aligned to the element size."""
+    then the rows, aligned to the element size. ``rows`` must be (n, width): anything else raises
+    ValueError (a (n, 6) array is not 2 n points)."""
     w.align(4)
     if rows is None or len(rows) == 0:
         w.body += _U32.pack(0)
         return
-    table = np.ascontiguousarray(rows, dtype=dtype).reshape(-1, width)
+    table = np.ascontiguousarray(rows, dtype=dtype)
+    if table.shape != (len(rows), width):
+        raise ValueError(f'expected ({len(rows)}, {width}) rows, got shape {table.shape}')
     w.body += _U32.pack(table.shape[0])
     w.align(table.itemsize)
     w.body += table.tobytes()
@@ -97,8 +101,10 @@ class MarkerArrayWriter:
             pose: tuple = _IDENTITY, scale: tuple = (0.0, 0.0, 0.0), colour: tuple = (0.0, 0.0, 0.0, 0.0),
             points: np.ndarray | None = None, colours: np.ndarray | None = None) -> None:
         """One marker. ``pose`` (x, y, z, qx, qy, qz, qw) [m], ``scale`` (3,) [m], ``colour`` (r, g, b,
-        a) in 0..1; ``points`` (n, 3) [m] and ``colours`` (m, 4) optional. Values are written as
-        given: the caller keeps them finite (a Marker with NaN draws nothing useful)."""
+        a) in 0..1; ``points`` (n, 3) [m] and ``colours`` (m, 4) optional (arrays or sequences of rows).
+        Values are written as given: the caller keeps them finite (a Marker with NaN draws nothing
+        useful). A pose, scale or colour of another length raises ``struct.error``, points or colours
+        of another shape ``ValueError``."""
         w = self._w
         w.align(4)
         body = w.body
@@ -107,7 +113,8 @@ class MarkerArrayWriter:
         w.align(4)
         body += _IDS.pack(mid, kind, action)
         w.align(8)
-        body += _POSE_SCALE.pack(*pose, *scale)
+        body += _POSE.pack(*pose)
+        body += _SCALE.pack(*scale)
         body += _COLOUR.pack(*colour)
         body += self._lifetime
         _sequence(w, points, '<f8', 3)

@@ -68,6 +68,7 @@ from boom_ros.plausibility import JointPlausibility
 from boom_ros.obstacle_msgs import apply_marker_array
 from boom_ros.proximity_msgs import ProximityMsgError, proximity_bytes
 from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import JointState, PointCloud2
 from visualization_msgs.msg import MarkerArray
@@ -133,7 +134,8 @@ class ProximitySensorSim(Node):
         self.obstacle_rev = 0
         self._packed = pack_obstacles(self.obstacles)   # of the obstacles the distances are computed for
         self.obstacles_unchanged = 0   # /obstacles arrays that changed no obstacle (no update)
-        self._change_update = -math.inf  # time.monotonic() of the last update caused by a change
+        self._change_update = -math.inf  # time.monotonic() at the end of the last update caused by a change
+        self._published_rev = None       # the obstacle_rev of the last published /proximity
         self.rejected_last: list[str] = []
         self.rejected_total = 0
         self.js_errors = 0
@@ -157,7 +159,9 @@ class ProximitySensorSim(Node):
         self.inputs = input_node(self)
         self.js_in = LatestInput(self.inputs, JointState, '/joint_states', 10)
         self.create_subscription(MarkerArray, '/obstacles', self._on_obstacles, LATCHED_QOS)
-        self._trailing = self.create_timer(MIN_CHANGE_GAP, self._on_trailing)
+        # steady clock, as the gap itself: with use_sim_time a ROS-clock timer would wait for /clock
+        self._trailing = self.create_timer(MIN_CHANGE_GAP, self._on_trailing,
+                                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         self._trailing.cancel()
         self._lock = threading.Lock()
         self.loop = FixedRateLoop(1.0 / self.p['rate'], self._tick, 'proximity_loop', self.p['rt_priority'],
@@ -233,21 +237,20 @@ class ProximitySensorSim(Node):
 
     def _publish_change(self) -> None:
         """Publish the changed distances now, not at the next period; less than MIN_CHANGE_GAP after
-        the previous change update, when the gap ends (the trailing timer). An update now carries
-        every change so far, so it cancels a pending trailing update: a trailing callback already
-        due (queued behind this one) would otherwise publish again within the gap."""
-        now = time.monotonic()
-        if now >= self._change_update + MIN_CHANGE_GAP:
+        the previous change update ended, when the gap ends (the trailing timer). An update now
+        carries every change so far, so it cancels a pending trailing update: a trailing callback
+        already due (queued behind this one) would otherwise publish again within the gap."""
+        if time.monotonic() >= self._change_update + MIN_CHANGE_GAP:
             self._trailing.cancel()
-            self._change_update = now
             self._update()
+            self._change_update = time.monotonic()
         elif self._trailing.is_canceled():
             self._trailing.reset()
 
     def _on_trailing(self) -> None:
         self._trailing.cancel()
         with self._lock:
-            if self.cache_key is None or self.cache_key[1] != self.obstacle_rev:   # not out yet
+            if self._published_rev != self.obstacle_rev:     # the last change is not out yet
                 self._publish_change()     # re-armed if an update since left the gap unfinished
 
     # -- outputs ----------------------------------------------------------
@@ -305,6 +308,7 @@ class ProximitySensorSim(Node):
             data = proximity_bytes(stamp, points, sd)
         self.pub.publish(data)
         self.published += 1
+        self._published_rev = self.obstacle_rev
         if link_sd is None:
             link_points, link_sd = self._true_links()
         if link_points is not None:

@@ -153,9 +153,14 @@ def test_a_first_trajectory_that_does_not_start_at_the_tcp_is_refused_and_the_bo
     try:
         now = ros_node.node.get_clock().now().nanoseconds * 1e-9
         far = _shifted_trajectory(model, now + 0.2, [1.0, 0.0, 0.0])
+        before = len(status.items)
         ros_node.publish('/tcp/trajectory', trajectory_to_msg(far), qos=LATCHED, wait_for_subscribers=1)
         drive._stop.wait(1.5)
-        assert [r.msg.data for r in status.items][-1] == 'HOLD'
+        since = [r.msg.data for r in status.items[before:]]
+        assert 'OK' not in since, f'the far plan was followed: statuses since it {since}'
+        # (a late joint state of this test's own echo drive on a loaded machine shows as STALE_INPUT
+        # meanwhile; holding is the status again once the inputs are fresh)
+        status.wait(lambda items: items[-1].msg.data == 'HOLD', 5.0)
         with drive._lock:
             q_held = drive.q.copy()
         np.testing.assert_allclose(q_held, model.q_home, atol=1e-3)   # it did not move towards it

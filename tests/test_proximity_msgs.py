@@ -5,6 +5,7 @@ import struct
 import numpy as np
 import pytest
 from boom_core.world.proximity import SensorDistances
+from boom_ros import proximity_msgs
 from boom_ros.proximity_msgs import (
     FIELDS,
     ProximityMsgError,
@@ -170,6 +171,24 @@ def test_serialized_encoder_is_the_message_rclpy_deserializes_and_decodes_like_r
     _same(proximity_from_bytes(data, ns), proximity_from_msg(msg, ns))
     # rclpy's own serialization (uninitialised padding: either path) decodes to the same reading
     _same(proximity_from_bytes(serialize_message(msg), ns), proximity_from_msg(msg, ns))
+
+
+@pytest.mark.parametrize('ns', [1, 5, 12, 16])
+def test_a_reading_padded_to_four_bytes_as_fast_dds_delivers_it_is_read_directly(rng, ns, monkeypatch):
+    """A 16-sensor /proximity is 1397 bytes when serialized and arrives as 1400 (recorded in the demo's
+    MCAP): the direct decoder takes both; rclpy's deserializer is not called."""
+    points, sd = _reading(rng, ns)
+    data = proximity_bytes(3.5, points, sd)
+    expected = proximity_from_bytes(data, ns)
+    padded = data + b'\x00' * (-len(data) % 4)
+
+    def fail(*args):
+        raise AssertionError('the direct decoder fell back to rclpy')
+    monkeypatch.setattr(proximity_msgs.cdr, 'deserialize', fail)
+    _same(proximity_from_bytes(padded, ns), expected)
+    _same(proximity_from_bytes(data, ns), expected)
+    with pytest.raises(AssertionError, match='fell back'):        # 4 bytes more is no padding
+        proximity_from_bytes(padded + b'\x00' * 4, ns)
 
 
 @pytest.mark.parametrize('sensor,field,value,match', [

@@ -29,6 +29,13 @@ def _pad(n: int, align: int) -> int:
     return (-n) % align
 
 
+def is_payload_of(data: bytes, n: int) -> bool:
+    """Whether ``data`` is a serialized message of ``n`` bytes as it arrives: exactly ``n`` (rclpy's
+    serializer) or padded to a multiple of 4 (``n + _pad(n, 4)``: Fast DDS pads the payload it
+    sends, so a 1397-byte /proximity arrives as 1400 bytes)."""
+    return len(data) == n or len(data) == n + _pad(n, 4)
+
+
 def string_sequence(names) -> bytes:
     """CDR body bytes of a ``sequence<string>`` starting at a 4-aligned offset (ends 4-unaligned at most)."""
     out = bytearray(_U32.pack(len(names)))

@@ -187,7 +187,7 @@ def proximity_from_bytes(data: bytes, n_sensors: int, frame_id: str = FRAME_ID) 
     and :class:`ProximityMsgError` either way."""
     template = _wire_template(n_sensors, frame_id)
     end = _HEAD + len(template)
-    if (len(data) == end + POINT_STEP * n_sensors + 1 and data[:4] == cdr.ENCAPSULATION_LE
+    if (cdr.is_payload_of(data, end + POINT_STEP * n_sensors + 1) and data[:4] == cdr.ENCAPSULATION_LE
             and data[_HEAD:end] == template):
         sec, nsec = cdr.STAMP.unpack_from(data, 4)
         table = np.frombuffer(data, '<f8', n_sensors * len(FIELDS), end).reshape(n_sensors, len(FIELDS))

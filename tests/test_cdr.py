@@ -94,3 +94,26 @@ def test_bytes_that_are_no_message_are_refused_with_the_decoders_own_error(data)
     for decode, error in _decoders():
         with pytest.raises(error, match='not a serialized'):
             decode(data)
+
+
+def test_time_parts_round_to_the_nanosecond_and_carry_into_the_seconds():
+    assert cdr.time_parts(0.5) == (0, 500_000_000)
+    assert cdr.time_parts(1.9999999999) == (2, 0)
+    assert cdr.time_parts(3.0) == (3, 0)
+    assert cdr.time_parts(1797545043.25) == (1797545043, 250_000_000)
+    for t in RNG.uniform(0.0, 2e9, 200):        # rclpy's Time of the same nanoseconds
+        sec, nsec = cdr.time_parts(float(t))
+        assert 0 <= nsec < 1_000_000_000 and abs(sec + 1e-9 * nsec - t) <= 1e-6
+
+
+@pytest.mark.parametrize('stamp', [0.0, 0.9999999999, 12.345678901, 1797545043.999999999])
+@pytest.mark.parametrize('with_effort', [False, True])
+def test_the_command_encoder_writes_the_bytes_of_encode_command(stamp, with_effort):
+    """The cut template (CommandEncoder, what command_bytes uses) against the writer it was cut from,
+    and against rclpy for the effort case."""
+    arrays = _arrays(4 if with_effort else 3)
+    names = cdr.string_sequence(JOINT_NAMES)
+    fast = cdr.CommandEncoder(names, 12).encode(stamp, arrays)
+    assert fast == cdr.encode_command(stamp, *arrays[:3], names, arrays[3] if with_effort else None)
+    ref = command_to_msg(stamp, *arrays[:3], effort=arrays[3] if with_effort else None)
+    assert deserialize_message(fast, JointTrajectory) == ref

@@ -4,7 +4,8 @@ import pytest
 from boom_controller_node.conversions import visualization_markers
 from boom_core.geometry.orientation import matrix_to_quat, quat_to_matrix
 from boom_core.world.proximity import ProximityFlag, SensorDistances
-from boom_ros.marker_cdr import ADD, ARROW, DELETE, SPHERE_LIST, MarkerArrayWriter, duration_parts
+from boom_ros import cdr
+from boom_ros.marker_cdr import ADD, ARROW, DELETE, SPHERE_LIST, MarkerArrayWriter
 from builtin_interfaces.msg import Duration, Time
 from geometry_msgs.msg import Point
 from proximity_sensor_sim.markers import proximity_markers
@@ -20,7 +21,7 @@ def _reference(stamp, frame_id, lifetime, ns, mid, kind, action, pose, scale, co
     """The marker built field by field with rclpy (the independent side)."""
     m = Marker(ns=ns, id=mid, type=kind, action=action)
     m.header.stamp, m.header.frame_id = stamp, frame_id
-    sec, nsec = duration_parts(lifetime)
+    sec, nsec = cdr.time_parts(lifetime)
     m.lifetime = Duration(sec=sec, nanosec=nsec)
     m.pose.position.x, m.pose.position.y, m.pose.position.z = pose[:3]
     o = m.pose.orientation
@@ -76,12 +77,6 @@ def test_an_empty_writer_is_an_empty_marker_array():
     data = MarkerArrayWriter(STAMP, 'world').bytes()
     assert deserialize_message(data, MarkerArray) == MarkerArray()
     assert data == serialize_message(MarkerArray())
-
-
-def test_duration_parts_round_to_the_nanosecond_and_carry():
-    assert duration_parts(0.5) == (0, 500_000_000)
-    assert duration_parts(1.9999999999) == (2, 0)
-    assert duration_parts(3.0) == (3, 0)
 
 
 def _reading(ns=6):

@@ -172,7 +172,7 @@ class ControllerNode(Node):
         self.loop = FixedRateLoop(self.period, self._tick, 'control_loop', self.p['rt_priority'],
                                   warn=self.get_logger().warning)
         self.loops = (self.loop,)             # started by run_node once the node is spun
-        # markers and the status republish (~0.6 ms) run in the slack right after a control tick,
+        # markers and the status republish run in the slack right after a control tick,
         # never as an independent timer callback that could delay the next tick
         self._slow_every = max(1, round(self.p['rate'] / self.p['viz_rate']))
         self._ticks_since_slow = 0

@@ -15,6 +15,7 @@ directions byte for byte against rclpy's serializer.
 """
 from __future__ import annotations
 
+import math
 import struct
 
 import numpy as np
@@ -36,6 +37,17 @@ def is_payload_of(data: bytes, n: int) -> bool:
     return len(data) == n or len(data) == n + _pad(n, 4)
 
 
+def time_parts(t: float) -> tuple[int, int]:
+    """``builtin_interfaces/Time`` or ``Duration`` (sec, nanosec) of ``t`` [s] (finite):
+    ``sec = floor(t)``, ``nanosec = round((t - sec) 1e9)`` carried into ``sec`` at 1e9, so
+    ``0 <= nanosec < 1e9``."""
+    sec = math.floor(t)
+    nsec = round((t - sec) * 1e9)
+    if nsec >= 1_000_000_000:
+        sec, nsec = sec + 1, nsec - 1_000_000_000
+    return int(sec), int(nsec)
+
+
 def string_sequence(names) -> bytes:
     """CDR body bytes of a ``sequence<string>`` starting at a 4-aligned offset (ends 4-unaligned at most)."""
     out = bytearray(_U32.pack(len(names)))
@@ -54,11 +66,7 @@ class Writer:
         self.body += b'\x00' * _pad(len(self.body), n)
 
     def stamp(self, t: float) -> None:
-        sec = int(t // 1)
-        nsec = int(round((t - sec) * 1e9))
-        if nsec >= 1_000_000_000:
-            sec, nsec = sec + 1, nsec - 1_000_000_000
-        self.body += STAMP.pack(sec, nsec)
+        self.body += STAMP.pack(*time_parts(t))
 
     def string(self, text: str) -> None:
         """A CDR string: uint32 length (with the NUL), the UTF-8 bytes, NUL."""
@@ -133,6 +141,39 @@ def encode_command(stamp: float, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
     w.align(4)
     w.body += STAMP.pack(0, 0)
     return w.bytes()
+
+
+class CommandEncoder:
+    """:func:`encode_command` for one ``names_blob`` and ``n`` joints, from pieces cut once: with
+    the names fixed every offset and padding byte is too, so an encoding is the stamp written into
+    the head and the arrays' bytes joined with the fixed bytes between them (the same bytes as
+    :func:`encode_command`; ~3x fewer Python operations)."""
+
+    def __init__(self, names_blob: bytes, n: int):
+        self.n = n
+        self._pieces = {}
+        for k in (3, 4):
+            marks = [np.arange(n) + 1000.0 * (i + 1) + 0.25 for i in range(k)]
+            data = encode_command(0.0, *marks[:3], names_blob, marks[3] if k == 4 else None)
+            pieces, pos = [], 0
+            for m in marks:
+                raw = m.astype('<f8').tobytes()
+                at = data.index(raw, pos)
+                pieces.append(data[pos:at])
+                pos = at + len(raw)
+            pieces.append(data[pos:])
+            self._pieces[k] = pieces
+
+    def encode(self, stamp: float, arrays) -> bytes:
+        """``arrays``: (q, qd, qdd) or (q, qd, qdd, effort), each (n,) float64 (checked by the caller)."""
+        pieces = self._pieces[len(arrays)]
+        head = bytearray(pieces[0])
+        STAMP.pack_into(head, 4, *time_parts(stamp))
+        out = [head]
+        for a, piece in zip(arrays, pieces[1:], strict=True):
+            out.append(a.astype('<f8', copy=False).tobytes())
+            out.append(piece)
+        return b''.join(out)
 
 
 class Reader:

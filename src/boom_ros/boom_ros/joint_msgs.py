@@ -47,15 +47,16 @@ def stamp_to_sec(stamp: Time) -> float:
     return stamp.sec + 1e-9 * stamp.nanosec
 
 
-def sec_to_stamp(t: float) -> Time:
-    """Seconds [s] (finite, >= 0) -> ``builtin_interfaces/Time``."""
+def _check_stamp(t: float) -> None:
     if not math.isfinite(t) or t < 0.0:
         raise JointMsgError(f'stamp: must be finite and >= 0, got {t!r} s')
-    sec = math.floor(t)
-    nsec = round((t - sec) * 1e9)
-    if nsec >= 1_000_000_000:
-        sec, nsec = sec + 1, nsec - 1_000_000_000
-    return Time(sec=int(sec), nanosec=int(nsec))
+
+
+def sec_to_stamp(t: float) -> Time:
+    """Seconds [s] (finite, >= 0) -> ``builtin_interfaces/Time``."""
+    _check_stamp(t)
+    sec, nsec = cdr.time_parts(t)
+    return Time(sec=sec, nanosec=nsec)
 
 
 def _order(names: Sequence[str], expected: Sequence[str], field: str) -> np.ndarray:
@@ -173,6 +174,7 @@ def command_from_msg(msg: JointTrajectory, names: Sequence[str] = JOINT_NAMES) -
 
 _NAMES_BLOB = cdr.string_sequence(JOINT_NAMES)
 _NAMES_ENCODED = cdr.encoded_names(JOINT_NAMES)
+_COMMAND = cdr.CommandEncoder(_NAMES_BLOB, len(JOINT_NAMES))
 
 
 def _finite_array(values, n: int, field: str) -> np.ndarray:
@@ -187,7 +189,7 @@ def _finite_array(values, n: int, field: str) -> np.ndarray:
 def joint_state_bytes(stamp: float, q, qd, effort=None) -> bytes:
     """:func:`joint_state_to_msg` (names ``JOINT_NAMES``) serialized, for a raw publish; same checks."""
     n = len(JOINT_NAMES)
-    sec_to_stamp(stamp)                 # validates the stamp
+    _check_stamp(stamp)
     return cdr.encode_joint_state(stamp, _finite_array(q, n, 'position'), _finite_array(qd, n, 'velocity'),
                                   _NAMES_BLOB, None if effort is None else _finite_array(effort, n, 'effort'))
 
@@ -195,13 +197,12 @@ def joint_state_bytes(stamp: float, q, qd, effort=None) -> bytes:
 def command_bytes(stamp: float, q, qd, qdd, effort=None) -> bytes:
     """:func:`command_to_msg` (names ``JOINT_NAMES``) serialized, for a raw publish; same checks."""
     n = len(JOINT_NAMES)
-    sec_to_stamp(stamp)
+    _check_stamp(stamp)
     arrays = [np.asarray(v, dtype=float) for v in ((q, qd, qdd) if effort is None else (q, qd, qdd, effort))]
     if not (all(a.shape == (n,) for a in arrays) and np.isfinite(arrays).all()):   # one check for the usual case
         arrays = [_finite_array(v, n, f) for v, f in zip(arrays, ('positions', 'velocities', 'accelerations', 'effort'),
                                                          strict=False)]
-    return cdr.encode_command(stamp, arrays[0], arrays[1], arrays[2], _NAMES_BLOB,
-                              None if effort is None else arrays[3])
+    return _COMMAND.encode(stamp, arrays)
 
 
 def joint_state_from_bytes(data: bytes, require_velocity: bool = True) -> JointSample:

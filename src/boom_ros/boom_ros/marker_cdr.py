@@ -13,7 +13,6 @@ rclpy deserializes the bytes to the message built field by field with rclpy.
 """
 from __future__ import annotations
 
-import math
 import struct
 
 import numpy as np
@@ -73,15 +72,6 @@ def _sequence(w: cdr.Writer, rows, dtype: str, width: int) -> None:
     w.body += table.tobytes()
 
 
-def duration_parts(seconds: float) -> tuple[int, int]:
-    """builtin_interfaces/Duration (sec, nanosec) of ``seconds`` >= 0 (nanosec rounded, < 1e9)."""
-    sec = math.floor(seconds)
-    nsec = round((seconds - sec) * 1e9)
-    if nsec >= 1_000_000_000:
-        sec, nsec = sec + 1, nsec - 1_000_000_000
-    return int(sec), int(nsec)
-
-
 class MarkerArrayWriter:
     """A serialized ``visualization_msgs/MarkerArray``, one :meth:`add` per marker; every marker
     shares the header (``stamp``: a ``builtin_interfaces/Time``-like object with ``sec`` and
@@ -95,7 +85,7 @@ class MarkerArrayWriter:
         head.body += cdr.STAMP.pack(int(stamp.sec), int(stamp.nanosec))
         head.string(frame_id)
         self._header = bytes(head.body)                  # 4-byte items only: position independent
-        self._lifetime = cdr.STAMP.pack(*duration_parts(lifetime)) + b'\x00'   # + frame_locked
+        self._lifetime = cdr.STAMP.pack(*cdr.time_parts(lifetime)) + b'\x00'   # + frame_locked
 
     def add(self, ns: str, mid: int, kind: int = ARROW, action: int = ADD,
             pose: tuple = _IDENTITY, scale: tuple = (0.0, 0.0, 0.0), colour: tuple = (0.0, 0.0, 0.0, 0.0),

@@ -63,9 +63,14 @@ class ProximityReading:
     flags: np.ndarray
 
     def sensor_distances(self) -> SensorDistances:
-        """As the core's :class:`SensorDistances` (``obstacle_id`` is not on the wire: -1)."""
-        return SensorDistances(self.distance, self.vector,
-                               np.full(self.distance.shape, -1, dtype=int), self.flags)
+        """As the core's :class:`SensorDistances` (``obstacle_id`` is not on the wire: -1); built once
+        per reading (a control loop asks for it every tick), its arrays read-only."""
+        cached = self.__dict__.get('_sensor_distances')
+        if cached is None:
+            cached = SensorDistances(self.distance, self.vector,
+                                     _readonly(np.full(self.distance.shape, -1, dtype=int)), self.flags)
+            object.__setattr__(self, '_sensor_distances', cached)
+        return cached
 
     def valid(self) -> np.ndarray:
         """(ns,) bool: sensors whose distance may be used (not stale, an obstacle in range)."""

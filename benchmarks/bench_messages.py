@@ -10,6 +10,10 @@ cover its update, the encoding, transport and the controller's decoding.
 The proximity node's markers of one reading of the boom's 16 sensors at the paper start (sphere list
 + 16 arrows) are built field by field with rclpy and serialized, against
 ``proximity_sensor_sim.markers.proximity_markers`` (boom_ros.marker_cdr); the same message.
+The /proximity reading of the same start as it arrives (serialized by ``proximity_bytes``, the
+payload padded to 4 bytes as Fast DDS delivers it) is decoded by ``proximity_from_bytes`` and by
+rclpy's ``deserialize_message`` + ``proximity_from_msg``; a /drive/command (with effort) is encoded
+by ``command_bytes`` and by ``command_to_msg`` + ``serialize_message``.
 Run: .venv/bin/python benchmarks/bench_messages.py
 """
 import numpy as np
@@ -116,6 +120,23 @@ def main():
            time_calls(lambda: serialize_message(rclpy_proximity_markers(points, sd, stamp, 5.0)), REPEATS, 5))
     report('markers: proximity_markers (MarkerArrayWriter)',
            time_calls(lambda: proximity_markers(points, sd, stamp, 5.0), REPEATS, 5))
+
+    from boom_ros.joint_msgs import command_bytes, command_to_msg
+    from boom_ros.proximity_msgs import proximity_bytes, proximity_from_bytes, proximity_from_msg
+    from sensor_msgs.msg import PointCloud2
+    wire = proximity_bytes(12.5, points, sd)
+    wire += b'\x00' * (-len(wire) % 4)
+    print(f'/proximity reading: {len(points)} sensors, {len(wire)} bytes as received')
+    report('proximity decode: deserialize_message + proximity_from_msg',
+           time_calls(lambda: proximity_from_msg(deserialize_message(wire, PointCloud2), len(points)), REPEATS, 5))
+    report('proximity decode: proximity_from_bytes',
+           time_calls(lambda: proximity_from_bytes(wire, len(points)), REPEATS, 5))
+    q, qd, qdd, effort = np.random.default_rng(1).normal(size=(4, 12))
+    assert deserialize_message(command_bytes(12.5, q, qd, qdd, effort), type(command_to_msg(0.0, q, qd, qdd))) == \
+        command_to_msg(12.5, q, qd, qdd, effort=effort)
+    report('command encode: command_to_msg + serialize_message',
+           time_calls(lambda: serialize_message(command_to_msg(12.5, q, qd, qdd, effort=effort)), REPEATS, 5))
+    report('command encode: command_bytes', time_calls(lambda: command_bytes(12.5, q, qd, qdd, effort), REPEATS, 5))
 
 
 if __name__ == '__main__':

@@ -13,6 +13,11 @@ in some axis: the repulsion of paper eq. 4 acts); then it clears the obstacles a
 commands are back at rest. Latency = reception of that command here - the publication (both this
 process's clock); the command's own stamp (the controller's step time) is reported too. p50 and p99
 over the trials. Goal: p99 <= 8 ms.
+
+``--split`` also subscribes /proximity here and reports where the latency goes: publication -> the
+first /proximity that shows the sphere (a sensor distance below ``SEEN``) received here, and that
+reception -> the reacting command's stamp. The extra subscription is receive work of this process,
+which is part of the headline figure: compare headline figures of runs without it.
 """
 from __future__ import annotations
 
@@ -29,11 +34,13 @@ from benchutil import machine_line, report
 THRESHOLD = 1e-3          # [per s^2] |qdd| above the hold's
 GAP = 0.35                # [m] sphere surface to link surface
 RADIUS = 0.3              # [m] sphere radius
+SEEN = 1.5                # [m] a /proximity distance below this shows the sphere (nothing else is near)
 
 
 def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--trials', type=int, default=60)
+    ap.add_argument('--split', action='store_true', help='also time the /proximity that shows the sphere')
     a = ap.parse_args(argv)
     print(machine_line())
     os.environ.setdefault('ROS_DOMAIN_ID', str(random.randint(100, 200)))   # a set one is kept (shared machines)
@@ -76,6 +83,15 @@ def main(argv=None) -> dict:
     # only the first is needed: destroyed once it came, so that this process's own receive work (part of
     # the measured latency) is the /drive/command stream alone
     state_sub = node.create_subscription(JointState, '/joint_states', on_state, 10, raw=True)
+    seen: list[float] = []       # receive times of /proximity readings that show the sphere (--split)
+    if a.split:
+        from boom_ros.proximity_msgs import proximity_from_bytes
+        from sensor_msgs.msg import PointCloud2
+
+        def on_proximity(data: bytes) -> None:
+            if float(np.min(proximity_from_bytes(data, len(names)).distance)) < SEEN:
+                seen.append(time.time())
+        node.create_subscription(PointCloud2, '/proximity', on_proximity, 100, raw=True)
     ex = EventsExecutor()
     ex.add_node(node)
 
@@ -92,6 +108,7 @@ def main(argv=None) -> dict:
         return len(recent) > 50 and max(g[2] for g in recent) < THRESHOLD
 
     lat, lat_stamp, missed = [], [], 0
+    to_proximity, proximity_to_stamp = [], []
     try:
         if not spin_until(lambda: len(got) > 200 and at_rest() and measured, 60.0):
             raise RuntimeError('the controller does not command a resting boom')
@@ -105,12 +122,16 @@ def main(argv=None) -> dict:
             sphere = Sphere(id=1, pose=Pose.from_orientation(centre, [0, 0, 0, 1]), radius=RADIUS)
             msg = obstacles_to_marker_array([sphere], node.get_clock().now().to_msg())   # built before the clock starts
             got.clear()
+            seen.clear()
             t_pub = time.time()
             pub.publish(msg)
             if spin_until(lambda t=t_pub: any(g[1] >= t and g[2] > THRESHOLD for g in got), 1.0):
                 first = next(g for g in got if g[1] >= t_pub and g[2] > THRESHOLD)
                 lat.append(first[0] - t_pub)
                 lat_stamp.append(first[1] - t_pub)
+                if seen:
+                    to_proximity.append(seen[0] - t_pub)
+                    proximity_to_stamp.append(first[1] - seen[0])
             else:
                 missed += 1
             pub.publish(obstacles_to_marker_array([], node.get_clock().now().to_msg()))
@@ -125,6 +146,11 @@ def main(argv=None) -> dict:
     print(f'{len(lat)} trials reacted, {missed} did not within 1 s')
     r = report('obstacle published -> first reacting /drive/command received', np.array(lat))
     report('obstacle published -> stamp of that command (controller step)', np.array(lat_stamp))
+    if a.split and to_proximity:
+        print(f'{len(to_proximity)} trials with the sphere seen on /proximity here')
+        report('obstacle published -> first /proximity showing it received here', np.array(to_proximity))
+        report('that /proximity received here -> stamp of the reacting command', np.array(proximity_to_stamp))
+    print(f'largest: {", ".join(f"{1e3 * v:.1f}" for v in sorted(lat)[-5:])} ms')
     print(f'goal p99 <= 8 ms: p99 {r["p99"] / 1000:.2f} ms')
     return r
 

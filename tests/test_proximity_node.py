@@ -347,9 +347,15 @@ def test_stopped_joint_states_flag_every_sensor_stale_within_the_timeout(sim):
     # the stamp of the last joint state the node received (the last one or two published may still be
     # in flight on a loaded machine when the stream stops)
     assert r.stamp in stream.stamps[-3:], (r.stamp, stream.stamps[-3:])
-    # no fresh-looking reading after the stale one while joint states stay away
+    # no fresh-looking reading after the stale one unless a joint state newer than the one it had reached the
+    # node: one published before the stop may be delivered after the node went stale on a loaded machine (a
+    # fresh-clone run with a CPU hog saw it); its reading carries that newer stamp, and the node goes stale again
     later = sim['prox'].wait(len(items) + 5, timeout=5.0)[len(items):]
-    assert all((reading_of(i).flags & 4).all() for i in later)
+    fresh = [reading_of(i).stamp for i in later if not (reading_of(i).flags & 4).all()]
+    assert all(s in stream.stamps and s > r.stamp for s in fresh), \
+        f'fresh readings {fresh} after going stale with {r.stamp}; last published {stream.stamps[-3:]}'
+    if fresh:                                   # stale again (raises when not)
+        sim['prox'].wait(stale, timeout=TIMEOUT + 2.0)
     stream.start()
     sim['prox'].wait(lambda it: not (reading_of(it[-1]).flags & 4).any(), timeout=5.0)
 

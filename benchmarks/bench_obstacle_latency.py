@@ -107,7 +107,7 @@ def main(argv=None) -> dict:
         recent = [g for g in got if g[0] > time.time() - 0.3]
         return len(recent) > 50 and max(g[2] for g in recent) < THRESHOLD
 
-    lat, lat_stamp, missed = [], [], 0
+    lat, lat_stamp, missed, trial = [], [], 0, []
     to_proximity, proximity_to_stamp = [], []
     try:
         if not spin_until(lambda: len(got) > 200 and at_rest() and measured, 60.0):
@@ -128,6 +128,7 @@ def main(argv=None) -> dict:
             if spin_until(lambda t=t_pub: any(g[1] >= t and g[2] > THRESHOLD for g in got), 1.0):
                 first = next(g for g in got if g[1] >= t_pub and g[2] > THRESHOLD)
                 lat.append(first[0] - t_pub)
+                trial.append(k)
                 lat_stamp.append(first[1] - t_pub)
                 if seen:
                     to_proximity.append(seen[0] - t_pub)
@@ -150,7 +151,8 @@ def main(argv=None) -> dict:
         print(f'{len(to_proximity)} trials with the sphere seen on /proximity here')
         report('obstacle published -> first /proximity showing it received here', np.array(to_proximity))
         report('that /proximity received here -> stamp of the reacting command', np.array(proximity_to_stamp))
-    print(f'largest: {", ".join(f"{1e3 * v:.1f}" for v in sorted(lat)[-5:])} ms')
+    slowest = sorted(range(len(lat)), key=lambda i: lat[i])[-5:]
+    print(f'largest (trial: ms): {", ".join(f"{trial[i]}: {1e3 * lat[i]:.1f}" for i in slowest)}')
     print(f'goal p99 <= 8 ms: p99 {r["p99"] / 1000:.2f} ms')
     return r
 

@@ -101,7 +101,7 @@ def test_time_parts_round_to_the_nanosecond_and_carry_into_the_seconds():
     assert cdr.time_parts(1.9999999999) == (2, 0)
     assert cdr.time_parts(3.0) == (3, 0)
     assert cdr.time_parts(1797545043.25) == (1797545043, 250_000_000)
-    for t in RNG.uniform(0.0, 2e9, 200):        # rclpy's Time of the same nanoseconds
+    for t in RNG.uniform(0.0, 2e9, 200):        # in range and within 1 us of t (float64 at 2e9 s)
         sec, nsec = cdr.time_parts(float(t))
         assert 0 <= nsec < 1_000_000_000 and abs(sec + 1e-9 * nsec - t) <= 1e-6
 

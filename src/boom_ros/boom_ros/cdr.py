@@ -150,7 +150,6 @@ class CommandEncoder:
     :func:`encode_command`; ~3x fewer Python operations)."""
 
     def __init__(self, names_blob: bytes, n: int):
-        self.n = n
         self._pieces = {}
         for k in (3, 4):
             marks = [np.arange(n) + 1000.0 * (i + 1) + 0.25 for i in range(k)]

@@ -3,6 +3,7 @@ and refused before anything changes on a later set (in-process node; the node pr
 through the SetParameters service in tests/test_parameters.py)."""
 import math
 
+import numpy as np
 import pytest
 import rclpy
 from boom_core.config.schema import parse_schema
@@ -166,6 +167,93 @@ def test_fixed_rate_loop_keeps_its_period_skips_missed_deadlines_and_reports_a_r
     boom = FixedRateLoop(0.01, lambda: 1 / 0).start()
     time.sleep(0.05)
     assert isinstance(boom.error, ZeroDivisionError) and not boom.running
+
+
+def test_wake_budget_serves_the_burst_at_once_then_the_rate_and_never_more():
+    """Token bucket: ``burst`` takes at once, then one per 1/rate; over T seconds of wakes every
+    millisecond at most burst + rate * T succeed (counted against an independent event simulation:
+    a take succeeds at t when the burst-th previous success lies >= burst / rate back... checked
+    here directly by the bound and by the spacing of the successes after the burst)."""
+    from boom_ros.node_utils import WakeBudget
+    b = WakeBudget(3, 20.0)
+    assert [b.take(0.0) for _ in range(4)] == [True, True, True, False]
+    assert b.ready_at(0.0) == pytest.approx(0.05)
+    assert not b.take(0.049) and b.take(0.0501)
+    b = WakeBudget(5, 20.0)
+    times = [k * 1e-3 for k in range(10_000)]              # 10 s of wakes at 1 kHz
+    ok = [t for t in times if b.take(t)]
+    assert len(ok) <= 5 + 20.0 * 10.0
+    assert len(ok) >= 5 + 20.0 * 10.0 - 2                  # the budget is used, not wasted
+    gaps = np.diff(ok[5:])
+    assert gaps.min() >= 0.05 - 1.5e-3                      # after the burst: the rate, to the tick
+    b.take(20.0)                                            # a long pause refills to the burst, not beyond
+    assert sum(b.take(20.0) for _ in range(10)) == 4
+    for burst, rate in ((0, 1.0), (1, 0.0), (1, math.inf), (1, -1.0)):
+        with pytest.raises(ConfigError):
+            WakeBudget(burst, rate)
+
+
+def test_a_woken_loop_calls_on_wake_within_its_budget_between_unmoved_deadlines():
+    """Period 5 s: two wakes run on_wake at once (budget 2), the third waits for its token (rate 1/s:
+    >= 0.9 s later, never earlier); no deadline call comes before 5 s; unwakeable loops refuse wake()."""
+    import time
+
+    from boom_ros.node_utils import FixedRateLoop, WakeBudget
+    woken, periodic = [], []
+    loop = FixedRateLoop(5.0, lambda: periodic.append(time.monotonic()), wake_budget=WakeBudget(2, 1.0),
+                         on_wake=lambda: woken.append(time.monotonic())).start()
+    try:
+        t0 = time.monotonic()
+        for _ in range(3):
+            loop.wake()
+            time.sleep(0.05)
+        end = time.monotonic() + 4.0
+        while len(woken) < 3 and time.monotonic() < end:
+            time.sleep(0.01)
+    finally:
+        loop.stop()
+    assert len(woken) == 3 and loop.woken == 3, woken
+    assert woken[2] - t0 >= 0.9 and woken[1] - t0 < 1.0, [w - t0 for w in woken]
+    assert not periodic or periodic[0] - t0 >= 4.9
+    with pytest.raises(RuntimeError, match='not wakeable'):
+        FixedRateLoop(0.01, lambda: None).wake()
+
+
+def test_a_spun_loop_runs_its_nodes_callbacks_in_the_loop_thread_and_a_callback_can_wake_it(make_node):
+    """A message on the loop's spin node is taken by the loop thread (not an executor thread) and its
+    wake() runs on_wake in the same thread, long before the next deadline (period 5 s)."""
+    import threading
+    import time
+
+    from boom_ros.node_utils import FixedRateLoop, WakeBudget, input_node
+    from std_msgs.msg import String
+    node = make_node()
+    spin = input_node(node, 'loop')
+    seen, woken = [], []
+    loop = None
+
+    def on_msg(data):
+        seen.append((threading.get_ident(), time.monotonic()))
+        loop.wake()
+    spin.create_subscription(String, '/utils_test/wake', on_msg, 10, raw=True)
+    loop = FixedRateLoop(5.0, lambda: None, spin=spin, wake_budget=WakeBudget(5, 10.0),
+                         on_wake=lambda: woken.append((threading.get_ident(), time.monotonic()))).start()
+    pub = node.create_publisher(String, '/utils_test/wake', 10)
+    try:
+        end = time.monotonic() + 20.0
+        while pub.get_subscription_count() < 1 and time.monotonic() < end:
+            time.sleep(0.01)
+        t_pub = time.monotonic()
+        pub.publish(String(data='x'))
+        while not woken and time.monotonic() < end:
+            time.sleep(0.01)
+    finally:
+        loop.stop()
+        spin.destroy_node()
+    assert seen and woken, 'the message did not reach the loop thread'
+    loop_thread = loop._thread.ident
+    assert seen[0][0] == loop_thread and woken[0][0] == loop_thread
+    assert woken[0][1] - t_pub < 4.0                     # not the deadline call
 
 
 def test_enforced_security_is_refused_with_one_sentence():

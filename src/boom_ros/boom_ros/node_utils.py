@@ -194,6 +194,45 @@ def middleware_threads_fifo(priority: int, exclude: set[int]) -> int:
     return changed
 
 
+#: [s] the longest single wait of a :class:`FixedRateLoop` that spins a node (EventsExecutor.wake does
+#: not end a running spin_once: checked with the Jazzy wheels' rclpy)
+SPIN_SLICE = 0.05
+
+
+class WakeBudget:
+    """A token bucket for a loop's extra (woken) calls: ``burst`` at once, then ``rate`` per second.
+
+    The tokens refill continuously, :math:`n(t) = \\min(b,\\ n(t_0) + r\\,(t - t_0))`, and an extra call
+    takes one (b = ``burst``, r = ``rate`` [1/s]); so over any interval of T seconds at most
+    :math:`b + r T` extra calls run, however many wakes arrive, while an isolated wake (the bucket
+    full) is served at once. Times are ``time.monotonic()`` [s]."""
+
+    def __init__(self, burst: int, rate: float):
+        if not (int(burst) >= 1 and rate > 0.0 and math.isfinite(rate)):
+            raise ConfigError(f'WakeBudget: burst must be >= 1 and rate finite and > 0, got {burst!r}, {rate!r}')
+        self.burst, self.rate = float(int(burst)), float(rate)
+        self._tokens = self.burst
+        self._t: float | None = None
+
+    def _refill(self, now: float) -> None:
+        if self._t is not None and now > self._t:
+            self._tokens = min(self.burst, self._tokens + self.rate * (now - self._t))
+        if self._t is None or now > self._t:
+            self._t = now
+
+    def ready_at(self, now: float) -> float:
+        """When the next extra call may run: ``now`` when a token is there, else when it will be."""
+        self._refill(now)
+        return now if self._tokens >= 1.0 - 1e-9 else now + (1.0 - self._tokens) / self.rate
+
+    def take(self, now: float) -> bool:
+        """Take a token for an extra call at ``now``; False (nothing taken) when there is none."""
+        if self.ready_at(now) > now:
+            return False
+        self._tokens = max(0.0, self._tokens - 1.0)
+        return True
+
+
 class FixedRateLoop:
     """Calls ``callback()`` every ``period`` s in its own thread, on absolute deadlines.
 
@@ -202,24 +241,43 @@ class FixedRateLoop:
     skips the deadlines already missed (no burst of catch-up calls) and counts an overrun. The thread
     runs at SCHED_FIFO ``rt_priority`` when the OS allows it (``warn`` gets one message when it does
     not); it never spins: between calls it sleeps. ``periods`` keeps the last ``keep`` measured
-    periods [s] (for benchmarks and diagnostics).
+    periods [s] of the deadline calls (for benchmarks and diagnostics).
+
+    ``spin`` (a node, e.g. from :func:`input_node`): the loop thread runs that node's callbacks
+    while it waits for the next call (an ``EventsExecutor`` of its own, waiting with the deadline as
+    timeout, in slices of at most :data:`SPIN_SLICE`: the executor cannot be interrupted from another
+    thread, so :meth:`stop` and a :meth:`wake` from another thread are seen within a slice), so a
+    message that should act at once is taken at the loop's priority, not at the normal priority of
+    the node's executor thread. ``wake_budget`` (:class:`WakeBudget`; None: not
+    wakeable): :meth:`wake` asks for one extra call, which runs at once when the budget has a token,
+    else when it gets one or at the next deadline, whichever comes first (a deadline call serves a
+    pending wake). An extra call calls ``on_wake()`` (default: ``callback``); extra calls do not
+    move the deadlines and are counted in ``woken``.
     """
 
     def __init__(self, period: float, callback: Callable[[], None], name: str = 'loop',
-                 rt_priority: int = 0, warn: Callable[[str], None] | None = None, keep: int = 0):
+                 rt_priority: int = 0, warn: Callable[[str], None] | None = None, keep: int = 0,
+                 spin: Node | None = None, wake_budget: WakeBudget | None = None,
+                 on_wake: Callable[[], None] | None = None):
         if not (period > 0.0 and math.isfinite(period)):
             raise ConfigError(f'{name}: period must be finite and > 0, got {period!r} s')
         self.period = float(period)
         self.callback = callback
+        self.on_wake = on_wake or callback
         self.name = name
         self.rt_priority = int(rt_priority)
         self.warn = warn
         self.overruns = 0
         self.calls = 0
+        self.woken = 0                 # extra calls made for wake()
         self.rt_active = False
         self.keep = int(keep)
         self.periods: list[float] = []
         self.error: BaseException | None = None
+        self.spin = spin
+        self.wake_budget = wake_budget
+        self._wake = threading.Event()
+        self._executor = None
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
 
@@ -233,6 +291,12 @@ class FixedRateLoop:
         if self._thread is not None and self._thread is not threading.current_thread():
             self._thread.join(timeout)
 
+    def wake(self) -> None:
+        """Ask for one extra call as soon as the wake budget allows (thread safe, never blocks)."""
+        if self.wake_budget is None:
+            raise RuntimeError(f'{self.name}: not wakeable (constructed without a wake_budget)')
+        self._wake.set()
+
     @property
     def running(self) -> bool:
         return self._thread is not None and self._thread.is_alive()
@@ -241,37 +305,85 @@ class FixedRateLoop:
     def native_id(self) -> int | None:
         return self._thread.native_id if self._thread is not None else None
 
+    def _wait(self, delay: float, pending: bool) -> None:
+        """Wait up to ``delay`` s: running the ``spin`` node's callbacks (returns after one), else on
+        the wake event (a wake already ``pending`` waits for its token: plain sleep)."""
+        if self._executor is not None:
+            self._executor.spin_once(timeout_sec=min(delay, SPIN_SLICE))
+        elif self.wake_budget is not None and not pending:
+            self._wake.wait(delay)
+        else:
+            time.sleep(delay)
+
     def _run(self) -> None:
         refused = set_fifo_priority(self.rt_priority)
         self.rt_active = self.rt_priority > 0 and refused is None
         if refused and self.warn is not None:
             self.warn(f'{self.name}: SCHED_FIFO priority {self.rt_priority} refused by the OS ({refused}); '
                       'running with normal scheduling')
-        period = self.period
+        if self.spin is not None:
+            from rclpy.experimental import EventsExecutor
+            self._executor = EventsExecutor(context=self.spin.context)
+            self._executor.add_node(self.spin)
+        try:
+            self._loop()
+        finally:
+            executor, self._executor = self._executor, None
+            if executor is not None:
+                executor.shutdown()
+
+    def _loop(self) -> None:
+        period, budget, wake = self.period, self.wake_budget, self._wake
         deadline = time.monotonic() + period
         last = None
         while not self._stop.is_set():
-            delay = deadline - time.monotonic()
-            if delay > 0.0:
-                time.sleep(delay)
             now = time.monotonic()
+            until = deadline
+            pending = budget is not None and wake.is_set()
+            if pending:
+                at = budget.ready_at(now)
+                if at <= now:              # an extra call now
+                    budget.take(now)
+                    wake.clear()
+                    if not self._call(self.on_wake):
+                        return
+                    self.woken += 1
+                    continue
+                until = min(deadline, at)
+            if until > now:
+                try:
+                    self._wait(until - now, pending)
+                except ExternalShutdownException:      # the context shut down: the node is ending
+                    return
+                except Exception as exc:  # noqa: BLE001 - a spin node's callback raised: as a callback's error
+                    self.error = exc
+                    return
+                continue
+            if budget is not None:
+                wake.clear()               # this deadline call serves a pending wake too
             if self.keep:
                 if last is not None:
                     self.periods.append(now - last)
                     if len(self.periods) > 2 * self.keep:
                         del self.periods[:-self.keep]
                 last = now
-            try:
-                self.callback()
-            except Exception as exc:  # noqa: BLE001 - reported by run_node, which stops the node
-                self.error = exc
+            if not self._call(self.callback):
                 return
-            self.calls += 1
             deadline += period
             late = time.monotonic() - deadline
             if late > 0.0:          # missed one or more deadlines: skip them
                 self.overruns += 1
                 deadline += period * math.ceil(late / period)
+
+    def _call(self, callback: Callable[[], None]) -> bool:
+        """One call of ``callback``; False (and ``error`` set) when it raised."""
+        try:
+            callback()
+        except Exception as exc:  # noqa: BLE001 - reported by run_node, which stops the node
+            self.error = exc
+            return False
+        self.calls += 1
+        return True
 
 
 class LatestInput:
@@ -314,11 +426,13 @@ def _never_called(_msg) -> None:  # pragma: no cover - input nodes are never spu
     raise AssertionError('an input node must not be spun')
 
 
-def input_node(node: Node) -> Node:
-    """A hidden companion node (``_<name>_inputs``, same context and namespace) for :class:`LatestInput`
-    subscriptions; never added to an executor. Destroyed with ``node`` by :func:`run_node`."""
+def input_node(node: Node, role: str = 'inputs') -> Node:
+    """A hidden companion node (``_<name>_<role>``, same context and namespace): for :class:`LatestInput`
+    subscriptions (never added to an executor), or the ``spin`` node of a :class:`FixedRateLoop`
+    (role e.g. ``loop``: its callbacks run in the loop thread). Destroyed with ``node`` by
+    :func:`run_node`."""
     import rclpy
-    companion = rclpy.create_node(f'_{node.get_name()}_inputs', namespace=node.get_namespace(),
+    companion = rclpy.create_node(f'_{node.get_name()}_{role}', namespace=node.get_namespace(),
                                   context=node.context, enable_rosout=False, start_parameter_services=False)
     node._input_nodes = [*getattr(node, '_input_nodes', []), companion]
     return companion

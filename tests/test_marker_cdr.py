@@ -1,4 +1,6 @@
 """The direct MarkerArray writer and the two marker builders on it, against rclpy's own messages."""
+import math
+
 import numpy as np
 import pytest
 from boom_controller_node.conversions import visualization_markers
@@ -11,7 +13,7 @@ from geometry_msgs.msg import Point
 from proximity_sensor_sim.markers import proximity_markers
 from rclpy.serialization import deserialize_message, serialize_message
 from std_msgs.msg import ColorRGBA
-from visualization_msgs.msg import Marker, MarkerArray
+from visualization_msgs.msg import Marker, MarkerArray, UVCoordinate
 
 RNG = np.random.default_rng(11)
 STAMP = Time(sec=1797545043, nanosec=999_999_999)
@@ -135,3 +137,101 @@ def test_controller_markers_show_the_setpoint_pose_and_skip_non_finite_sensors()
     np.testing.assert_array_equal([[p.x, p.y, p.z] for p in arrows[3].points], [pts[3], pts[3] + vec[3]])
     nan_setpoint = visualization_markers(STAMP, np.array([np.nan, 0, 0]), rot, None, None, None)
     assert deserialize_message(nan_setpoint, MarkerArray).markers == []
+
+
+# -- read_marker_array: the obstacle fields of a serialized MarkerArray, against rclpy -------------------
+
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+_F64 = st.floats(allow_nan=True, allow_infinity=True, width=64)
+_F32 = st.floats(allow_nan=False, allow_infinity=False, width=32)
+_TEXT = st.text(max_size=12)        # any unicode: UTF-8 of 1-4 bytes, odd lengths shift the alignment
+_I32 = st.integers(-2**31, 2**31 - 1)
+
+
+@st.composite
+def _markers(draw) -> Marker:
+    m = Marker()
+    m.header.stamp = Time(sec=draw(_I32), nanosec=draw(st.integers(0, 999_999_999)))
+    m.header.frame_id = draw(st.sampled_from(['', 'world', 'map']) | _TEXT)
+    m.ns = draw(_TEXT)
+    m.id, m.action = draw(_I32), draw(st.sampled_from([0, 2, 3]) | _I32)
+    m.type = draw(st.sampled_from([1, 2, 3]) | _I32)
+    for field, names in ((m.pose.position, 'xyz'), (m.pose.orientation, 'xyzw'), (m.scale, 'xyz')):
+        for name in names:
+            setattr(field, name, draw(_F64))
+    m.color = ColorRGBA(r=draw(_F32), g=0.5, b=0.25, a=1.0)
+    m.lifetime = Duration(sec=draw(st.integers(0, 100)), nanosec=7)
+    m.frame_locked = draw(st.booleans())
+    m.points = [Point(x=float(i), y=-1.0, z=2.5) for i in range(draw(st.integers(0, 3)))]
+    m.colors = [ColorRGBA(r=0.1, g=0.2, b=0.3, a=0.4)] * draw(st.integers(0, 2))
+    m.texture_resource = draw(_TEXT)
+    m.texture.header.frame_id = draw(_TEXT)
+    m.texture.format = draw(_TEXT)
+    m.texture.data = bytes(draw(st.integers(0, 7)))
+    m.uv_coordinates = [UVCoordinate(u=0.5, v=0.25)] * draw(st.integers(0, 2))
+    m.text = draw(st.sampled_from(['', '{"velocity": [0.1, 0.0, -0.2]}', '{bad']) | _TEXT)
+    m.mesh_resource = draw(_TEXT)
+    m.mesh_file.filename = draw(_TEXT)
+    m.mesh_file.data = bytes(draw(st.integers(0, 5)))
+    m.mesh_use_embedded_materials = draw(st.booleans())
+    return m
+
+
+def _fields(m) -> tuple:
+    """The fields read_marker_array reads, from an rclpy Marker or a MarkerView (NaN as a marker)."""
+    nums = [m.pose.position.x, m.pose.position.y, m.pose.position.z, m.pose.orientation.x,
+            m.pose.orientation.y, m.pose.orientation.z, m.pose.orientation.w, m.scale.x, m.scale.y, m.scale.z]
+    return (m.header.frame_id, m.ns, m.id, m.type, m.action, m.text,
+            tuple('nan' if math.isnan(v) else v for v in nums))
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(_markers(), max_size=4))
+def test_read_marker_array_gives_the_obstacle_fields_rclpy_deserializes(markers):
+    from boom_ros.marker_cdr import read_marker_array
+    data = serialize_message(MarkerArray(markers=markers))
+    view = read_marker_array(data)
+    assert view is not None, 'a serialized MarkerArray was not read'
+    ref = deserialize_message(data, MarkerArray)
+    assert [_fields(m) for m in view.markers] == [_fields(m) for m in ref.markers]
+    assert [(m.header.sec, m.header.nanosec) for m in view.markers] == \
+        [(m.header.stamp.sec, m.header.stamp.nanosec) for m in ref.markers]
+    for pad in (1, 2, 3):          # the payload as Fast DDS delivers it (padded to 4) is read too
+        assert [_fields(m) for m in read_marker_array(data + bytes(pad)).markers] == [_fields(m) for m in view.markers]
+    assert read_marker_array(data + bytes(4)) is None
+    for cut in range(1, min(len(data) - 4, 40)):   # truncated: refused, never an exception
+        assert read_marker_array(data[:len(data) - 3 - cut]) is None
+
+
+def test_read_marker_array_refuses_other_encodings_and_corrupt_counts():
+    from boom_ros.marker_cdr import read_marker_array
+    data = serialize_message(MarkerArray(markers=[Marker(ns='a', id=1)]))
+    assert read_marker_array(data) is not None
+    assert read_marker_array(b'\x00\x00' + data[2:]) is None               # big endian (00 00)
+    assert read_marker_array(data[:4] + b'\xff\xff\xff\x7f' + data[8:]) is None   # 2^31 markers
+    assert read_marker_array(data[:4]) is None and read_marker_array(b'') is None
+    bad_utf8 = bytearray(data)
+    at = bytes(data).index(b'a\x00')
+    bad_utf8[at] = 0xff                                                    # ns no longer UTF-8
+    assert read_marker_array(bytes(bad_utf8)) is None
+
+
+def test_applying_the_read_array_gives_the_obstacles_and_rejections_of_the_rclpy_message():
+    from boom_core.world.obstacles import Box, ObstacleSet, Pose, Sphere
+    from boom_ros.marker_cdr import read_marker_array
+    from boom_ros.obstacle_msgs import apply_marker_array, obstacles_to_marker_array
+    world = ObstacleSet([Sphere(id=1, radius=0.3, pose=Pose.from_orientation([1.0, 2.0, 3.0]), velocity=[0.1, 0, 0]),
+                         Box(id=2, size=[1.0, 2.0, 0.5], group='facade',
+                             pose=Pose.from_orientation([0.0, 0.0, 1.0], [0.0, 0.0, 0.38268343, 0.92387953]))])
+    msg = obstacles_to_marker_array(world, Time(sec=5))
+    bad = Marker(ns='x', id=9, type=Marker.SPHERE, action=Marker.ADD)     # zero scale: rejected
+    bad.pose.orientation.w = 1.0
+    gone = Marker(ns='', id=1, action=Marker.DELETE)
+    msg.markers = [*msg.markers, bad, gone]
+    data = serialize_message(msg)
+    got, errors = apply_marker_array(ObstacleSet(), read_marker_array(data))
+    want, want_errors = apply_marker_array(ObstacleSet(), deserialize_message(data, MarkerArray))
+    assert errors == want_errors and len(errors) == 1 and "ns='x' id=9" in errors[0]
+    assert [repr(p) for p in got] == [repr(p) for p in want] and got.ids == (2,)

@@ -59,9 +59,9 @@ from boom_ros.node_utils import (
     input_node,
     run_node,
 )
-from boom_ros import cdr
 from boom_ros.marker_cdr import ADD, LINE_STRIP, MarkerArrayWriter
-from boom_ros.obstacle_msgs import ObstacleMsgError, apply_marker_array, coalesce_marker_arrays, unsuperseded
+from boom_ros.obstacle_msgs import (ObstacleMsgError, apply_marker_array, coalesce_marker_arrays, decode_marker_array,
+                                    unsuperseded)
 from boom_ros.trajectory_msgs import FRAME_ID, TrajectoryMsgError, trajectory_bytes
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
@@ -243,7 +243,7 @@ class PlannerNode(Node):
         msgs = []
         for raw in unsuperseded(raws):
             try:
-                msgs.append(cdr.deserialize(raw, MarkerArray, ObstacleMsgError))
+                msgs.append(decode_marker_array(raw))
             except ObstacleMsgError as exc:
                 self._refuse(f'/obstacles: {exc}')
         if not msgs:

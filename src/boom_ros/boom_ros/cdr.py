@@ -199,6 +199,26 @@ class Reader:
         length = self.u32()
         self.pos += length
 
+    def string(self) -> str:
+        """A string (uint32 length including the NUL, UTF-8 bytes, NUL); IndexError when it runs past
+        the data or lacks its NUL, UnicodeDecodeError for bytes that are no UTF-8."""
+        n = self.u32()
+        end = self.pos + n
+        if n < 1 or end > len(self.data) or self.data[end - 1] != 0:
+            raise IndexError('string beyond the data or without its NUL')
+        text = self.data[self.pos:end - 1].decode('utf-8')
+        self.pos = end
+        return text
+
+    def skip(self, count: int, size: int, align: int) -> None:
+        """Skip ``count`` elements of ``size`` bytes, aligned to ``align`` when there are any (a
+        sequence's elements); IndexError when they run past the data."""
+        if count:
+            self.align(align)
+            self.pos += count * size
+            if self.pos > len(self.data):
+                raise IndexError('sequence beyond the data')
+
     def expect_strings(self, names: tuple[bytes, ...]) -> bool:
         """A ``sequence<string>`` equal to ``names`` (each encoded with its NUL); padding is not compared
         (Fast CDR leaves it uninitialised)."""

@@ -1,4 +1,4 @@
-"""Direct CDR serialization of the stack's own /visualization MarkerArrays.
+"""Direct CDR of MarkerArrays: writing the stack's own /visualization, reading /obstacles.
 
 rclpy builds a ``Marker`` field by field through Python property setters and converts it field by
 field again on publish: the proximity node's 17 markers cost 2.3-2.8 ms per array that way (ten a
@@ -10,10 +10,19 @@ Only the fields the stack sets are parameters (header, ns, id, type, action, pos
 lifetime, points, per-point colours); the rest are written empty (no texture, no uv coordinates, no
 text, no mesh), as a default-constructed ``Marker`` has them. tests/test_marker_cdr.py checks that
 rclpy deserializes the bytes to the message built field by field with rclpy.
+
+:func:`read_marker_array` is the reverse for the fields an obstacle needs (``header.frame_id``,
+``ns``, ``id``, ``type``, ``action``, ``pose``, ``scale``, ``text``: what
+:func:`boom_ros.obstacle_msgs.apply_marker_array` reads), skipping the rest (points, colours, texture,
+uv coordinates, mesh) without converting it: rclpy builds ~15 Python message objects per marker
+(a one-sphere array: ~130 us against ~21 us here, ``benchmarks/bench_messages.py``). It returns
+None for any layout it does not read exactly (big endian, truncated, trailing bytes beyond the
+4-byte padding, invalid UTF-8): the caller then uses rclpy's deserializer. tests/test_marker_cdr.py checks it against rclpy on generated arrays.
 """
 from __future__ import annotations
 
 import struct
+from typing import NamedTuple
 
 import numpy as np
 
@@ -120,3 +129,94 @@ class MarkerArrayWriter:
         """The serialized MarkerArray (encapsulation + body) of the markers added so far."""
         _U32.pack_into(self._w.body, 0, self._count)
         return self._w.bytes()
+
+
+class Xyz(NamedTuple):
+    """``geometry_msgs/Point`` or ``Vector3`` as read (floats)."""
+    x: float
+    y: float
+    z: float
+
+
+class Quat(NamedTuple):
+    x: float
+    y: float
+    z: float
+    w: float
+
+
+class PoseView(NamedTuple):
+    position: Xyz
+    orientation: Quat
+
+
+class HeaderView(NamedTuple):
+    sec: int
+    nanosec: int
+    frame_id: str
+
+
+class MarkerView(NamedTuple):
+    """The fields of a ``visualization_msgs/Marker`` that an obstacle needs, under the message's names."""
+    header: HeaderView
+    ns: str
+    id: int
+    type: int
+    action: int
+    pose: PoseView
+    scale: Xyz
+    text: str
+
+
+class MarkerArrayView(NamedTuple):
+    markers: list[MarkerView]
+
+
+_POSE_SCALE = struct.Struct('<10d')      # pose (x y z qx qy qz qw), scale (x y z)
+
+
+def _read_marker(c: cdr.Reader) -> MarkerView:
+    c.align(4)
+    sec, nanosec = cdr.STAMP.unpack_from(c.data, c.pos)
+    c.pos += 8
+    frame_id = c.string()
+    ns = c.string()
+    c.align(4)
+    mid, kind, action = _IDS.unpack_from(c.data, c.pos)
+    c.pos += 12
+    c.align(8)
+    x, y, z, qx, qy, qz, qw, sx, sy, sz = _POSE_SCALE.unpack_from(c.data, c.pos)
+    c.pos += 80 + 16 + 8 + 1            # pose, scale; colour (4 float32); lifetime; frame_locked
+    c.skip(c.u32(), 24, 8)              # points
+    c.skip(c.u32(), 16, 4)              # colors
+    c.skip(c.u32(), 1, 1)               # texture_resource
+    c.align(4)
+    c.pos += 8                          # texture.header.stamp
+    c.skip(c.u32(), 1, 1)               # texture.header.frame_id
+    c.skip(c.u32(), 1, 1)               # texture.format
+    c.skip(c.u32(), 1, 1)               # texture.data
+    c.skip(c.u32(), 8, 4)               # uv_coordinates
+    text = c.string()
+    c.skip(c.u32(), 1, 1)               # mesh_resource
+    c.skip(c.u32(), 1, 1)               # mesh_file.filename
+    c.skip(c.u32(), 1, 1)               # mesh_file.data
+    c.pos += 1                          # mesh_use_embedded_materials
+    return MarkerView(HeaderView(sec, nanosec, frame_id), ns, mid, kind, action,
+                      PoseView(Xyz(x, y, z), Quat(qx, qy, qz, qw)), Xyz(sx, sy, sz), text)
+
+
+def read_marker_array(data: bytes) -> MarkerArrayView | None:
+    """The obstacle fields of every marker of a serialized ``visualization_msgs/MarkerArray`` (module
+    docstring), or None when ``data`` is not exactly such an array in XCDR1 little endian (then
+    rclpy's deserializer decides). Never raises."""
+    c = cdr.reader(data)
+    if c is None:
+        return None
+    try:
+        count = c.u32()
+        if count > len(data) // 64:      # a marker takes >= 200 bytes: a corrupt count
+            return None
+        markers = [_read_marker(c) for _ in range(count)]
+    except (struct.error, IndexError, UnicodeDecodeError):
+        return None
+    return MarkerArrayView(markers) if len(data) - 3 <= c.pos <= len(data) else None

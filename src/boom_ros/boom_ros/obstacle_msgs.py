@@ -59,6 +59,7 @@ from boom_core.world.obstacles import (
     quaternion_to_rotation,
 )
 from boom_ros import cdr
+from boom_ros.marker_cdr import MarkerArrayView, read_marker_array
 from geometry_msgs.msg import Pose as PoseMsg
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -255,8 +256,9 @@ def apply_marker_array(current: ObstacleSet, msg: MarkerArray) -> tuple[Obstacle
     return out, errors
 
 
-def coalesce_marker_arrays(msgs) -> MarkerArray:
-    """One MarkerArray whose :func:`apply_marker_array` equals applying ``msgs`` in order (RViz
+def coalesce_marker_arrays(msgs) -> MarkerArrayView:
+    """One array (its ``markers``: those of ``msgs``, rclpy Markers or
+    :class:`~boom_ros.marker_cdr.MarkerView` s) whose :func:`apply_marker_array` equals applying ``msgs`` in order (RViz
     semantics), with fewer markers: an ADD of an id is dropped when a later ADD of the same id
     follows with no DELETE of it in between (the later one replaces it), and everything before a
     DELETEALL is dropped. Equal for valid markers; when the later ADD is refused (its error is still
@@ -278,7 +280,15 @@ def coalesce_marker_arrays(msgs) -> MarkerArray:
             elif marker.action == Marker.DELETE:
                 last_add.pop(marker.id, None)
             out.append(marker)
-    return MarkerArray(markers=[m for m in out if m is not None])
+    return MarkerArrayView([m for m in out if m is not None])
+
+
+def decode_marker_array(data: bytes) -> MarkerArrayView | MarkerArray:
+    """A serialized /obstacles array for :func:`apply_marker_array`: the obstacle fields read directly
+    (:func:`boom_ros.marker_cdr.read_marker_array`), or rclpy's message for any other layout;
+    :class:`ObstacleMsgError` for bytes that are no MarkerArray."""
+    view = read_marker_array(data)
+    return view if view is not None else cdr.deserialize(data, MarkerArray, ObstacleMsgError)
 
 
 def starts_with_deleteall(data: bytes) -> bool:

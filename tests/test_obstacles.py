@@ -140,6 +140,19 @@ def test_quaternion_within_tolerance_is_normalised_and_matches_scipy():
                                q * np.sign(q[3]), atol=1e-12)
 
 
+def test_one_quaternions_matrix_is_bit_equal_to_the_batched_quat_to_matrix_and_close_to_scipy():
+    """The scalar path of quaternion_to_rotation repeats quat_to_matrix's operations: the same bits
+    for 2000 random quaternions within the norm tolerance, and scipy's matrix to 1e-12."""
+    from boom_core.geometry.orientation import quat_to_matrix
+    rng = np.random.default_rng(3)
+    for _ in range(2000):
+        q = rng.normal(size=4)
+        q *= (1.0 + rng.uniform(-5e-4, 5e-4)) / np.linalg.norm(q)
+        r = quaternion_to_rotation(q)
+        assert np.array_equal(r, quat_to_matrix(q)), q
+        np.testing.assert_allclose(r, Rotation.from_quat(q / np.linalg.norm(q)).as_matrix(), atol=1e-12)
+
+
 def test_yaml_entries_expand_groups_and_unknown_type_names_the_entry():
     entries = [{'type': 'sphere', 'id': 1, 'position': [0, 0, 1], 'radius': 0.5, 'velocity': [1, 0, 0]},
                {'type': 'plane', 'id': 2, 'position': [0, 0, 0], 'normal': [0, 0, 2]},

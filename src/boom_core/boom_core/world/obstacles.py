@@ -27,7 +27,7 @@ import numpy as np
 
 from boom_core.config.checks import finite_array, finite_number
 
-from boom_core.geometry.orientation import matrix_to_quat, quat_to_matrix
+from boom_core.geometry.orientation import matrix_to_quat
 
 #: A quaternion is accepted when | ||q|| - 1 | <= this, then normalised.
 QUATERNION_NORM_TOL = 1e-3
@@ -53,7 +53,10 @@ def quaternion_to_rotation(quaternion_xyzw, what: str = 'quaternion') -> np.ndar
     """Rotation matrix (3,3) of a unit quaternion ``(x, y, z, w)``.
 
     Rejected (ObstacleError) unless finite with | ||q|| - 1 | <= QUATERNION_NORM_TOL;
-    accepted quaternions are normalised first.
+    accepted quaternions are normalised first. The matrix is
+    :func:`boom_core.geometry.orientation.quat_to_matrix`'s formula on Python floats (the same
+    operations, so the same bits: tests/test_obstacles.py), ~10x cheaper than its batched numpy form
+    for one quaternion (every /obstacles marker takes this path).
     """
     try:
         q = np.array(quaternion_xyzw, dtype=float).reshape(-1)
@@ -65,7 +68,10 @@ def quaternion_to_rotation(quaternion_xyzw, what: str = 'quaternion') -> np.ndar
     if abs(norm - 1.0) > QUATERNION_NORM_TOL:
         raise ObstacleError(f'{what} must be a unit quaternion (|norm - 1| <= {QUATERNION_NORM_TOL}), '
                             f'got norm {norm:.6g}')
-    return quat_to_matrix(q)
+    x, y, z, w = (q / norm).tolist()
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
 
 
 def rotation_to_quaternion(rotation: np.ndarray) -> np.ndarray:

@@ -457,12 +457,13 @@ def test_a_burst_of_obstacle_arrays_costs_no_update_when_unchanged_and_bounded_u
         launch_nodes, ros_node, model, home_points):  # noqa: F811
     """At rate 1 Hz: 300 republications of the set already applied publish nothing extra (without the
     check each array was one more /proximity); 300 arrays that each change the set (the sphere
-    appears, is cleared, ...), one per millisecond, publish at most one update per
-    MIN_CHANGE_GAP (5 ms) plus the periodic ones, and the burst's last change (the sphere FAR out: a
-    reading no other state gives, so no update before it counts) is out within 0.2 s (the trailing
-    update; the next period is up to 1 s away). A last state equal to an earlier one could be out
-    before it was sent: the node keeps only the latest array (depth 1), the one before may be lost."""
-    from proximity_sensor_sim.proximity_node import MIN_CHANGE_GAP
+    appears, is cleared, ...), one per millisecond, publish at most the wake budget's extra updates
+    (WAKE_BURST + WAKE_RATE * T) plus the periodic ones, and the burst's last change (the sphere FAR
+    out: a reading no other state gives, so no update before it counts) is out within 0.2 s (the
+    budget's next token, 1 / WAKE_RATE = 50 ms; the next period is up to 1 s away). A last state
+    equal to an earlier one could be out before it was sent: the node keeps only the latest array
+    (depth 1), the one before may be lost."""
+    from proximity_sensor_sim.proximity_node import WAKE_BURST, WAKE_RATE
     prox, stream = _slow_node(launch_nodes, ros_node, model, 'burst', depth=100)
     try:
         sphere, centre = sphere_array(home_points)
@@ -493,9 +494,10 @@ def test_a_burst_of_obstacle_arrays_costs_no_update_when_unchanged_and_bounded_u
             return r.flags[SENSOR] == 0 and r.distance[SENSOR] > GAP + FAR / 2
         items = prox.wait(lambda items: any(far_seen(i) for i in items[start:]), timeout=5.0)
         first = next(i for i in items[start:] if far_seen(i))
-        during = sum(1 for i in items[start:] if i.t <= t1 + MIN_CHANGE_GAP)
+        during = sum(1 for i in items[start:] if i.t <= t1 + 1.0 / WAKE_RATE)
     finally:
         stream.stop()
-    bound = (t1 - t0) / MIN_CHANGE_GAP + (t1 - t0) + 3
+    span = t1 - t0 + 1.0 / WAKE_RATE
+    bound = WAKE_BURST + WAKE_RATE * span + span + 2      # extra updates + periodic ones (1 Hz) + edges
     assert during <= bound, f'{during} /proximity during a {t1 - t0:.3f} s burst of 300 changes (bound {bound:.0f})'
     assert first.t - t1 < 0.2, f'last change out after {first.t - t1:.3f} s'

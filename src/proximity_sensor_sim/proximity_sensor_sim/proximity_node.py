@@ -15,16 +15,24 @@ Thin wrapper: kinematics (:class:`boom_core.robot.kinematics.Kinematics`), dista
 * publishes ``/proximity`` (PointCloud2, one point per sensor) at ``rate``, computed
   from the latest joint state (``header.stamp`` = its stamp), and at once when ``/obstacles``
   changes an obstacle (an obstacle that appears reaches the controller without waiting for the next
-  period; /proximity/links is computed after /proximity is out; a change within ``MIN_CHANGE_GAP`` of
-  the previous one goes out when the gap ends; an array that changes nothing, e.g. the same set
-  republished, is applied without an update). Before the first valid
+  period; /proximity/links is computed after /proximity is out). The /obstacles subscription is
+  served by the loop thread itself (the loop's ``spin`` node): the callback queues the serialized
+  array (a complete set, DELETEALL first, supersedes the queue; at most ``OBSTACLE_QUEUE`` others,
+  the oldest dropped and counted) and wakes the loop, whose extra update reads and applies the
+  queue (:func:`boom_ros.obstacle_msgs.decode_marker_array`: read directly, rclpy for any other layout)
+  and publishes if an obstacle changed (an array that changes nothing, e.g. the same set
+  republished, costs no update). The extra updates are budgeted (:class:`boom_ros.node_utils.WakeBudget`,
+  ``WAKE_BURST`` at once, then ``WAKE_RATE`` per second): a burst of changes costs at most
+  ``WAKE_BURST + WAKE_RATE * T`` extra updates in T s at the loop's priority, its last change goes
+  out within ``1 / WAKE_RATE`` s or at the next period. Before the first valid
   joint state nothing is published. When the last one was *received* more than
   ``joint_state_timeout`` s ago, every point is published stale: last known sensor
   point, zero vector, ``distance = sensing_range``, ``flags = 1 | 4`` -- distances of an
   old configuration are never published;
 * the updates run in a loop thread at ``rate`` (:class:`boom_ros.node_utils.FixedRateLoop`, SCHED_FIFO
-  ``rt_priority`` where the OS allows it: the distances are an input of the control loop);
-  the obstacle callback and the loop share one lock;
+  ``rt_priority`` where the OS allows it: the distances are an input of the control loop), the
+  /obstacles changes too (at the normal priority of the executor thread a change waited 3.5 ms p50
+  for its callback and took 6 ms of wall time for 2 ms of CPU on the loaded 2 cores);
 * publishes ``/proximity/links`` with every ``/proximity``: the same PointCloud2 format, one point per
   link capsule (``id`` = the link index of the robot description): the closest point on the
   capsule axis to the obstacles that count for that link, its signed distance (capsule clearance =
@@ -40,9 +48,9 @@ Thin wrapper: kinematics (:class:`boom_core.robot.kinematics.Kinematics`), dista
 """
 from __future__ import annotations
 
+import collections
 import math
 import sys
-import threading
 import time
 
 import numpy as np
@@ -59,16 +67,16 @@ from boom_ros.node_utils import (
     ConfigError,
     FixedRateLoop,
     LatestInput,
+    WakeBudget,
     declare_parameters,
     diagnostic_array,
     input_node,
     run_node,
 )
 from boom_ros.plausibility import JointPlausibility
-from boom_ros.obstacle_msgs import apply_marker_array
+from boom_ros.obstacle_msgs import ObstacleMsgError, apply_marker_array, decode_marker_array, starts_with_deleteall
 from boom_ros.proximity_msgs import ProximityMsgError, proximity_bytes
 from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import JointState, PointCloud2
 from visualization_msgs.msg import MarkerArray
@@ -98,10 +106,14 @@ def parse_allowed_contacts(text: str, link_names):
         entries.append({'link': link.strip(), 'group': group.strip()})
     return allowed_contacts_from_config(entries, link_names)
 LOG_THROTTLE = 1.0  # [s] between repeated warnings of one kind
-#: [s] shortest time between two updates caused by /obstacles changes: a change within it of the
-#: previous one is published when it ends (a trailing update), so a burst of changes costs at most
-#: 1 / MIN_CHANGE_GAP extra updates per second and its last change is still out within the gap
-MIN_CHANGE_GAP = 0.005
+#: the budget of the extra updates for /obstacles changes (module docstring): ``WAKE_BURST`` at once,
+#: then ``WAKE_RATE`` [1/s]; at ~2.4 ms of CPU each, a burst costs the loop's priority <= 5 % of a core
+#: beyond the periodic updates (a gap of 5 ms allowed 200 extra updates/s: at real-time priority they
+#: starved fault 12's sender and the planner)
+WAKE_BURST = 5
+WAKE_RATE = 20.0
+#: /obstacles arrays that are not complete sets, kept between two updates (the oldest dropped beyond)
+OBSTACLE_QUEUE = 16
 
 class ProximitySensorSim(Node):
     """See the module docstring."""
@@ -134,8 +146,8 @@ class ProximitySensorSim(Node):
         self.obstacle_rev = 0
         self._packed = pack_obstacles(self.obstacles)   # of the obstacles the distances are computed for
         self.obstacles_unchanged = 0   # /obstacles arrays that changed no obstacle (no update)
-        self._change_update = -math.inf  # time.monotonic() at the end of the last update caused by a change
-        self._published_rev = None       # the obstacle_rev of the last published /proximity
+        self.obstacle_arrays_dropped = 0   # beyond OBSTACLE_QUEUE
+        self._obstacle_queue: collections.deque[bytes] = collections.deque()   # serialized, arrival order
         self.rejected_last: list[str] = []
         self.rejected_total = 0
         self.js_errors = 0
@@ -158,14 +170,11 @@ class ProximitySensorSim(Node):
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.inputs = input_node(self)
         self.js_in = LatestInput(self.inputs, JointState, '/joint_states', 10)
-        self.create_subscription(MarkerArray, '/obstacles', self._on_obstacles, LATCHED_QOS)
-        # steady clock, as the gap itself: with use_sim_time a ROS-clock timer would wait for /clock
-        self._trailing = self.create_timer(MIN_CHANGE_GAP, self._on_trailing,
-                                           clock=Clock(clock_type=ClockType.STEADY_TIME))
-        self._trailing.cancel()
-        self._lock = threading.Lock()
-        self.loop = FixedRateLoop(1.0 / self.p['rate'], self._tick, 'proximity_loop', self.p['rt_priority'],
-                                  warn=self.get_logger().warning)
+        loop_inputs = input_node(self, 'loop')       # spun by the loop thread
+        loop_inputs.create_subscription(MarkerArray, '/obstacles', self._on_obstacles, LATCHED_QOS, raw=True)
+        self.loop = FixedRateLoop(1.0 / self.p['rate'], self._update, 'proximity_loop', self.p['rt_priority'],
+                                  warn=self.get_logger().warning, spin=loop_inputs,
+                                  wake_budget=WakeBudget(WAKE_BURST, WAKE_RATE), on_wake=self._on_wake)
         self.loops = (self.loop,)              # started by run_node once the node is spun
         if self.p['visualization_rate'] > 0.0:
             self.create_timer(1.0 / self.p['visualization_rate'], self._publish_markers)
@@ -216,11 +225,32 @@ class ProximitySensorSim(Node):
         self.js_sample, self.js_received = sample, now
         self.js_seq += 1
 
-    def _on_obstacles(self, msg: MarkerArray) -> None:
-        with self._lock:
-            self._apply_obstacles(msg)
+    def _on_obstacles(self, data: bytes) -> None:
+        """Loop thread: queue the serialized array (no decoding here) and wake the loop for an update."""
+        queue = self._obstacle_queue
+        if starts_with_deleteall(data):        # a complete set: what is queued no longer matters
+            queue.clear()
+        elif len(queue) >= OBSTACLE_QUEUE:
+            queue.popleft()
+            self.obstacle_arrays_dropped += 1
+        queue.append(data)
+        self.loop.wake()
 
-    def _apply_obstacles(self, msg: MarkerArray) -> None:
+    def _take_obstacles(self) -> bool:
+        """Apply the queued arrays in arrival order; whether an obstacle changed."""
+        queue, rev = self._obstacle_queue, self.obstacle_rev
+        while queue:
+            self._apply_obstacles(queue.popleft())
+        return self.obstacle_rev != rev
+
+    def _apply_obstacles(self, data: bytes) -> None:
+        try:
+            msg = decode_marker_array(data)
+        except ObstacleMsgError as exc:
+            self.rejected_last = [str(exc)]
+            self.rejected_total += 1
+            self._warn('obstacles', f'/obstacles refused: {exc}')
+            return
         obstacles, errors = apply_marker_array(self.obstacles, msg)
         for e in errors:
             self.get_logger().warning(f'/obstacles marker rejected: {e}')
@@ -233,25 +263,11 @@ class ProximitySensorSim(Node):
             return
         self._packed = packed
         self.obstacle_rev += 1
-        self._publish_change()
 
-    def _publish_change(self) -> None:
-        """Publish the changed distances now, not at the next period; less than MIN_CHANGE_GAP after
-        the previous change update ended, when the gap ends (the trailing timer). An update now
-        carries every change so far, so it cancels a pending trailing update: a trailing callback
-        already due (queued behind this one) would otherwise publish again within the gap."""
-        if time.monotonic() >= self._change_update + MIN_CHANGE_GAP:
-            self._trailing.cancel()
+    def _on_wake(self) -> None:
+        """The loop's extra call for queued /obstacles arrays: publish now if an obstacle changed."""
+        if self._take_obstacles():
             self._update()
-            self._change_update = time.monotonic()
-        elif self._trailing.is_canceled():
-            self._trailing.reset()
-
-    def _on_trailing(self) -> None:
-        self._trailing.cancel()
-        with self._lock:
-            if self._published_rev != self.obstacle_rev:     # the last change is not out yet
-                self._publish_change()     # re-armed if an update since left the gap unfinished
 
     # -- outputs ----------------------------------------------------------
     def _stale(self) -> bool:
@@ -265,7 +281,7 @@ class ProximitySensorSim(Node):
             if self.js_seq != (self.cache_key or (None,))[0]:
                 self.kin.update(self.js_sample.q)
                 self.points = self.kin.sensor_points()
-            self.world.sync(self.obstacles)
+            self.world.sync(self.obstacles, self._packed)     # packed once, by _apply_obstacles
             self.truth = self.world.sensor_distances(self.points, self.p['sensing_range'])
             self.cache_key = key
         return self.points, self.truth
@@ -279,11 +295,9 @@ class ProximitySensorSim(Node):
             self.link_key = self.cache_key
         return self.link_points, self.link_truth
 
-    def _tick(self) -> None:
-        with self._lock:
-            self._update()
-
     def _update(self) -> None:
+        """Loop thread: the newest joint state and obstacles -> /proximity, then /proximity/links."""
+        self._take_obstacles()
         raw = self.js_in.take()
         if raw is not None:
             self._on_joint_state(raw)
@@ -308,7 +322,6 @@ class ProximitySensorSim(Node):
             data = proximity_bytes(stamp, points, sd)
         self.pub.publish(data)
         self.published += 1
-        self._published_rev = self.obstacle_rev
         if link_sd is None:
             link_points, link_sd = self._true_links()
         if link_points is not None:
@@ -347,6 +360,8 @@ class ProximitySensorSim(Node):
             'rejected_markers': len(self.rejected_last),
             'rejected_markers_total': self.rejected_total,
             'obstacle_arrays_unchanged': self.obstacles_unchanged,
+            'obstacle_arrays_dropped': self.obstacle_arrays_dropped,
+            'obstacle_wakes': self.loop.woken,
             'rejected_markers_last': '; '.join(self.rejected_last),
             'rejected_joint_states': self.js_errors,
             'implausible_joint_states': self.js_implausible,

@@ -39,7 +39,8 @@ import numpy as np
 
 from boom_core.config.schema import load_schema
 from boom_core.world.allowed_contacts import AllowedContacts, default_allowed_contacts
-from boom_core.world.distances import link_nearest, nearest_within, pack_obstacles, point_distances
+from boom_core.world.distances import (PackedObstacles, link_nearest, nearest_within, pack_obstacles,
+                                       point_distances)
 from boom_core.world.obstacles import ObstacleError, ObstacleSet, Primitive
 
 
@@ -142,15 +143,15 @@ class ProximityWorld:
         self._revision = None
         self.sync(obstacles)
 
-    def sync(self, obstacles: ObstacleSet | Iterable[Primitive]) -> None:
+    def sync(self, obstacles: ObstacleSet | Iterable[Primitive], packed: PackedObstacles | None = None) -> None:
         """Take ``obstacles`` as the current world. An ObstacleSet whose ``revision`` did
-        not change since the last sync is skipped. The fcl side follows lazily
-        (:meth:`_sync_fcl`)."""
+        not change since the last sync is skipped. ``packed``: ``pack_obstacles(obstacles)`` when the
+        caller has it already (not packed again). The fcl side follows lazily (:meth:`_sync_fcl`)."""
         revision = (id(obstacles), obstacles.revision) if isinstance(obstacles, ObstacleSet) else None
         if revision is not None and revision == self._revision:
             return
         self._prims = list(obstacles)
-        self._all = pack_obstacles(self._prims)
+        self._all = packed if packed is not None else pack_obstacles(self._prims)
         self._fcl_current = False
         self._revision = revision
         self._update_exclusions()

@@ -13,7 +13,10 @@ The proximity node's markers of one reading of the boom's 16 sensors at the pape
 The /proximity reading of the same start as it arrives (serialized by ``proximity_bytes``, the
 payload padded to 4 bytes as Fast DDS delivers it) is decoded by ``proximity_from_bytes`` and by
 rclpy's ``deserialize_message`` + ``proximity_from_msg``; a /drive/command (with effort) is encoded
-by ``command_bytes`` and by ``command_to_msg`` + ``serialize_message``.
+by ``command_bytes`` and by ``command_to_msg`` + ``serialize_message``. The /obstacles arrays of the
+paper scenario at its start and of one sphere (bench_obstacle_latency's) are read by rclpy's
+``deserialize_message`` and by ``boom_ros.marker_cdr.read_marker_array`` (the proximity node's
+path), each also with ``apply_marker_array`` (the same obstacles either way, checked here).
 Run: .venv/bin/python benchmarks/bench_messages.py
 """
 import numpy as np
@@ -137,6 +140,28 @@ def main():
     report('command encode: command_to_msg + serialize_message',
            time_calls(lambda: serialize_message(command_to_msg(12.5, q, qd, qdd, effort=effort)), REPEATS, 5))
     report('command encode: command_bytes', time_calls(lambda: command_bytes(12.5, q, qd, qdd, effort), REPEATS, 5))
+
+    from boom_core.world.obstacles import ObstacleSet, Sphere
+    from boom_ros.marker_cdr import read_marker_array
+    from boom_ros.obstacle_msgs import apply_marker_array, obstacles_to_marker_array
+    scenario = load_scenario('paper', load_model())
+    arrays = {'paper start': obstacles_to_marker_array(obstacles_at(scenario, 0.0), stamp),
+              'one sphere': obstacles_to_marker_array([Sphere(id=1, radius=0.3, pose=Pose.from_orientation(
+                  [5.0, 1.0, 4.0]))], stamp)}
+    for name, msg in arrays.items():
+        raw = serialize_message(msg)
+        raw += b'\x00' * (-len(raw) % 4)
+        direct, ref = apply_marker_array(ObstacleSet(), read_marker_array(raw)), \
+            apply_marker_array(ObstacleSet(), deserialize_message(raw, MarkerArray))
+        assert [repr(o) for o in direct[0]] == [repr(o) for o in ref[0]] and direct[1] == ref[1]
+        print(f'/obstacles {name}: {len(msg.markers)} markers, {len(raw)} bytes as received')
+        report(f'obstacles ({name}) decode: deserialize_message',
+               time_calls(lambda raw=raw: deserialize_message(raw, MarkerArray), REPEATS, 5))
+        report(f'obstacles ({name}) decode: read_marker_array', time_calls(lambda raw=raw: read_marker_array(raw), REPEATS, 5))
+        report(f'obstacles ({name}) decode + apply: rclpy',
+               time_calls(lambda raw=raw: apply_marker_array(ObstacleSet(), deserialize_message(raw, MarkerArray)), REPEATS, 5))
+        report(f'obstacles ({name}) decode + apply: read_marker_array',
+               time_calls(lambda raw=raw: apply_marker_array(ObstacleSet(), read_marker_array(raw)), REPEATS, 5))
 
 
 if __name__ == '__main__':

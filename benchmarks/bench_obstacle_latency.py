@@ -16,8 +16,17 @@ over the trials. Goal: p99 <= 8 ms.
 
 ``--split`` also subscribes /proximity here and reports where the latency goes: publication -> the
 first /proximity that shows the sphere (a sensor distance below ``SEEN``) received here, and that
-reception -> the reacting command's stamp. The extra subscription is receive work of this process,
-which is part of the headline figure: compare headline figures of runs without it.
+reception -> the reacting command's stamp; and the largest gap between two /proximity received
+here. The extra subscription is receive work of this process, which is part of the headline
+figure: compare headline figures of runs without it.
+
+``--rt N`` receives here as the drive does: this process's spinning thread at SCHED_FIFO N and its
+middleware threads at N - 1 (:mod:`boom_ros.node_utils`); without it this is a normal-priority
+process, whose own wake-ups are part of the "received" figure on a loaded machine.
+
+The five largest delays are printed with their trial numbers and the controller statuses
+(/boom_controller/status, latched, on change + 10 Hz) received from the publication to the reaction
+(a brake at rest, e.g. STALE_INPUT, commands qdd ~ 0 and hides the repulsion).
 """
 from __future__ import annotations
 
@@ -41,6 +50,7 @@ def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--trials', type=int, default=60)
     ap.add_argument('--split', action='store_true', help='also time the /proximity that shows the sphere')
+    ap.add_argument('--rt', type=int, default=0, help='SCHED_FIFO priority of this receiver (0: normal)')
     a = ap.parse_args(argv)
     print(machine_line())
     os.environ.setdefault('ROS_DOMAIN_ID', str(random.randint(100, 200)))   # a set one is kept (shared machines)
@@ -54,6 +64,7 @@ def main(argv=None) -> dict:
     from boom_ros.obstacle_msgs import obstacles_to_marker_array
     from rclpy.experimental import EventsExecutor
     from sensor_msgs.msg import JointState
+    from std_msgs.msg import String
     from trajectory_msgs.msg import JointTrajectory
     from visualization_msgs.msg import MarkerArray
 
@@ -75,6 +86,12 @@ def main(argv=None) -> dict:
         got.append((time.time(), s.stamp, float(np.max(np.abs(s.qdd)))))
 
     node.create_subscription(JointTrajectory, '/drive/command', on_command, 100, raw=True)
+    statuses: list[tuple[float, str]] = []       # (receive time, controller status)
+
+    def on_status(msg: String) -> None:
+        if not statuses or statuses[-1][1] != msg.data:
+            statuses.append((time.time(), msg.data))
+    node.create_subscription(String, '/boom_controller/status', on_status, LATCHED_QOS)
     measured: list = []          # the boom's configuration: the drive starts at the launch file's scenario start
 
     def on_state(data: bytes) -> None:
@@ -84,16 +101,27 @@ def main(argv=None) -> dict:
     # the measured latency) is the /drive/command stream alone
     state_sub = node.create_subscription(JointState, '/joint_states', on_state, 10, raw=True)
     seen: list[float] = []       # receive times of /proximity readings that show the sphere (--split)
+    arrivals: list[float] = []   # receive times of every /proximity (--split)
     if a.split:
         from boom_ros.proximity_msgs import proximity_from_bytes
         from sensor_msgs.msg import PointCloud2
 
         def on_proximity(data: bytes) -> None:
+            arrivals.append(time.time())
             if float(np.min(proximity_from_bytes(data, len(names)).distance)) < SEEN:
                 seen.append(time.time())
         node.create_subscription(PointCloud2, '/proximity', on_proximity, 100, raw=True)
     ex = EventsExecutor()
     ex.add_node(node)
+    if a.rt > 0:
+        import threading
+
+        from boom_ros.node_utils import middleware_threads_fifo, set_fifo_priority
+        refused = set_fifo_priority(a.rt)
+        if refused:
+            raise SystemExit(f'--rt {a.rt}: {refused}')
+        print(f'receiving at SCHED_FIFO {a.rt}, {middleware_threads_fifo(a.rt - 1, {threading.get_native_id()})} '
+              'middleware threads at one below')
 
     def spin_until(cond, timeout: float) -> bool:
         end = time.monotonic() + timeout
@@ -107,7 +135,7 @@ def main(argv=None) -> dict:
         recent = [g for g in got if g[0] > time.time() - 0.3]
         return len(recent) > 50 and max(g[2] for g in recent) < THRESHOLD
 
-    lat, lat_stamp, missed, trial = [], [], 0, []
+    lat, lat_stamp, missed, trial, during = [], [], 0, [], []
     to_proximity, proximity_to_stamp = [], []
     try:
         if not spin_until(lambda: len(got) > 200 and at_rest() and measured, 60.0):
@@ -129,6 +157,8 @@ def main(argv=None) -> dict:
                 first = next(g for g in got if g[1] >= t_pub and g[2] > THRESHOLD)
                 lat.append(first[0] - t_pub)
                 trial.append(k)
+                before = [st for t, st in statuses if t <= t_pub][-1:]
+                during.append(before + [st for t, st in statuses if t_pub < t <= first[0]])
                 lat_stamp.append(first[1] - t_pub)
                 if seen:
                     to_proximity.append(seen[0] - t_pub)
@@ -151,8 +181,13 @@ def main(argv=None) -> dict:
         print(f'{len(to_proximity)} trials with the sphere seen on /proximity here')
         report('obstacle published -> first /proximity showing it received here', np.array(to_proximity))
         report('that /proximity received here -> stamp of the reacting command', np.array(proximity_to_stamp))
+        gaps = np.diff(arrivals)
+        print(f'/proximity received here: {len(arrivals)}, largest gap {1e3 * gaps.max():.1f} ms, '
+              f'{int(np.sum(gaps > 0.05))} gaps > 50 ms')
     slowest = sorted(range(len(lat)), key=lambda i: lat[i])[-5:]
     print(f'largest (trial: ms): {", ".join(f"{trial[i]}: {1e3 * lat[i]:.1f}" for i in slowest)}')
+    for i in slowest:
+        print(f'  trial {trial[i]}: controller status at the publication -> the reaction: {" -> ".join(during[i])}')
     print(f'goal p99 <= 8 ms: p99 {r["p99"] / 1000:.2f} ms')
     return r
 

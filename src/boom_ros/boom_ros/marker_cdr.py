@@ -17,7 +17,8 @@ rclpy deserializes the bytes to the message built field by field with rclpy.
 uv coordinates, mesh) without converting it: rclpy builds ~15 Python message objects per marker
 (a one-sphere array: ~130 us against ~21 us here, ``benchmarks/bench_messages.py``). It returns
 None for any layout it does not read exactly (big endian, truncated, trailing bytes beyond the
-4-byte padding, invalid UTF-8): the caller then uses rclpy's deserializer. tests/test_marker_cdr.py checks it against rclpy on generated arrays.
+4-byte padding, invalid UTF-8): the caller then uses rclpy's deserializer. tests/test_marker_cdr.py
+checks it against rclpy on generated arrays.
 """
 from __future__ import annotations
 

@@ -216,6 +216,11 @@ def test_read_marker_array_refuses_other_encodings_and_corrupt_counts():
     at = bytes(data).index(b'a\x00')
     bad_utf8[at] = 0xff                                                    # ns no longer UTF-8
     assert read_marker_array(bytes(bad_utf8)) is None
+    nul = bytes(serialize_message(MarkerArray(markers=[Marker(ns='abcd', id=1)])))
+    at = nul.index(b'abcd\x00')
+    nul = nul[:at + 1] + b'\x00' + nul[at + 2:]                       # ns 'a\0cd': rclpy reads 'a'
+    assert deserialize_message(nul, MarkerArray).markers[0].ns == 'a'
+    assert read_marker_array(nul) is None                                  # not read otherwise: rclpy decides
 
 
 def test_applying_the_read_array_gives_the_obstacles_and_rejections_of_the_rclpy_message():

@@ -284,28 +284,33 @@ def test_coalesced_arrays_apply_like_the_sequence_with_fewer_markers(rng):
     assert only.pose.position.x == 999
 
 
-def test_a_serialized_array_that_starts_with_deleteall_is_recognised_without_decoding():
-    """The raw peek agrees with the decoded first marker, for frame ids and namespaces of every
-    length modulo 4 (the CDR padding), and is False for empty, foreign or truncated bytes."""
-    from boom_ros.obstacle_msgs import starts_with_deleteall
+def test_a_complete_array_supersedes_the_queue_whatever_the_padding_of_its_first_marker():
+    """ObstacleQueue: an array whose first marker is a DELETEALL replaces what is queued, for frame
+    ids and namespaces of every length modulo 4 (the CDR padding); any other first action queues."""
+    from boom_ros.obstacle_msgs import ObstacleQueue
+    before = serialize_message(MarkerArray(markers=[_marker(Marker.SPHERE, 'g', 1, (0, 0, 0))]))
     for frame in ('', 'w', 'wo', 'world', 'worl'):
         for ns in ('', 'g', 'gr', 'grp', 'obstacles'):
             for action in (Marker.ADD, Marker.DELETE, Marker.DELETEALL):
                 first = Marker(action=action, ns=ns, id=7, type=Marker.SPHERE)
                 first.header.frame_id = frame
-                data = serialize_message(MarkerArray(markers=[first, _marker(Marker.SPHERE, 'g', 1, (0, 0, 0))]))
-                assert starts_with_deleteall(data) == (action == Marker.DELETEALL), (frame, ns, action)
-    data = serialize_message(MarkerArray(markers=[Marker(action=Marker.DELETEALL)]))
-    assert starts_with_deleteall(data)
-    assert not starts_with_deleteall(data[:20])
-    assert not starts_with_deleteall(serialize_message(MarkerArray()))
-    assert not starts_with_deleteall(b'\x00\x00\x00\x00' + data[4:])     # big endian / foreign
+                q = ObstacleQueue(16)
+                q.push(before)
+                q.push(serialize_message(MarkerArray(markers=[first, _marker(Marker.SPHERE, 'g', 1, (0, 0, 0))])))
+                assert len(q) == (1 if action == Marker.DELETEALL else 2), (frame, ns, action)
+    q = ObstacleQueue(16)
+    for data in (before, serialize_message(MarkerArray())):           # an empty array supersedes nothing
+        q.push(data)
+    assert len(q) == 2
 
 
-def test_arrays_before_the_last_complete_one_are_superseded(rng):
+def test_the_queue_applies_like_every_array_in_order_and_refuses_a_malformed_one_without_losing_the_rest(rng):
     """Random sequences of complete (DELETEALL first) and incremental arrays: applying what
-    ``unsuperseded`` keeps gives the obstacles of applying all of them in order."""
-    from boom_ros.obstacle_msgs import unsuperseded
+    ObstacleQueue.take gives equals applying all of them in order, and a burst of complete sets
+    keeps one. A truncated array that starts with a DELETEALL supersedes nothing: it is refused
+    (an ObstacleMsgError in its place) and the valid arrays before it still apply. Beyond ``depth``
+    incremental arrays the oldest is dropped and counted."""
+    from boom_ros.obstacle_msgs import ObstacleMsgError, ObstacleQueue
     for _ in range(100):
         msgs = []
         for _ in range(int(rng.integers(1, 8))):
@@ -314,16 +319,32 @@ def test_arrays_before_the_last_complete_one_are_superseded(rng):
                 markers.append(_marker(Marker.SPHERE, 'g', int(rng.integers(1, 4)), tuple(rng.uniform(-5, 5, 3)),
                                        scale=(1, 1, 1)))
             msgs.append(MarkerArray(markers=markers))
-        raws = [serialize_message(m) for m in msgs]
-        kept = unsuperseded(raws)
-        assert kept == raws[len(raws) - len(kept):] and len(kept) >= 1
+        q = ObstacleQueue(16)
+        for m in msgs:
+            q.push(serialize_message(m))
+        kept = q.take()
+        assert len(q) == 0 and 1 <= len(kept) <= len(msgs)
         full, part = ObstacleSet(), ObstacleSet()
         for m in msgs:
             full, _ = apply_marker_array(full, m)
-        for r in kept:
-            part, _ = apply_marker_array(part, deserialize_message(r, MarkerArray))
+        for m in kept:
+            part, _ = apply_marker_array(part, m)
         assert sorted(full.ids) == sorted(part.ids)
         for i in full.ids:
             assert full.get(i).pose.position.tolist() == part.get(i).pose.position.tolist()
     complete = serialize_message(MarkerArray(markers=[Marker(action=Marker.DELETEALL)]))
-    assert unsuperseded([complete] * 1000) == [complete]
+    q = ObstacleQueue(16)
+    for _ in range(1000):
+        q.push(complete)
+    assert len(q.take()) == 1 and q.dropped == 0
+    good = serialize_message(MarkerArray(markers=[_marker(Marker.SPHERE, 'g', 1, (1, 2, 3), scale=(1, 1, 1))]))
+    bad = serialize_message(MarkerArray(markers=[Marker(action=Marker.DELETEALL),
+                                                 _marker(Marker.SPHERE, 'g', 2, (0, 0, 0))]))[:60]
+    q.push(good)
+    q.push(bad)
+    first, second = q.take()
+    assert isinstance(second, ObstacleMsgError) and apply_marker_array(ObstacleSet(), first)[0].ids == (1,)
+    q = ObstacleQueue(3)
+    for _ in range(5):
+        q.push(good)
+    assert len(q) == 3 and q.dropped == 2

@@ -60,8 +60,7 @@ from boom_ros.node_utils import (
     run_node,
 )
 from boom_ros.marker_cdr import ADD, LINE_STRIP, MarkerArrayWriter
-from boom_ros.obstacle_msgs import (ObstacleMsgError, apply_marker_array, coalesce_marker_arrays, decode_marker_array,
-                                    unsuperseded)
+from boom_ros.obstacle_msgs import ObstacleMsgError, ObstacleQueue, apply_marker_array, coalesce_marker_arrays
 from boom_ros.trajectory_msgs import FRAME_ID, TrajectoryMsgError, trajectory_bytes
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
@@ -240,12 +239,15 @@ class PlannerNode(Node):
         raws = self.obstacles_in.take_all()
         if not raws:
             return
+        queue = ObstacleQueue(len(raws))      # a complete set supersedes the arrays before it
+        for raw in raws:
+            queue.push(raw)
         msgs = []
-        for raw in unsuperseded(raws):
-            try:
-                msgs.append(decode_marker_array(raw))
-            except ObstacleMsgError as exc:
-                self._refuse(f'/obstacles: {exc}')
+        for msg in queue.take():
+            if isinstance(msg, ObstacleMsgError):
+                self._refuse(f'/obstacles: {msg}')
+            else:
+                msgs.append(msg)
         if not msgs:
             return
         msg = coalesce_marker_arrays(msgs)

@@ -201,11 +201,13 @@ class Reader:
 
     def string(self) -> str:
         """A string (uint32 length including the NUL, UTF-8 bytes, NUL); IndexError when it runs past
-        the data or lacks its NUL, UnicodeDecodeError for bytes that are no UTF-8."""
+        the data, lacks its NUL or has a NUL inside (rclpy cuts such a string at its first NUL: the
+        caller falls back to rclpy rather than read it otherwise), UnicodeDecodeError for bytes that
+        are no UTF-8."""
         n = self.u32()
         end = self.pos + n
-        if n < 1 or end > len(self.data) or self.data[end - 1] != 0:
-            raise IndexError('string beyond the data or without its NUL')
+        if n < 1 or end > len(self.data) or self.data[end - 1] != 0 or self.data.find(0, self.pos, end - 1) != -1:
+            raise IndexError('string beyond the data, without its NUL or with a NUL inside')
         text = self.data[self.pos:end - 1].decode('utf-8')
         self.pos = end
         return text

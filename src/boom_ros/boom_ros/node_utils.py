@@ -252,7 +252,7 @@ class FixedRateLoop:
     wakeable): :meth:`wake` asks for one extra call, which runs at once when the budget has a token,
     else when it gets one or at the next deadline, whichever comes first (a deadline call serves a
     pending wake). An extra call calls ``on_wake()`` (default: ``callback``); extra calls do not
-    move the deadlines and are counted in ``woken``.
+    move the deadlines and are counted in ``woken`` (``calls`` counts both kinds).
     """
 
     def __init__(self, period: float, callback: Callable[[], None], name: str = 'loop',
@@ -316,17 +316,19 @@ class FixedRateLoop:
             time.sleep(delay)
 
     def _run(self) -> None:
-        refused = set_fifo_priority(self.rt_priority)
-        self.rt_active = self.rt_priority > 0 and refused is None
-        if refused and self.warn is not None:
-            self.warn(f'{self.name}: SCHED_FIFO priority {self.rt_priority} refused by the OS ({refused}); '
-                      'running with normal scheduling')
-        if self.spin is not None:
-            from rclpy.experimental import EventsExecutor
-            self._executor = EventsExecutor(context=self.spin.context)
-            self._executor.add_node(self.spin)
         try:
+            if self.spin is not None:     # before the priority: the executor's own threads keep normal
+                from rclpy.experimental import EventsExecutor   # scheduling (run_node sets them one below)
+                self._executor = EventsExecutor(context=self.spin.context)
+                self._executor.add_node(self.spin)
+            refused = set_fifo_priority(self.rt_priority)
+            self.rt_active = self.rt_priority > 0 and refused is None
+            if refused and self.warn is not None:
+                self.warn(f'{self.name}: SCHED_FIFO priority {self.rt_priority} refused by the OS ({refused}); '
+                          'running with normal scheduling')
             self._loop()
+        except Exception as exc:  # noqa: BLE001 - the spin node's executor could not be set up: reported as a callback's error
+            self.error = exc
         finally:
             executor, self._executor = self._executor, None
             if executor is not None:

@@ -44,7 +44,6 @@ from __future__ import annotations
 
 import json
 import math
-import struct
 
 import numpy as np
 from boom_core.world.obstacles import (
@@ -283,45 +282,48 @@ def coalesce_marker_arrays(msgs) -> MarkerArrayView:
     return MarkerArrayView([m for m in out if m is not None])
 
 
-def decode_marker_array(data: bytes) -> MarkerArrayView | MarkerArray:
-    """A serialized /obstacles array for :func:`apply_marker_array`: the obstacle fields read directly
-    (:func:`boom_ros.marker_cdr.read_marker_array`), or rclpy's message for any other layout;
-    :class:`ObstacleMsgError` for bytes that are no MarkerArray."""
-    view = read_marker_array(data)
-    return view if view is not None else cdr.deserialize(data, MarkerArray, ObstacleMsgError)
+class ObstacleQueue:
+    """The serialized /obstacles arrays received since the last :meth:`take`, in arrival order.
 
+    :meth:`push` reads each array at once (:func:`boom_ros.marker_cdr.read_marker_array`, ~20 us): a
+    readable array whose first marker is a DELETEALL is a complete set and supersedes everything
+    queued before it (a burst of complete sets costs one application); any other array queues, at
+    most ``depth`` of them (beyond, the oldest is dropped and counted in ``dropped``, as a
+    subscription's history would). An array the direct reader cannot read never supersedes: it
+    waits for rclpy's deserializer in :meth:`take`, and a malformed one is refused there, so the
+    valid arrays before it are still applied."""
 
-def starts_with_deleteall(data: bytes) -> bool:
-    """Whether a *serialized* MarkerArray's first marker is a DELETEALL (the array is then the
-    complete set: the arrays queued before it are superseded), read without deserializing it.
+    def __init__(self, depth: int):
+        self.depth = int(depth)
+        self.dropped = 0
+        self._items: list[tuple[bytes, MarkerArrayView | None]] = []
 
-    XCDR1 little endian (encapsulation ``00 01 00 00``; offsets relative to the byte after it):
-    ``markers`` count (uint32), then marker 0: header.stamp (8 bytes), header.frame_id and ns
-    (strings: uint32 length incl. NUL + bytes, 4-aligned), id, type, action (int32). False for
-    anything else (another encoding, an empty or truncated array): such an array is applied in order.
-    """
-    try:
-        r = cdr.reader(data)
-        if r is None or r.u32() < 1:
-            return False
-        r.stamp()
-        r.skip_string()                                  # frame_id
-        r.skip_string()                                  # ns
-        r.u32()                                          # id
-        r.u32()                                          # type
-        return r.u32() == Marker.DELETEALL
-    except struct.error:
-        return False
+    def __len__(self) -> int:
+        return len(self._items)
 
+    def push(self, data: bytes) -> None:
+        view = read_marker_array(data)
+        if view is not None and view.markers and view.markers[0].action == Marker.DELETEALL:
+            self._items.clear()
+        elif len(self._items) >= self.depth:
+            del self._items[0]
+            self.dropped += 1
+        self._items.append((data, view))
 
-def unsuperseded(raws: list[bytes]) -> list[bytes]:
-    """The serialized arrays of ``raws`` (in arrival order) that still matter: from the last one that
-    starts with a DELETEALL on (:func:`starts_with_deleteall`); all of them when none does. Applying
-    these in order gives the same obstacles as applying all (a burst of complete sets costs one)."""
-    for i in range(len(raws) - 1, 0, -1):
-        if starts_with_deleteall(raws[i]):
-            return raws[i:]
-    return raws
+    def take(self) -> list[MarkerArrayView | MarkerArray | ObstacleMsgError]:
+        """The queued arrays in arrival order for :func:`apply_marker_array` (rclpy's message for what
+        the direct reader could not read), an :class:`ObstacleMsgError` in place of each that is no
+        MarkerArray; the queue is empty afterwards."""
+        items, self._items = self._items, []
+        out: list = []
+        for data, view in items:
+            if view is None:
+                try:
+                    view = cdr.deserialize(data, MarkerArray, ObstacleMsgError)
+                except ObstacleMsgError as exc:
+                    view = exc
+            out.append(view)
+        return out
 
 
 def obstacles_from_marker_array(msg: MarkerArray) -> tuple[ObstacleSet, list[str]]:

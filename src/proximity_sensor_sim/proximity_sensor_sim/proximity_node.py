@@ -17,14 +17,15 @@ Thin wrapper: kinematics (:class:`boom_core.robot.kinematics.Kinematics`), dista
   changes an obstacle (an obstacle that appears reaches the controller without waiting for the next
   period; /proximity/links is computed after /proximity is out). The /obstacles subscription is
   served by the loop thread itself (the loop's ``spin`` node): the callback queues the serialized
-  array (a complete set, DELETEALL first, supersedes the queue; at most ``OBSTACLE_QUEUE`` others,
-  the oldest dropped and counted) and wakes the loop, whose extra update reads and applies the
-  queue (:func:`boom_ros.obstacle_msgs.decode_marker_array`: read directly, rclpy for any other layout)
-  and publishes if an obstacle changed (an array that changes nothing, e.g. the same set
-  republished, costs no update). The extra updates are budgeted (:class:`boom_ros.node_utils.WakeBudget`,
-  ``WAKE_BURST`` at once, then ``WAKE_RATE`` per second): a burst of changes costs at most
-  ``WAKE_BURST + WAKE_RATE * T`` extra updates in T s at the loop's priority, its last change goes
-  out within ``1 / WAKE_RATE`` s or at the next period. Before the first valid
+  array (:class:`boom_ros.obstacle_msgs.ObstacleQueue`: read directly at once; a complete set,
+  DELETEALL first, supersedes the queue; at most ``OBSTACLE_QUEUE`` others, the oldest dropped and
+  counted) and wakes the loop, whose extra update applies the queue (rclpy decodes what the direct
+  reader could not; a malformed array is refused and counted) and publishes if an obstacle changed
+  (an array that changes nothing, e.g. the same set republished, costs no update). The extra
+  updates are budgeted (:class:`boom_ros.node_utils.WakeBudget`, ``WAKE_BURST`` at once, then
+  ``WAKE_RATE`` per second): a burst of changes costs at most ``WAKE_BURST + WAKE_RATE * T`` extra
+  updates in T s at the loop's priority, its last change goes out within ``1 / WAKE_RATE`` s or at
+  the next period. Before the first valid
   joint state nothing is published. When the last one was *received* more than
   ``joint_state_timeout`` s ago, every point is published stale: last known sensor
   point, zero vector, ``distance = sensing_range``, ``flags = 1 | 4`` -- distances of an
@@ -48,7 +49,6 @@ Thin wrapper: kinematics (:class:`boom_core.robot.kinematics.Kinematics`), dista
 """
 from __future__ import annotations
 
-import collections
 import math
 import sys
 import time
@@ -74,7 +74,7 @@ from boom_ros.node_utils import (
     run_node,
 )
 from boom_ros.plausibility import JointPlausibility
-from boom_ros.obstacle_msgs import ObstacleMsgError, apply_marker_array, decode_marker_array, starts_with_deleteall
+from boom_ros.obstacle_msgs import ObstacleMsgError, ObstacleQueue, apply_marker_array
 from boom_ros.proximity_msgs import ProximityMsgError, proximity_bytes
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
@@ -146,8 +146,7 @@ class ProximitySensorSim(Node):
         self.obstacle_rev = 0
         self._packed = pack_obstacles(self.obstacles)   # of the obstacles the distances are computed for
         self.obstacles_unchanged = 0   # /obstacles arrays that changed no obstacle (no update)
-        self.obstacle_arrays_dropped = 0   # beyond OBSTACLE_QUEUE
-        self._obstacle_queue: collections.deque[bytes] = collections.deque()   # serialized, arrival order
+        self._obstacle_queue = ObstacleQueue(OBSTACLE_QUEUE)
         self.rejected_last: list[str] = []
         self.rejected_total = 0
         self.js_errors = 0
@@ -226,31 +225,23 @@ class ProximitySensorSim(Node):
         self.js_seq += 1
 
     def _on_obstacles(self, data: bytes) -> None:
-        """Loop thread: queue the serialized array (no decoding here) and wake the loop for an update."""
-        queue = self._obstacle_queue
-        if starts_with_deleteall(data):        # a complete set: what is queued no longer matters
-            queue.clear()
-        elif len(queue) >= OBSTACLE_QUEUE:
-            queue.popleft()
-            self.obstacle_arrays_dropped += 1
-        queue.append(data)
+        """Loop thread: queue the serialized array and wake the loop for an update."""
+        self._obstacle_queue.push(data)
         self.loop.wake()
 
     def _take_obstacles(self) -> bool:
         """Apply the queued arrays in arrival order; whether an obstacle changed."""
-        queue, rev = self._obstacle_queue, self.obstacle_rev
-        while queue:
-            self._apply_obstacles(queue.popleft())
+        rev = self.obstacle_rev
+        for msg in self._obstacle_queue.take():
+            if isinstance(msg, ObstacleMsgError):
+                self.rejected_last = [str(msg)]
+                self.rejected_total += 1
+                self._warn('obstacles', f'/obstacles refused: {msg}')
+            else:
+                self._apply_obstacles(msg)
         return self.obstacle_rev != rev
 
-    def _apply_obstacles(self, data: bytes) -> None:
-        try:
-            msg = decode_marker_array(data)
-        except ObstacleMsgError as exc:
-            self.rejected_last = [str(exc)]
-            self.rejected_total += 1
-            self._warn('obstacles', f'/obstacles refused: {exc}')
-            return
+    def _apply_obstacles(self, msg) -> None:
         obstacles, errors = apply_marker_array(self.obstacles, msg)
         for e in errors:
             self.get_logger().warning(f'/obstacles marker rejected: {e}')
@@ -360,7 +351,7 @@ class ProximitySensorSim(Node):
             'rejected_markers': len(self.rejected_last),
             'rejected_markers_total': self.rejected_total,
             'obstacle_arrays_unchanged': self.obstacles_unchanged,
-            'obstacle_arrays_dropped': self.obstacle_arrays_dropped,
+            'obstacle_arrays_dropped': self._obstacle_queue.dropped,
             'obstacle_wakes': self.loop.woken,
             'rejected_markers_last': '; '.join(self.rejected_last),
             'rejected_joint_states': self.js_errors,

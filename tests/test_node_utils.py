@@ -219,43 +219,6 @@ def test_a_woken_loop_calls_on_wake_within_its_budget_between_unmoved_deadlines(
         FixedRateLoop(0.01, lambda: None).wake()
 
 
-def test_a_spun_loop_runs_its_nodes_callbacks_in_the_loop_thread_and_a_callback_can_wake_it(make_node):
-    """A message on the loop's spin node is taken by the loop thread (not an executor thread) and its
-    wake() runs on_wake in the same thread, long before the next deadline (period 5 s)."""
-    import threading
-    import time
-
-    from boom_ros.node_utils import FixedRateLoop, WakeBudget, input_node
-    from std_msgs.msg import String
-    node = make_node()
-    spin = input_node(node, 'loop')
-    seen, woken = [], []
-    loop = None
-
-    def on_msg(data):
-        seen.append((threading.get_ident(), time.monotonic()))
-        loop.wake()
-    spin.create_subscription(String, '/utils_test/wake', on_msg, 10, raw=True)
-    loop = FixedRateLoop(5.0, lambda: None, spin=spin, wake_budget=WakeBudget(5, 10.0),
-                         on_wake=lambda: woken.append((threading.get_ident(), time.monotonic()))).start()
-    pub = node.create_publisher(String, '/utils_test/wake', 10)
-    try:
-        end = time.monotonic() + 20.0
-        while pub.get_subscription_count() < 1 and time.monotonic() < end:
-            time.sleep(0.01)
-        t_pub = time.monotonic()
-        pub.publish(String(data='x'))
-        while not woken and time.monotonic() < end:
-            time.sleep(0.01)
-    finally:
-        loop.stop()
-        spin.destroy_node()
-    assert seen and woken, 'the message did not reach the loop thread'
-    loop_thread = loop._thread.ident
-    assert seen[0][0] == loop_thread and woken[0][0] == loop_thread
-    assert woken[0][1] - t_pub < 4.0                     # not the deadline call
-
-
 def test_enforced_security_is_refused_with_one_sentence():
     """DDS Security is compiled out of the wheels' Fast DDS: Enforce must refuse, not run open."""
     from boom_ros.node_utils import security_refusal

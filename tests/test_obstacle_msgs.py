@@ -297,17 +297,18 @@ def test_a_complete_array_supersedes_the_queue_whatever_the_padding_of_its_first
                 q = ObstacleQueue(16)
                 q.push(before)
                 q.push(serialize_message(MarkerArray(markers=[first, _marker(Marker.SPHERE, 'g', 1, (0, 0, 0))])))
-                assert len(q) == (1 if action == Marker.DELETEALL else 2), (frame, ns, action)
+                assert len(q.take()) == (1 if action == Marker.DELETEALL else 2), (frame, ns, action)
+                assert len(q) == 0
     q = ObstacleQueue(16)
     for data in (before, serialize_message(MarkerArray())):           # an empty array supersedes nothing
         q.push(data)
-    assert len(q) == 2
+    assert len(q.take()) == 2
 
 
 def test_the_queue_applies_like_every_array_in_order_and_refuses_a_malformed_one_without_losing_the_rest(rng):
     """Random sequences of complete (DELETEALL first) and incremental arrays: applying what
     ObstacleQueue.take gives equals applying all of them in order, and a burst of complete sets
-    keeps one. A truncated array that starts with a DELETEALL supersedes nothing: it is refused
+    gives one. A truncated array that starts with a DELETEALL supersedes nothing: it is refused
     (an ObstacleMsgError in its place) and the valid arrays before it still apply. Beyond ``depth``
     incremental arrays the oldest is dropped and counted."""
     from boom_ros.obstacle_msgs import ObstacleMsgError, ObstacleQueue
@@ -348,3 +349,30 @@ def test_the_queue_applies_like_every_array_in_order_and_refuses_a_malformed_one
     for _ in range(5):
         q.push(good)
     assert len(q) == 3 and q.dropped == 2
+    q = ObstacleQueue(2)
+    for data in (good, complete, good):       # the first is dropped, but a later complete set supersedes it
+        q.push(data)
+    assert q.dropped == 0 and len(q.take()) == 2
+
+
+def test_a_complete_set_republished_with_new_stamps_has_the_same_key_and_any_content_change_another():
+    """complete_set_key: the same set at another stamp -> equal keys; a moved, resized or re-grouped
+    obstacle, or a velocity text -> another key; incremental arrays and rclpy messages -> None."""
+    from boom_core.world.obstacles import Pose, Sphere
+    from boom_ros.marker_cdr import read_marker_array
+    from boom_ros.obstacle_msgs import complete_set_key, obstacles_to_marker_array
+    from builtin_interfaces.msg import Time
+
+    def key(obstacles, sec=1):
+        return complete_set_key(read_marker_array(serialize_message(obstacles_to_marker_array(obstacles, Time(sec=sec)))))
+    s = Sphere(id=1, radius=0.3, pose=Pose.from_orientation([1.0, 2.0, 3.0]))
+    assert key([s]) is not None and key([s]) == key([s], sec=99)
+    for other in (Sphere(id=1, radius=0.3, pose=Pose.from_orientation([1.0, 2.0, 3.001])),
+                  Sphere(id=1, radius=0.31, pose=Pose.from_orientation([1.0, 2.0, 3.0])),
+                  Sphere(id=1, radius=0.3, pose=Pose.from_orientation([1.0, 2.0, 3.0]), group='tree'),
+                  Sphere(id=1, radius=0.3, pose=Pose.from_orientation([1.0, 2.0, 3.0]), velocity=[0.1, 0.0, 0.0]),
+                  Sphere(id=2, radius=0.3, pose=Pose.from_orientation([1.0, 2.0, 3.0]))):
+        assert key([other]) != key([s]), other
+    incremental = serialize_message(MarkerArray(markers=[_marker(Marker.SPHERE, 'g', 1, (0, 0, 0))]))
+    assert complete_set_key(read_marker_array(incremental)) is None
+    assert complete_set_key(obstacles_to_marker_array([s], Time())) is None      # an rclpy message

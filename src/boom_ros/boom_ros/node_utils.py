@@ -194,11 +194,6 @@ def middleware_threads_fifo(priority: int, exclude: set[int]) -> int:
     return changed
 
 
-#: [s] the longest single wait of a :class:`FixedRateLoop` that spins a node (EventsExecutor.wake does
-#: not end a running spin_once: checked with the Jazzy wheels' rclpy)
-SPIN_SLICE = 0.05
-
-
 class WakeBudget:
     """A token bucket for a loop's extra (woken) calls: ``burst`` at once, then ``rate`` per second.
 
@@ -243,13 +238,9 @@ class FixedRateLoop:
     not); it never spins: between calls it sleeps. ``periods`` keeps the last ``keep`` measured
     periods [s] of the deadline calls (for benchmarks and diagnostics).
 
-    ``spin`` (a node, e.g. from :func:`input_node`): the loop thread runs that node's callbacks
-    while it waits for the next call (an ``EventsExecutor`` of its own, waiting with the deadline as
-    timeout, in slices of at most :data:`SPIN_SLICE`: the executor cannot be interrupted from another
-    thread, so :meth:`stop` and a :meth:`wake` from another thread are seen within a slice), so a
-    message that should act at once is taken at the loop's priority, not at the normal priority of
-    the node's executor thread. ``wake_budget`` (:class:`WakeBudget`; None: not
-    wakeable): :meth:`wake` asks for one extra call, which runs at once when the budget has a token,
+    ``wake_budget`` (:class:`WakeBudget`; None: not wakeable): :meth:`wake` (from any thread, e.g.
+    an executor callback that queued an input which should not wait for the next deadline) asks for
+    one extra call, which runs at once when the budget has a token,
     else when it gets one or at the next deadline, whichever comes first (a deadline call serves a
     pending wake). An extra call calls ``on_wake()`` (default: ``callback``); extra calls do not
     move the deadlines and are counted in ``woken`` (``calls`` counts both kinds).
@@ -257,8 +248,7 @@ class FixedRateLoop:
 
     def __init__(self, period: float, callback: Callable[[], None], name: str = 'loop',
                  rt_priority: int = 0, warn: Callable[[str], None] | None = None, keep: int = 0,
-                 spin: Node | None = None, wake_budget: WakeBudget | None = None,
-                 on_wake: Callable[[], None] | None = None):
+                 wake_budget: WakeBudget | None = None, on_wake: Callable[[], None] | None = None):
         if not (period > 0.0 and math.isfinite(period)):
             raise ConfigError(f'{name}: period must be finite and > 0, got {period!r} s')
         self.period = float(period)
@@ -274,10 +264,8 @@ class FixedRateLoop:
         self.keep = int(keep)
         self.periods: list[float] = []
         self.error: BaseException | None = None
-        self.spin = spin
         self.wake_budget = wake_budget
         self._wake = threading.Event()
-        self._executor = None
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
 
@@ -306,33 +294,20 @@ class FixedRateLoop:
         return self._thread.native_id if self._thread is not None else None
 
     def _wait(self, delay: float, pending: bool) -> None:
-        """Wait up to ``delay`` s: running the ``spin`` node's callbacks (returns after one), else on
-        the wake event (a wake already ``pending`` waits for its token: plain sleep)."""
-        if self._executor is not None:
-            self._executor.spin_once(timeout_sec=min(delay, SPIN_SLICE))
-        elif self.wake_budget is not None and not pending:
+        """Wait up to ``delay`` s: on the wake event when wakeable (a wake already ``pending`` waits
+        for its token: plain sleep, however many wakes come meanwhile)."""
+        if self.wake_budget is not None and not pending:
             self._wake.wait(delay)
         else:
             time.sleep(delay)
 
     def _run(self) -> None:
-        try:
-            if self.spin is not None:     # before the priority: the executor's own threads keep normal
-                from rclpy.experimental import EventsExecutor   # scheduling (run_node sets them one below)
-                self._executor = EventsExecutor(context=self.spin.context)
-                self._executor.add_node(self.spin)
-            refused = set_fifo_priority(self.rt_priority)
-            self.rt_active = self.rt_priority > 0 and refused is None
-            if refused and self.warn is not None:
-                self.warn(f'{self.name}: SCHED_FIFO priority {self.rt_priority} refused by the OS ({refused}); '
-                          'running with normal scheduling')
-            self._loop()
-        except Exception as exc:  # noqa: BLE001 - the spin node's executor could not be set up: reported as a callback's error
-            self.error = exc
-        finally:
-            executor, self._executor = self._executor, None
-            if executor is not None:
-                executor.shutdown()
+        refused = set_fifo_priority(self.rt_priority)
+        self.rt_active = self.rt_priority > 0 and refused is None
+        if refused and self.warn is not None:
+            self.warn(f'{self.name}: SCHED_FIFO priority {self.rt_priority} refused by the OS ({refused}); '
+                      'running with normal scheduling')
+        self._loop()
 
     def _loop(self) -> None:
         period, budget, wake = self.period, self.wake_budget, self._wake
@@ -353,13 +328,7 @@ class FixedRateLoop:
                     continue
                 until = min(deadline, at)
             if until > now:
-                try:
-                    self._wait(until - now, pending)
-                except ExternalShutdownException:      # the context shut down: the node is ending
-                    return
-                except Exception as exc:  # noqa: BLE001 - a spin node's callback raised: as a callback's error
-                    self.error = exc
-                    return
+                self._wait(until - now, pending)
                 continue
             if budget is not None:
                 wake.clear()               # this deadline call serves a pending wake too
@@ -428,13 +397,11 @@ def _never_called(_msg) -> None:  # pragma: no cover - input nodes are never spu
     raise AssertionError('an input node must not be spun')
 
 
-def input_node(node: Node, role: str = 'inputs') -> Node:
-    """A hidden companion node (``_<name>_<role>``, same context and namespace): for :class:`LatestInput`
-    subscriptions (never added to an executor), or the ``spin`` node of a :class:`FixedRateLoop`
-    (role e.g. ``loop``: its callbacks run in the loop thread). Destroyed with ``node`` by
-    :func:`run_node`."""
+def input_node(node: Node) -> Node:
+    """A hidden companion node (``_<name>_inputs``, same context and namespace) for :class:`LatestInput`
+    subscriptions; never added to an executor. Destroyed with ``node`` by :func:`run_node`."""
     import rclpy
-    companion = rclpy.create_node(f'_{node.get_name()}_{role}', namespace=node.get_namespace(),
+    companion = rclpy.create_node(f'_{node.get_name()}_inputs', namespace=node.get_namespace(),
                                   context=node.context, enable_rosout=False, start_parameter_services=False)
     node._input_nodes = [*getattr(node, '_input_nodes', []), companion]
     return companion

@@ -44,6 +44,8 @@ from __future__ import annotations
 
 import json
 import math
+import struct
+import threading
 
 import numpy as np
 from boom_core.world.obstacles import (
@@ -282,48 +284,102 @@ def coalesce_marker_arrays(msgs) -> MarkerArrayView:
     return MarkerArrayView([m for m in out if m is not None])
 
 
+def starts_with_deleteall(data: bytes) -> bool:
+    """Whether a *serialized* MarkerArray's first marker is a DELETEALL (the array then claims to be
+    the complete set), peeked at without reading the rest (~6 us).
+
+    XCDR1 little endian (encapsulation ``00 01 00 00``; offsets relative to the byte after it):
+    ``markers`` count (uint32), then marker 0: header.stamp (8 bytes), header.frame_id and ns
+    (strings: uint32 length incl. NUL + bytes, 4-aligned), id, type, action (int32). False for
+    anything else (another encoding, an empty or truncated array)."""
+    try:
+        r = cdr.reader(data)
+        if r is None or r.u32() < 1:
+            return False
+        r.stamp()
+        r.skip_string()                                  # frame_id
+        r.skip_string()                                  # ns
+        r.u32()                                          # id
+        r.u32()                                          # type
+        return r.u32() == Marker.DELETEALL
+    except struct.error:
+        return False
+
+
+def decode_marker_array(data: bytes) -> MarkerArrayView | MarkerArray:
+    """A serialized /obstacles array for :func:`apply_marker_array`: the obstacle fields read directly
+    (:func:`boom_ros.marker_cdr.read_marker_array`), or rclpy's message for any other layout;
+    :class:`ObstacleMsgError` for bytes that are no MarkerArray."""
+    view = read_marker_array(data)
+    return view if view is not None else cdr.deserialize(data, MarkerArray, ObstacleMsgError)
+
+
+def complete_set_key(msg) -> tuple | None:
+    """The content of a complete set (first marker DELETEALL) read by
+    :func:`boom_ros.marker_cdr.read_marker_array`, without the stamps: two arrays with equal keys
+    give the same :func:`apply_marker_array` result (it reads no stamp), so a republished set can
+    be recognised without applying it again. None for an rclpy message or an incremental array."""
+    if not isinstance(msg, MarkerArrayView) or not msg.markers or msg.markers[0].action != Marker.DELETEALL:
+        return None
+    return tuple((m.header.frame_id, *m[1:]) for m in msg.markers)
+
+
 class ObstacleQueue:
     """The serialized /obstacles arrays received since the last :meth:`take`, in arrival order.
 
-    :meth:`push` reads each array at once (:func:`boom_ros.marker_cdr.read_marker_array`, ~20 us): a
-    readable array whose first marker is a DELETEALL is a complete set and supersedes everything
-    queued before it (a burst of complete sets costs one application); any other array queues, at
-    most ``depth`` of them (beyond, the oldest is dropped and counted in ``dropped``, as a
-    subscription's history would). An array the direct reader cannot read never supersedes: it
-    waits for rclpy's deserializer in :meth:`take`, and a malformed one is refused there, so the
-    valid arrays before it are still applied."""
+    :meth:`push` costs a peek (:func:`starts_with_deleteall`) and an append, so a burst of arrays
+    costs little where they arrive; nothing is decoded there. Thread safe for one thread pushing
+    (an executor callback) and another taking (a loop): the decoding of :meth:`take` runs outside
+    the lock. :meth:`take` decodes from the last array that starts with a DELETEALL *and* decodes (a
+    complete set: what came before it no longer matters, so a burst of complete sets costs one
+    decoding); a DELETEALL-first array that does not decode is refused there and supersedes nothing,
+    so the valid arrays before it still apply. At most ``depth`` arrays are kept (beyond, the oldest
+    is dropped; counted in ``dropped`` unless a later array claims to be complete, as a subscription's
+    history of that depth would)."""
 
     def __init__(self, depth: int):
         self.depth = int(depth)
         self.dropped = 0
-        self._items: list[tuple[bytes, MarkerArrayView | None]] = []
+        self._items: list[tuple[bytes, bool]] = []     # (serialized array, starts with a DELETEALL)
+        self._complete = 0                             # how many of them start with a DELETEALL
+        self._lock = threading.Lock()
 
     def __len__(self) -> int:
         return len(self._items)
 
     def push(self, data: bytes) -> None:
-        view = read_marker_array(data)
-        if view is not None and view.markers and view.markers[0].action == Marker.DELETEALL:
-            self._items.clear()
-        elif len(self._items) >= self.depth:
-            del self._items[0]
-            self.dropped += 1
-        self._items.append((data, view))
+        complete = starts_with_deleteall(data)
+        with self._lock:
+            self._items.append((data, complete))
+            self._complete += complete
+            if len(self._items) > self.depth:
+                _, was_complete = self._items.pop(0)
+                self._complete -= was_complete
+                if not self._complete:                 # no later complete set supersedes it
+                    self.dropped += 1
 
     def take(self) -> list[MarkerArrayView | MarkerArray | ObstacleMsgError]:
-        """The queued arrays in arrival order for :func:`apply_marker_array` (rclpy's message for what
-        the direct reader could not read), an :class:`ObstacleMsgError` in place of each that is no
-        MarkerArray; the queue is empty afterwards."""
-        items, self._items = self._items, []
-        out: list = []
-        for data, view in items:
-            if view is None:
-                try:
-                    view = cdr.deserialize(data, MarkerArray, ObstacleMsgError)
-                except ObstacleMsgError as exc:
-                    view = exc
-            out.append(view)
-        return out
+        """The arrays to apply in arrival order (rclpy's message for what the direct reader could not
+        read), an :class:`ObstacleMsgError` in place of each that is no MarkerArray; the queue is
+        empty afterwards."""
+        with self._lock:
+            items, self._items, self._complete = self._items, [], 0
+        decoded: dict[int, object] = {}
+        start = 0
+        for i in range(len(items) - 1, -1, -1):       # the last complete set that decodes
+            if items[i][1]:
+                decoded[i] = msg = _decoded_or_error(items[i][0])
+                if not isinstance(msg, ObstacleMsgError):
+                    start = i
+                    break
+        return [decoded[i] if i in decoded else _decoded_or_error(items[i][0]) for i in range(start, len(items))]
+
+
+def _decoded_or_error(data: bytes):
+    try:
+        return decode_marker_array(data)
+    except ObstacleMsgError as exc:
+        return exc
 
 
 def obstacles_from_marker_array(msg: MarkerArray) -> tuple[ObstacleSet, list[str]]:

@@ -15,25 +15,26 @@ Thin wrapper: kinematics (:class:`boom_core.robot.kinematics.Kinematics`), dista
 * publishes ``/proximity`` (PointCloud2, one point per sensor) at ``rate``, computed
   from the latest joint state (``header.stamp`` = its stamp), and at once when ``/obstacles``
   changes an obstacle (an obstacle that appears reaches the controller without waiting for the next
-  period; /proximity/links is computed after /proximity is out). The /obstacles subscription is
-  served by the loop thread itself (the loop's ``spin`` node): the callback queues the serialized
-  array (:class:`boom_ros.obstacle_msgs.ObstacleQueue`: read directly at once; a complete set,
-  DELETEALL first, supersedes the queue; at most ``OBSTACLE_QUEUE`` others, the oldest dropped and
-  counted) and wakes the loop, whose extra update applies the queue (rclpy decodes what the direct
-  reader could not; a malformed array is refused and counted) and publishes if an obstacle changed
-  (an array that changes nothing, e.g. the same set republished, costs no update). The extra
-  updates are budgeted (:class:`boom_ros.node_utils.WakeBudget`, ``WAKE_BURST`` at once, then
-  ``WAKE_RATE`` per second): a burst of changes costs at most ``WAKE_BURST + WAKE_RATE * T`` extra
-  updates in T s at the loop's priority, its last change goes out within ``1 / WAKE_RATE`` s or at
-  the next period. Before the first valid
+  period; /proximity/links is computed after /proximity is out). The executor thread's /obstacles
+  callback queues the serialized array undecoded (:class:`boom_ros.obstacle_msgs.ObstacleQueue`, at
+  most ``OBSTACLE_QUEUE``) and wakes the loop, whose extra update decodes from the last complete set
+  (DELETEALL first; read directly, rclpy for any other layout; a malformed array is refused and
+  counted) and publishes if an obstacle changed (an array that changes nothing, e.g. the same set
+  republished, costs no update; the same complete set again, stamps aside, is not even applied:
+  :func:`boom_ros.obstacle_msgs.complete_set_key`). The extra updates are budgeted
+  (:class:`boom_ros.node_utils.WakeBudget`, ``WAKE_BURST`` at once, then ``WAKE_RATE`` per second):
+  a burst of changes costs at most ``WAKE_BURST + WAKE_RATE * T`` extra updates in T s at the loop's
+  priority, its last change goes out within ``1 / WAKE_RATE`` s or at the next period. Before the
+  first valid
   joint state nothing is published. When the last one was *received* more than
   ``joint_state_timeout`` s ago, every point is published stale: last known sensor
   point, zero vector, ``distance = sensing_range``, ``flags = 1 | 4`` -- distances of an
   old configuration are never published;
 * the updates run in a loop thread at ``rate`` (:class:`boom_ros.node_utils.FixedRateLoop`, SCHED_FIFO
   ``rt_priority`` where the OS allows it: the distances are an input of the control loop), the
-  /obstacles changes too (at the normal priority of the executor thread a change waited 3.5 ms p50
-  for its callback and took 6 ms of wall time for 2 ms of CPU on the loaded 2 cores);
+  /obstacles changes too (in the normal-priority executor thread a change took 6 ms of wall time for
+  2 ms of CPU on the loaded 2 cores; taking every array at real-time priority instead starved fault
+  12's sender and the planner: only the budgeted updates run there);
 * publishes ``/proximity/links`` with every ``/proximity``: the same PointCloud2 format, one point per
   link capsule (``id`` = the link index of the robot description): the closest point on the
   capsule axis to the obstacles that count for that link, its signed distance (capsule clearance =
@@ -74,7 +75,7 @@ from boom_ros.node_utils import (
     run_node,
 )
 from boom_ros.plausibility import JointPlausibility
-from boom_ros.obstacle_msgs import ObstacleMsgError, ObstacleQueue, apply_marker_array
+from boom_ros.obstacle_msgs import ObstacleMsgError, ObstacleQueue, apply_marker_array, complete_set_key
 from boom_ros.proximity_msgs import ProximityMsgError, proximity_bytes
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
@@ -112,8 +113,9 @@ LOG_THROTTLE = 1.0  # [s] between repeated warnings of one kind
 #: starved fault 12's sender and the planner)
 WAKE_BURST = 5
 WAKE_RATE = 20.0
-#: /obstacles arrays that are not complete sets, kept between two updates (the oldest dropped beyond)
-OBSTACLE_QUEUE = 16
+#: /obstacles arrays kept between two updates (the oldest dropped beyond; counted unless a later
+#: complete set supersedes it): 64 ms of a 1000/s burst
+OBSTACLE_QUEUE = 64
 
 class ProximitySensorSim(Node):
     """See the module docstring."""
@@ -147,6 +149,7 @@ class ProximitySensorSim(Node):
         self._packed = pack_obstacles(self.obstacles)   # of the obstacles the distances are computed for
         self.obstacles_unchanged = 0   # /obstacles arrays that changed no obstacle (no update)
         self._obstacle_queue = ObstacleQueue(OBSTACLE_QUEUE)
+        self._applied_key = None     # complete_set_key of the last applied array (None: incremental)
         self.rejected_last: list[str] = []
         self.rejected_total = 0
         self.js_errors = 0
@@ -169,10 +172,9 @@ class ProximitySensorSim(Node):
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.inputs = input_node(self)
         self.js_in = LatestInput(self.inputs, JointState, '/joint_states', 10)
-        loop_inputs = input_node(self, 'loop')       # spun by the loop thread
-        loop_inputs.create_subscription(MarkerArray, '/obstacles', self._on_obstacles, LATCHED_QOS, raw=True)
+        self.create_subscription(MarkerArray, '/obstacles', self._on_obstacles, LATCHED_QOS, raw=True)
         self.loop = FixedRateLoop(1.0 / self.p['rate'], self._update, 'proximity_loop', self.p['rt_priority'],
-                                  warn=self.get_logger().warning, spin=loop_inputs,
+                                  warn=self.get_logger().warning,
                                   wake_budget=WakeBudget(WAKE_BURST, WAKE_RATE), on_wake=self._on_wake)
         self.loops = (self.loop,)              # started by run_node once the node is spun
         if self.p['visualization_rate'] > 0.0:
@@ -225,7 +227,7 @@ class ProximitySensorSim(Node):
         self.js_seq += 1
 
     def _on_obstacles(self, data: bytes) -> None:
-        """Loop thread: queue the serialized array and wake the loop for an update."""
+        """Executor thread: queue the serialized array (undecoded) and wake the loop for an update."""
         self._obstacle_queue.push(data)
         self.loop.wake()
 
@@ -242,6 +244,11 @@ class ProximitySensorSim(Node):
         return self.obstacle_rev != rev
 
     def _apply_obstacles(self, msg) -> None:
+        key = complete_set_key(msg)
+        if key is not None and key == self._applied_key:   # the complete set applied last, republished
+            self.obstacles_unchanged += 1
+            return
+        self._applied_key = key
         obstacles, errors = apply_marker_array(self.obstacles, msg)
         for e in errors:
             self.get_logger().warning(f'/obstacles marker rejected: {e}')

@@ -171,9 +171,8 @@ def test_fixed_rate_loop_keeps_its_period_skips_missed_deadlines_and_reports_a_r
 
 def test_wake_budget_serves_the_burst_at_once_then_the_rate_and_never_more():
     """Token bucket: ``burst`` takes at once, then one per 1/rate; over T seconds of wakes every
-    millisecond at most burst + rate * T succeed (counted against an independent event simulation:
-    a take succeeds at t when the burst-th previous success lies >= burst / rate back... checked
-    here directly by the bound and by the spacing of the successes after the burst)."""
+    millisecond at most burst + rate * T succeed and at least that minus two (the budget is used),
+    spaced 1/rate apart after the burst; a long pause refills to the burst, not beyond."""
     from boom_ros.node_utils import WakeBudget
     b = WakeBudget(3, 20.0)
     assert [b.take(0.0) for _ in range(4)] == [True, True, True, False]
@@ -194,8 +193,9 @@ def test_wake_budget_serves_the_burst_at_once_then_the_rate_and_never_more():
 
 
 def test_a_woken_loop_calls_on_wake_within_its_budget_between_unmoved_deadlines():
-    """Period 5 s: two wakes run on_wake at once (budget 2), the third waits for its token (rate 1/s:
-    >= 0.9 s later, never earlier); no deadline call comes before 5 s; unwakeable loops refuse wake()."""
+    """Period 5 s: two wakes from another thread run on_wake at once (budget 2), the third waits for
+    its token (rate 1/s: >= 0.9 s later, never earlier); the woken calls bring no deadline call
+    forward (none before 5 s); unwakeable loops refuse wake()."""
     import time
 
     from boom_ros.node_utils import FixedRateLoop, WakeBudget

@@ -376,3 +376,15 @@ def test_a_complete_set_republished_with_new_stamps_has_the_same_key_and_any_con
     incremental = serialize_message(MarkerArray(markers=[_marker(Marker.SPHERE, 'g', 1, (0, 0, 0))]))
     assert complete_set_key(read_marker_array(incremental)) is None
     assert complete_set_key(obstacles_to_marker_array([s], Time())) is None      # an rclpy message
+
+
+def test_texts_that_break_json_or_float_are_rejected_markers_not_exceptions():
+    """A marker text nested deeper than the interpreter's recursion limit (json.loads raises
+    RecursionError) or a velocity integer beyond float64 (math.isfinite raises OverflowError) is a
+    rejected marker with a bounded message; the rest of the array is applied."""
+    for text in ('[' * 100_000, '{"velocity": [1' + '0' * 400 + ', 0, 0]}'):
+        bad = _marker(Marker.SPHERE, 'g', 5, (0, 0, 0), scale=(1, 1, 1))
+        bad.text = text
+        good = _marker(Marker.SPHERE, 'g', 6, (1, 0, 0), scale=(1, 1, 1))
+        out, errors = apply_marker_array(ObstacleSet(), MarkerArray(markers=[bad, good]))
+        assert out.ids == (6,) and len(errors) == 1 and 'id=5' in errors[0] and len(errors[0]) < 300, errors

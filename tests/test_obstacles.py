@@ -365,3 +365,33 @@ def test_same_obstacles_holds_for_equal_sets_and_fails_for_any_change_of_geometr
         other[index[what]] = prim
         assert not same_obstacles(base, pack_obstacles(other)), what
     assert not same_obstacles(base, pack_obstacles(prims[:-1]))
+
+
+def test_the_world_keeps_its_synced_set_alive_so_a_new_set_cannot_pass_for_it():
+    """ProximityWorld.sync skips the set it synced last when unchanged. It recognised it by
+    (id, revision), which recurs once that set is freed (a copy plus one put always has revision 1,
+    and CPython hands the freed address to the next set): the world then kept the old obstacles.
+    The world now holds the synced set, so its id stays taken; a different set, even of equal
+    revision, is synced; the same set after an edit is synced again."""
+    import gc
+    import weakref
+    pt = np.zeros((1, 3))
+
+    def at(x):
+        s = ObstacleSet()
+        s.put(Sphere(id=1, radius=0.1, pose=Pose.from_orientation([x, 0.0, 0.0])))
+        return s
+    world = ProximityWorld()
+    first = at(1.0)
+    ref = weakref.ref(first)
+    world.sync(first)
+    del first
+    gc.collect()
+    assert ref() is not None, 'the synced set was freed: its id could pass for another set'
+    for k in range(200):
+        s = at(2.0 + 0.01 * k)              # equal revision each time
+        world.sync(s)
+        assert world.sensor_distances(pt, 10.0).distance[0] == pytest.approx(1.9 + 0.01 * k, abs=1e-12)
+    s.put(Sphere(id=1, radius=0.2, pose=Pose.from_orientation([5.0, 0.0, 0.0])))
+    world.sync(s)
+    assert world.sensor_distances(pt, 10.0).distance[0] == pytest.approx(4.8, abs=1e-12)

@@ -180,18 +180,26 @@ def _velocity(text: str):
         return None
     try:
         data = json.loads(text)
-    except ValueError:
+    except (ValueError, RecursionError):     # RecursionError: nesting deeper than the interpreter's limit
         data = None
     if not isinstance(data, dict):
         raise ObstacleError(f'text must be empty or a JSON object such as {{"velocity": [vx, vy, vz]}}, '
-                            f'got {text!r}')
+                            f'got {text[:80]!r}{" (truncated)" if len(text) > 80 else ""}')
     if 'velocity' not in data:
         return None
     v = data['velocity']
     if (not isinstance(v, list) or len(v) != 3
-            or not all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in v)):
-        raise ObstacleError(f'text velocity must be 3 finite numbers [m/s], got {v!r}')
+            or not all(isinstance(x, (int, float)) and not isinstance(x, bool) and _finite_float(x) for x in v)):
+        raise ObstacleError(f'text velocity must be 3 finite numbers [m/s], got {str(v)[:80]}')
     return np.array(v, dtype=float)
+
+
+def _finite_float(x: int | float) -> bool:
+    """Whether ``x`` is a finite float64 (an int beyond its range, e.g. 1e400 written as digits, is not)."""
+    try:
+        return math.isfinite(float(x))
+    except OverflowError:
+        return False
 
 
 def marker_to_obstacle(marker: Marker) -> Primitive:

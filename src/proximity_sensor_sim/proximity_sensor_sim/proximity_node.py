@@ -149,7 +149,7 @@ class ProximitySensorSim(Node):
         self._packed = pack_obstacles(self.obstacles)   # of the obstacles the distances are computed for
         self.obstacles_unchanged = 0   # /obstacles arrays that changed no obstacle (no update)
         self._obstacle_queue = ObstacleQueue(OBSTACLE_QUEUE)
-        self._applied_key = None     # complete_set_key of the last applied array (None: incremental)
+        self._applied_key = (None, ())   # complete_set_key of the last applied array (None: incremental), its rejections
         self.rejected_last: list[str] = []
         self.rejected_total = 0
         self.js_errors = 0
@@ -245,15 +245,17 @@ class ProximitySensorSim(Node):
 
     def _apply_obstacles(self, msg) -> None:
         key = complete_set_key(msg)
-        if key is not None and key == self._applied_key:   # the complete set applied last, republished
-            self.obstacles_unchanged += 1
+        if key is not None and key == self._applied_key[0]:   # the complete set applied last, republished:
+            self.obstacles_unchanged += 1                     # its result and its rejections again
+            self.rejected_last = list(self._applied_key[1])
+            self.rejected_total += len(self.rejected_last)
             return
-        self._applied_key = key
         obstacles, errors = apply_marker_array(self.obstacles, msg)
         for e in errors:
             self.get_logger().warning(f'/obstacles marker rejected: {e}')
         self.rejected_last = [str(e) for e in errors]
         self.rejected_total += len(errors)
+        self._applied_key = (key, tuple(self.rejected_last))
         self.obstacles = obstacles
         packed = pack_obstacles(obstacles)
         if same_obstacles(packed, self._packed):    # republished as it was: no distance changes

@@ -140,20 +140,26 @@ class ProximityWorld:
         self._all = pack_obstacles(())
         self._sensor_geom = fcl.Sphere(0.0)
         self._sensor = fcl.CollisionObject(self._sensor_geom, fcl.Transform())
+        self._synced: ObstacleSet | None = None     # the ObstacleSet of the last sync, kept alive
         self._revision = None
         self.sync(obstacles)
 
     def sync(self, obstacles: ObstacleSet | Iterable[Primitive], packed: PackedObstacles | None = None) -> None:
-        """Take ``obstacles`` as the current world. An ObstacleSet whose ``revision`` did
-        not change since the last sync is skipped. ``packed``: ``pack_obstacles(obstacles)`` when the
-        caller has it already (not packed again). The fcl side follows lazily (:meth:`_sync_fcl`)."""
-        revision = (id(obstacles), obstacles.revision) if isinstance(obstacles, ObstacleSet) else None
-        if revision is not None and revision == self._revision:
+        """Take ``obstacles`` as the current world. The ObstacleSet synced last, unchanged since (the
+        same object, the same ``revision``), is skipped; the world keeps a reference to it, so that
+        no other set can take its ``id`` (an (id, revision) pair of a freed set recurs: every copy
+        plus one put has revision 1, and CPython reuses addresses). ``packed``:
+        ``pack_obstacles(obstacles)`` when the caller has it already (not packed again). The fcl side
+        follows lazily (:meth:`_sync_fcl`)."""
+        if obstacles is self._synced and obstacles.revision == self._revision:
             return
         self._prims = list(obstacles)
         self._all = packed if packed is not None else pack_obstacles(self._prims)
         self._fcl_current = False
-        self._revision = revision
+        if isinstance(obstacles, ObstacleSet):
+            self._synced, self._revision = obstacles, obstacles.revision
+        else:
+            self._synced = self._revision = None
         self._update_exclusions()
 
     def _update_exclusions(self) -> None:

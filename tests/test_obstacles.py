@@ -369,8 +369,9 @@ def test_same_obstacles_holds_for_equal_sets_and_fails_for_any_change_of_geometr
 
 def test_the_world_keeps_its_synced_set_alive_so_a_new_set_cannot_pass_for_it():
     """ProximityWorld.sync skips the set it synced last when unchanged. It recognised it by
-    (id, revision), which recurs once that set is freed (a copy plus one put always has revision 1,
-    and CPython hands the freed address to the next set): the world then kept the old obstacles.
+    (id, revision), which recurs once that set is freed (a copy of n obstacles plus one put always
+    has revision n + 1, and CPython hands the freed address to the next set): the world then kept
+    the old obstacles.
     The world now holds the synced set, so its id stays taken; a different set, even of equal
     revision, is synced; the same set after an edit is synced again."""
     import gc

@@ -147,8 +147,8 @@ class ProximityWorld:
     def sync(self, obstacles: ObstacleSet | Iterable[Primitive], packed: PackedObstacles | None = None) -> None:
         """Take ``obstacles`` as the current world. The ObstacleSet synced last, unchanged since (the
         same object, the same ``revision``), is skipped; the world keeps a reference to it, so that
-        no other set can take its ``id`` (an (id, revision) pair of a freed set recurs: every copy
-        plus one put has revision 1, and CPython reuses addresses). ``packed``:
+        no other set can take its ``id`` (an (id, revision) pair of a freed set recurs: a copy of n
+        obstacles plus one put always has revision n + 1, and CPython reuses addresses). ``packed``:
         ``pack_obstacles(obstacles)`` when the caller has it already (not packed again). The fcl side
         follows lazily (:meth:`_sync_fcl`)."""
         if obstacles is self._synced and obstacles.revision == self._revision:

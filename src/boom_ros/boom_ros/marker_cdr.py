@@ -190,16 +190,16 @@ def _read_marker(c: cdr.Reader) -> MarkerView:
     c.pos += 80 + 16 + 8 + 1            # pose, scale; colour (4 float32); lifetime; frame_locked
     c.skip(c.u32(), 24, 8)              # points
     c.skip(c.u32(), 16, 4)              # colors
-    c.skip(c.u32(), 1, 1)               # texture_resource
+    c.skip_string()                     # texture_resource
     c.align(4)
     c.pos += 8                          # texture.header.stamp
-    c.skip(c.u32(), 1, 1)               # texture.header.frame_id
-    c.skip(c.u32(), 1, 1)               # texture.format
+    c.skip_string()                     # texture.header.frame_id
+    c.skip_string()                     # texture.format
     c.skip(c.u32(), 1, 1)               # texture.data
     c.skip(c.u32(), 8, 4)               # uv_coordinates
     text = c.string()
-    c.skip(c.u32(), 1, 1)               # mesh_resource
-    c.skip(c.u32(), 1, 1)               # mesh_file.filename
+    c.skip_string()                     # mesh_resource
+    c.skip_string()                     # mesh_file.filename
     c.skip(c.u32(), 1, 1)               # mesh_file.data
     c.pos += 1                          # mesh_use_embedded_materials
     return MarkerView(HeaderView(sec, nanosec, frame_id), ns, mid, kind, action,

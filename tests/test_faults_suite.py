@@ -68,4 +68,27 @@ def test_the_sphere_ahead_is_on_the_line_of_motion_just_inside_the_stop_zone():
     np.testing.assert_allclose(along / np.linalg.norm(along), v / speed, atol=1e-9)
     c = capsule_clearance(*kin.link_capsules(), ObstacleSet([Sphere(id=1, pose=Pose(centre), radius=0.3)])).minimum
     target = 0.15 + 0.3 * speed - 0.02
-    assert target <= c <= target + 0.006
+    assert target <= c <= target + 0.004
+
+
+def test_the_sphere_ahead_with_a_lead_is_the_one_for_the_state_extrapolated_by_it():
+    from boom_core.robot.model import load_model
+    from boom_tools.faults.catalog import sphere_ahead
+    model = load_model()
+    q, qd = np.array(model.q_home), np.zeros(12)
+    qd[6] = 0.02
+    here, _ = sphere_ahead(model, q, qd, 0.3, 0.15, 0.3)
+    later, speed = sphere_ahead(model, q, qd, 0.3, 0.15, 0.3, lead=2.0)
+    ahead, speed_ahead = sphere_ahead(model, q + 2.0 * qd, qd, 0.3, 0.15, 0.3)
+    np.testing.assert_allclose(later, ahead, atol=1e-12)
+    assert speed == speed_ahead
+    assert np.linalg.norm(later - here) > 0.5 * 2.0 * speed      # it moved along with the boom
+
+
+def test_missing_counts_the_reference_stamps_in_the_window_that_the_other_recording_lacks():
+    from boom_tools.faults.catalog import _missing
+    ref = {int(k * 1e9): 0 for k in (1.0, 2.0, 3.0, 4.0, 5.0)}
+    got = {int(k * 1e9): 7 for k in (1.0, 3.0, 5.0, 6.0)}        # log times differ: not compared
+    assert _missing(ref, got, 1.0, 5.0) == (2, 5)               # 2 s and 4 s lacking
+    assert _missing(ref, got, 2.5, 3.5) == (0, 1)
+    assert _missing(ref, {}, 4.5, 4.9) == (0, 0)

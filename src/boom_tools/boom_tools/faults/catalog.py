@@ -325,16 +325,25 @@ def _count(path: pathlib.Path, topic: str, t0: float, t1: float) -> int:
                    if t0 <= m.log_time * 1e-9 <= t1)
 
 
-def _first_time(path: pathlib.Path, topic: str) -> float:
+def _joint_stamps(path: pathlib.Path) -> dict[int, int]:
+    """The /joint_states of a recording by their header stamp [ns] -> log time [ns] (the recorder's
+    reception). The stamp names a message in every recording alike; log times are each recorder's
+    own and differ by its intake lag (0.2-1 s seen between recorders on a busy machine)."""
     from mcap.reader import make_reader
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import JointState
+    out = {}
     with open(path, 'rb') as fh:
-        return min((m.log_time * 1e-9 for _, _, m in make_reader(fh).iter_messages(topics=[topic])), default=math.inf)
+        for _, _, m in make_reader(fh).iter_messages(topics=['/joint_states']):
+            h = deserialize_message(m.data, JointState).header.stamp
+            out[h.sec * 1_000_000_000 + h.nanosec] = m.log_time
+    return out
 
 
-def _last_time(path: pathlib.Path, topic: str) -> float:
-    from mcap.reader import make_reader
-    with open(path, 'rb') as fh:
-        return max((m.log_time * 1e-9 for _, _, m in make_reader(fh).iter_messages(topics=[topic])), default=0.0)
+def _missing(ref: dict[int, int], got: dict[int, int], t0: float, t1: float) -> tuple[int, int]:
+    """(/joint_states of ``ref`` stamped in [t0, t1] s that ``got`` lacks, how many ``ref`` has there)."""
+    window = [k for k in ref if t0 * 1e9 <= k <= t1 * 1e9]
+    return sum(1 for k in window if k not in got), len(window)
 
 
 def f11_recorder(ctx: Context) -> list[Result]:
@@ -351,7 +360,10 @@ def f11_recorder(ctx: Context) -> list[Result]:
         names = ['kill', 'term'] + ([] if mount_error else ['full'])
         for n in names:
             out = (tmpfs / 'full.mcap') if n == 'full' else ctx.out_dir / f'f11_{n}.mcap'
-            victims[n] = (out, subprocess.Popen(boom + ['record', '-o', str(out)], stdout=subprocess.PIPE,
+            # only the judged topic: three more all-topic recorders next to the graph's starved each
+            # other on two cores (intake 1-3 s behind, 0.5 s of /joint_states dropped by DDS)
+            victims[n] = (out, subprocess.Popen(boom + ['record', '/joint_states:sensor_msgs/msg/JointState',
+                                                        '-o', str(out)], stdout=subprocess.PIPE,
                                                 stderr=subprocess.STDOUT, text=True))
         # recording: each victim has flushed its first chunk (a loaded machine starts Python slowly)
         g.wait(lambda: all(victims[n][0].exists() and victims[n][0].stat().st_size > 0 for n in ('kill', 'term')), 90.0)
@@ -377,30 +389,36 @@ def f11_recorder(ctx: Context) -> list[Result]:
             subprocess.run(['umount', str(tmpfs)], capture_output=True)
     ref = g.bag
     results = []
-    # SIGKILL: salvage, compare with the launcher's recording from 5 s after the start to the kill
+    # SIGKILL: salvage; the salvaged /joint_states lack none of the launcher's up to the last one
+    # salvaged (by stamp), and that one was received within a flush period of the kill
+    ref_stamps = _joint_stamps(ref)
     kill_out = victims['kill'][0]
     salvaged = kill_out.with_suffix('.salvaged.mcap')
     n_salv = salvage(kill_out, salvaged)
-    # from the victims' first /joint_states (a loaded machine starts and subscribes them late) + 1 s
-    t_first = max(t['kill'] - 10.0, _first_time(salvaged, '/joint_states') + 1.0)
-    t_end = t['kill'] - DEFAULT_FLUSH_PERIOD - 0.1
-    lost = _count(ref, '/joint_states', t_first, t_end) - _count(salvaged, '/joint_states', t_first, t_end)
-    gap = t['kill'] - _last_time(salvaged, '/joint_states')
+    got = _joint_stamps(salvaged)
+    t_first = max(t['kill'] - 10.0, min(got, default=math.inf) * 1e-9 + 1.0)  # (a loaded machine subscribes late)
+    t_last = max(got, default=0) * 1e-9
+    lost, n = _missing(ref_stamps, got, t_first, t_last)
+    gap = t['kill'] - max(got.values(), default=0) * 1e-9
     results.append(Result('11a recorder SIGKILL, boom salvage',
                           f'everything but the last flush period ({DEFAULT_FLUSH_PERIOD} s) recovered',
-                          f'salvaged {n_salv} messages; /joint_states in the {t_end - t_first:.1f} s up to '
-                          f'{DEFAULT_FLUSH_PERIOD} s + 0.1 s before the kill: {lost} fewer than the launcher\'s '
-                          f'recording; last one {gap:.2f} s before the kill',
-                          t_end - t_first >= 2.0 and lost <= 1 and gap <= DEFAULT_FLUSH_PERIOD + 0.2))
+                          f'salvaged {n_salv} messages; of the launcher\'s {n} /joint_states stamped in the '
+                          f'{max(0.0, t_last - t_first):.1f} s up to the last salvaged one, {lost} missing; that one '
+                          f'received {gap:.2f} s before the kill',
+                          t_last - t_first >= 2.0 and lost == 0 and gap <= DEFAULT_FLUSH_PERIOD + 0.2))
+    # SIGTERM: the file lacks none of the launcher's /joint_states up to its last one, received at the signal
     term_out = victims['term'][0]
-    t_first = max(t['term'] - 10.0, _first_time(term_out, '/joint_states') + 1.0)
-    lost = _count(ref, '/joint_states', t_first, t['term'] - 0.05) - _count(term_out, '/joint_states', t_first,
-                                                                           t['term'] - 0.05)
+    got = _joint_stamps(term_out)
+    t_first = max(t['term'] - 10.0, min(got, default=math.inf) * 1e-9 + 1.0)
+    t_last = max(got, default=0) * 1e-9
+    lost, n = _missing(ref_stamps, got, t_first, t_last)
+    gap = t['term'] - max(got.values(), default=0) * 1e-9
+    summary = outputs['term'].strip().splitlines()[-1][:80] if outputs['term'].strip() else '-'
     results.append(Result('11b recorder SIGTERM', 'indexed file, nothing lost until the signal',
-                          f'/joint_states in the {t["term"] - t_first:.1f} s before the signal: {lost} fewer than the '
-                          f'launcher\'s recording; '
-                          f'summary: {outputs["term"].strip().splitlines()[-1][:80] if outputs["term"].strip() else "-"}',
-                          t['term'] - t_first >= 2.0 and lost <= 1))
+                          f'of the launcher\'s {n} /joint_states stamped in the {max(0.0, t_last - t_first):.1f} s up '
+                          f'to the last recorded one, {lost} missing; that one received {gap:.2f} s before the '
+                          f'signal; summary: {summary}',
+                          t_last - t_first >= 2.0 and lost == 0 and gap <= 0.1))
     if mount_error:
         results.append(Result('11c disk full (1 MiB tmpfs)', 'recorder reports it, the graph keeps running',
                               f'not run: mounting a tmpfs was refused ({mount_error})', None))
@@ -505,29 +523,59 @@ F9_RADIUS, F9_STAY = 0.3, 8.0
 F9_WARMUP_ID = 98
 #: fault 9 places its sphere ahead of a brush moving at least this fast [m/s] (the slew runs at 0.5)
 F9_MIN_SPEED = 0.3
+#: [s] from the runner's placing to the sphere in the proximity node's world (the obstacle publisher's
+#: command, its /obstacles, the proximity update: ~40 ms recorded on 2026-12-25) plus the search itself
+F9_LANDING = 0.06
+#: [s] a search slower than this (the first, which warms up; a starved runner) is not placed: the
+#: next sample is searched again (~6 ms idle)
+F9_SEARCH_BUDGET = 0.02
 
 
 def sphere_ahead(model, q, qd, radius: float, distance: float, horizon: float, inside: float = 0.02,
-                 min_speed: float = 0.05):
+                 min_speed: float = 0.05, lead: float = 0.0, kin=None):
     """(centre (3,) [m], TCP speed v [m/s]) of a sphere of ``radius`` on the TCP's line of motion whose
-    smallest link capsule clearance at configuration q is ``inside`` [m] less than the protective stop
-    zone at that speed, :math:`d + T v` (``distance`` d, ``horizon`` T; to 5 mm); None if the TCP moves
-    slower than ``min_speed`` [m/s]."""
+    smallest link capsule clearance is ``inside`` [m] less than the protective stop zone at that
+    speed, :math:`d + T v` (``distance`` d, ``horizon`` T; to 3 mm), at the configuration the boom
+    reaches ``lead`` s later, :math:`q + \\dot q\\,\\mathrm{lead}` (the sphere lands where the boom
+    will be, not where the sample saw it: at 0.5 m/s each 0.1 s of delay is 5 cm); None if the TCP
+    moves slower than ``min_speed`` [m/s].
+
+    The distance along the line is searched in 5 cm steps from the TCP outwards to the first that
+    clears the target, then bisected (~15 clearance evaluations, not one per 5 mm: the placing
+    waits for the search, and the boom moves meanwhile). ``kin``: a
+    :class:`~boom_core.robot.kinematics.Kinematics` to reuse."""
     from boom_core.robot.kinematics import Kinematics
     from boom_core.world.distances import capsule_clearance
     from boom_core.world.obstacles import ObstacleSet, Pose, Sphere
-    kin = Kinematics(model)
+    kin = kin or Kinematics(model)
+    q = np.asarray(q, dtype=float) + np.asarray(qd, dtype=float) * float(lead)
     kin.update(q)
     p, v = kin.tcp_position(), kin.jacobian_tcp()[:3] @ qd
     speed = float(np.linalg.norm(v))
     if speed < min_speed:
         return None
     target = distance + horizon * speed - inside
-    for d in np.arange(radius, radius + 3.0, 0.005):
-        c = p + v / speed * d
-        if capsule_clearance(*kin.link_capsules(), ObstacleSet([Sphere(id=99, pose=Pose(c), radius=radius)])).minimum >= target:
-            return c, speed
-    return None
+    capsules = kin.link_capsules()
+
+    def clears(d: float) -> bool:
+        sphere = Sphere(id=99, pose=Pose(p + v / speed * d), radius=radius)
+        return capsule_clearance(*capsules, ObstacleSet([sphere])).minimum >= target
+
+    below = radius
+    for d in np.arange(radius, radius + 3.0, 0.05):
+        if clears(d):
+            above = float(d)
+            break
+        below = float(d)
+    else:
+        return None
+    while above - below > 0.003:
+        mid = 0.5 * (below + above)
+        if clears(mid):
+            above = mid
+        else:
+            below = mid
+    return p + v / speed * above, speed
 
 
 def f9_protective_stop(ctx: Context) -> Result:
@@ -549,7 +597,9 @@ def f9_protective_stop(ctx: Context) -> Result:
     def inject(g):
         from boom_ros.node_utils import LATCHED_QOS
         from boom_ros.obstacle_msgs import apply_marker_array
-        from boom_core.world.obstacles import ObstacleSet
+        from boom_core.robot.kinematics import Kinematics
+        from boom_core.world.distances import capsule_clearance
+        from boom_core.world.obstacles import ObstacleSet, Pose, Sphere
         from visualization_msgs.msg import MarkerArray
         fn = FaultNode('sphere_dropper')
         try:
@@ -573,22 +623,34 @@ def f9_protective_stop(ctx: Context) -> Result:
                 if pub.get_subscription_count() >= 1:
                     pub.publish(add(F9_WARMUP_ID, (0.0, 0.0, -100.0)))
                 time.sleep(0.05)
-            # then placed once, from the newest joint state
+            # then placed once, from the newest joint state extrapolated to the landing: its age
+            # (stamp to now, both wall time) + F9_LANDING (a search on a busy machine took 0.33 s
+            # before it was cut to ~15 evaluations: the sphere landed 0.17 m too close, inside the
+            # protective distance, where no stop can avoid contact)
+            kin = Kinematics(model)
             while time.monotonic() < deadline:
                 time.sleep(0.005)
                 if 'msg' not in latest:
                     continue
                 sample = joint_state_from_msg(latest['msg'])
+                started = time.time()
+                lead = min(0.5, max(0.0, started - sample.stamp)) + F9_LANDING
                 got = sphere_ahead(model, sample.q, sample.qd, F9_RADIUS, cv['protective_stop_distance'],
-                                   cv['protective_stop_time'], min_speed=F9_MIN_SPEED)
+                                   cv['protective_stop_time'], min_speed=F9_MIN_SPEED, lead=lead, kin=kin)
+                if got is not None and time.time() - started > F9_SEARCH_BUDGET:
+                    continue            # a slow search (the first one warms up): again from a newer sample
                 if got is not None:
                     centre, speed = got
                     pub.publish(add(99, centre))
-                    placed.update(centre=centre, speed=speed, t=time.time())
+                    placed.update(centre=centre, speed=speed, t=time.time(), lead=lead)
                     break
             landed = time.monotonic() + 1.0
             while placed and not present() and time.monotonic() < landed:
                 time.sleep(0.005)
+            if placed and present():     # where the boom was when the sphere appeared in /obstacles
+                kin.update(joint_state_from_msg(latest['msg']).q)
+                sphere = Sphere(id=99, pose=Pose(placed['centre']), radius=F9_RADIUS)
+                placed['landed'] = float(capsule_clearance(*kin.link_capsules(), ObstacleSet([sphere])).minimum)
             pub.publish(String(data=json.dumps({'op': 'remove', 'id': F9_WARMUP_ID})))
             if not present():
                 placed.clear()
@@ -610,7 +672,9 @@ def f9_protective_stop(ctx: Context) -> Result:
     # approaching, or before any did (the time-to-collision term stops earlier; then none enters)
     in_time = bool(after) and (not np.isfinite(entry) or min(after) <= entry + bound)
     closest = float(clearance.min()) if clearance.size else float('nan')
-    ok = bool(placed) and bool(figs.get('goal')) and finished and in_time and closest > 0.0
+    # a sphere that landed inside the protective distance tests no stop (nothing can avoid contact then)
+    landed_ok = placed.get('landed', -1.0) >= cv['protective_stop_distance']
+    ok = bool(placed) and landed_ok and bool(figs.get('goal')) and finished and in_time and closest > 0.0
     if not placed:
         when = 'the sphere was never placed (no moving TCP seen in 20 s)'
     elif not np.isfinite(entry):
@@ -620,6 +684,11 @@ def f9_protective_stop(ctx: Context) -> Result:
     else:
         when = (f'placed at {placed["speed"]:.2f} m/s; a capsule inside the protective distance while approaching '
                 f'{1e3 * (entry - placed["t"]):.0f} ms after placing, PROTECTIVE_STOP {1e3 * lag:+.0f} ms from that')
+    if placed:
+        zone = cv['protective_stop_distance'] + cv['protective_stop_time'] * placed['speed']
+        when += (f'; landed at capsule clearance {placed.get("landed", float("nan")):.3f} m (zone {zone:.3f} m, '
+                 f'state extrapolated {1e3 * placed["lead"]:.0f} ms'
+                 f'{"" if landed_ok else "; inside the protective distance: the placing missed"})')
     return Result('9 obstacle appears inside the protective distance (live, ahead of the moving brush)',
                   f'PROTECTIVE_STOP no later than 1 period + 20 ms recording = {1e3 * bound:.0f} ms after a link '
                   f'capsule is closer than protective_stop_distance {cv["protective_stop_distance"]} m while '

@@ -529,6 +529,10 @@ F9_LANDING = 0.06
 #: [s] a search slower than this (the first, which warms up; a starved runner) is not placed: the
 #: next sample is searched again (~6 ms idle)
 F9_SEARCH_BUDGET = 0.02
+#: at most this many slow searches are discarded (a starved runner still places one)
+F9_SLOW_SEARCHES = 10
+#: [m] a landing this much beyond the stop zone d + T v still counts as inside it (the speed moves)
+F9_ZONE_TOLERANCE = 0.01
 
 
 def sphere_ahead(model, q, qd, radius: float, distance: float, horizon: float, inside: float = 0.02,
@@ -593,6 +597,7 @@ def f9_protective_stop(ctx: Context) -> Result:
     model = _model()
     cv = _controller_values()
     placed: dict = {}
+    misses = {'slow': 0, 'late': False}
 
     def inject(g):
         from boom_ros.node_utils import LATCHED_QOS
@@ -637,23 +642,27 @@ def f9_protective_stop(ctx: Context) -> Result:
                 lead = min(0.5, max(0.0, started - sample.stamp)) + F9_LANDING
                 got = sphere_ahead(model, sample.q, sample.qd, F9_RADIUS, cv['protective_stop_distance'],
                                    cv['protective_stop_time'], min_speed=F9_MIN_SPEED, lead=lead, kin=kin)
-                if got is not None and time.time() - started > F9_SEARCH_BUDGET:
-                    continue            # a slow search (the first one warms up): again from a newer sample
+                if got is not None and time.time() - started > F9_SEARCH_BUDGET and misses['slow'] < F9_SLOW_SEARCHES:
+                    misses['slow'] += 1     # a slow search (the first one warms up): again from a newer sample
+                    continue                # (past F9_SLOW_SEARCHES placed anyway: the landing check judges it)
                 if got is not None:
                     centre, speed = got
                     pub.publish(add(99, centre))
                     placed.update(centre=centre, speed=speed, t=time.time(), lead=lead)
                     break
-            landed = time.monotonic() + 1.0
-            while placed and not present() and time.monotonic() < landed:
+            arrive_by = time.monotonic() + 1.0
+            arrived = False
+            while placed and not (arrived := present()) and time.monotonic() < arrive_by:
                 time.sleep(0.005)
-            if placed and present():     # where the boom was when the sphere appeared in /obstacles
-                kin.update(joint_state_from_msg(latest['msg']).q)
+            if arrived:     # where the boom is when the sphere appears in /obstacles: the newest sample moved on by its age
+                sample = joint_state_from_msg(latest['msg'])
+                kin.update(sample.q + sample.qd * min(0.5, max(0.0, time.time() - sample.stamp)))
                 sphere = Sphere(id=99, pose=Pose(placed['centre']), radius=F9_RADIUS)
                 placed['landed'] = float(capsule_clearance(*kin.link_capsules(), ObstacleSet([sphere])).minimum)
             pub.publish(String(data=json.dumps({'op': 'remove', 'id': F9_WARMUP_ID})))
-            if not present():
+            if placed and not arrived:
                 placed.clear()
+                misses['late'] = True
             time.sleep(F9_STAY)
             pub.publish(String(data=json.dumps({'op': 'remove', 'id': 99})))
             time.sleep(0.5)
@@ -673,10 +682,15 @@ def f9_protective_stop(ctx: Context) -> Result:
     in_time = bool(after) and (not np.isfinite(entry) or min(after) <= entry + bound)
     closest = float(clearance.min()) if clearance.size else float('nan')
     # a sphere that landed inside the protective distance tests no stop (nothing can avoid contact then)
-    landed_ok = placed.get('landed', -1.0) >= cv['protective_stop_distance']
+    zone = cv['protective_stop_distance'] + cv['protective_stop_time'] * placed.get('speed', 0.0)
+    landed = placed.get('landed', float('nan'))
+    inside_distance, outside_zone = landed < cv['protective_stop_distance'], landed > zone + F9_ZONE_TOLERANCE
+    landed_ok = np.isfinite(landed) and not inside_distance and not outside_zone
     ok = bool(placed) and landed_ok and bool(figs.get('goal')) and finished and in_time and closest > 0.0
     if not placed:
-        when = 'the sphere was never placed (no moving TCP seen in 20 s)'
+        when = ('the sphere was never placed: ' + ('it did not appear on /obstacles within 1 s of its placing'
+                if misses['late'] else f'no moving TCP seen in 20 s ({misses["slow"]} searches slower than '
+                f'{1e3 * F9_SEARCH_BUDGET:.0f} ms discarded)'))
     elif not np.isfinite(entry):
         first = f'{1e3 * (min(after) - placed["t"]):.0f} ms after placing' if after else 'never after placing'
         when = (f'placed at {placed["speed"]:.2f} m/s; PROTECTIVE_STOP {first}; no link capsule inside the '
@@ -685,17 +699,18 @@ def f9_protective_stop(ctx: Context) -> Result:
         when = (f'placed at {placed["speed"]:.2f} m/s; a capsule inside the protective distance while approaching '
                 f'{1e3 * (entry - placed["t"]):.0f} ms after placing, PROTECTIVE_STOP {1e3 * lag:+.0f} ms from that')
     if placed:
-        zone = cv['protective_stop_distance'] + cv['protective_stop_time'] * placed['speed']
-        when += (f'; landed at capsule clearance {placed.get("landed", float("nan")):.3f} m (zone {zone:.3f} m, '
-                 f'state extrapolated {1e3 * placed["lead"]:.0f} ms'
-                 f'{"" if landed_ok else "; inside the protective distance: the placing missed"})')
+        missed = ('; inside the protective distance: the placing missed' if inside_distance else
+                  '; outside the stop zone: the placing missed' if outside_zone else '')
+        when += (f'; landed at capsule clearance {landed:.3f} m (zone {zone:.3f} m, state extrapolated '
+                 f'{1e3 * placed["lead"]:.0f} ms, {misses["slow"]} slow searches discarded{missed})')
     return Result('9 obstacle appears inside the protective distance (live, ahead of the moving brush)',
                   f'PROTECTIVE_STOP no later than 1 period + 20 ms recording = {1e3 * bound:.0f} ms after a link '
                   f'capsule is closer than protective_stop_distance {cv["protective_stop_distance"]} m while '
                   'approaching (/proximity/links as recorded), or before any is; no capsule contact (the sphere appears within '
-                  'the safety margin by construction: collisions are counted, not judged); goal reached '
-                  'once the sphere has gone',
-                  f'PROTECTIVE_STOP {f"{len(stops)} times" if stops else "never"}; {when}; closest capsule '
+                  'the safety margin by construction: collisions are counted, not judged); the sphere lands in the stop '
+                  'zone and outside the protective distance (else the placing missed); goal reached once the sphere '
+                  'has gone',
+                  f'PROTECTIVE_STOP {f"in {len(stops)} status messages" if stops else "never"}; {when}; closest capsule '
                   f'clearance {closest:.3f} m; finished {"yes" if finished else "no"}; {_figs(figs)}', ok)
 
 

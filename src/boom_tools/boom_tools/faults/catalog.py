@@ -346,6 +346,17 @@ def _missing(ref: dict[int, int], got: dict[int, int], t0: float, t1: float) -> 
     return sum(1 for k in window if k not in got), len(window)
 
 
+def _victim_figures(ref: dict[int, int], got: dict[int, int], t_signal: float) -> tuple[int, int, float, float]:
+    """A victim recording ``got`` against the reference ``ref`` (:func:`_joint_stamps` both) up to a
+    signal at ``t_signal`` [s, wall]: (missing, of how many, over how many s, its last message
+    received how many s before the signal). The window runs from 1 s after the victim's first stamp
+    (a loaded machine subscribes late), at most 10 s before the signal, to its last stamp."""
+    t_first = max(t_signal - 10.0, min(got, default=math.inf) * 1e-9 + 1.0)
+    t_last = max(got, default=0) * 1e-9
+    lost, n = _missing(ref, got, t_first, t_last)
+    return lost, n, t_last - t_first, t_signal - max(got.values(), default=0) * 1e-9
+
+
 def f11_recorder(ctx: Context) -> list[Result]:
     from boom_tools.recorder import DEFAULT_FLUSH_PERIOD, salvage
     boom = [sys.executable, '-m', 'boom_tools.cli']
@@ -395,30 +406,22 @@ def f11_recorder(ctx: Context) -> list[Result]:
     kill_out = victims['kill'][0]
     salvaged = kill_out.with_suffix('.salvaged.mcap')
     n_salv = salvage(kill_out, salvaged)
-    got = _joint_stamps(salvaged)
-    t_first = max(t['kill'] - 10.0, min(got, default=math.inf) * 1e-9 + 1.0)  # (a loaded machine subscribes late)
-    t_last = max(got, default=0) * 1e-9
-    lost, n = _missing(ref_stamps, got, t_first, t_last)
-    gap = t['kill'] - max(got.values(), default=0) * 1e-9
+    lost, n, span, gap = _victim_figures(ref_stamps, _joint_stamps(salvaged), t['kill'])
     results.append(Result('11a recorder SIGKILL, boom salvage',
                           f'everything but the last flush period ({DEFAULT_FLUSH_PERIOD} s) recovered',
                           f'salvaged {n_salv} messages; of the launcher\'s {n} /joint_states stamped in the '
-                          f'{max(0.0, t_last - t_first):.1f} s up to the last salvaged one, {lost} missing; that one '
+                          f'{max(0.0, span):.1f} s up to the last salvaged one, {lost} missing; that one '
                           f'received {gap:.2f} s before the kill',
-                          t_last - t_first >= 2.0 and lost == 0 and gap <= DEFAULT_FLUSH_PERIOD + 0.2))
+                          span >= 2.0 and lost == 0 and gap <= DEFAULT_FLUSH_PERIOD + 0.2))
     # SIGTERM: the file lacks none of the launcher's /joint_states up to its last one, received at the signal
     term_out = victims['term'][0]
-    got = _joint_stamps(term_out)
-    t_first = max(t['term'] - 10.0, min(got, default=math.inf) * 1e-9 + 1.0)
-    t_last = max(got, default=0) * 1e-9
-    lost, n = _missing(ref_stamps, got, t_first, t_last)
-    gap = t['term'] - max(got.values(), default=0) * 1e-9
+    lost, n, span, gap = _victim_figures(ref_stamps, _joint_stamps(term_out), t['term'])
     summary = outputs['term'].strip().splitlines()[-1][:80] if outputs['term'].strip() else '-'
     results.append(Result('11b recorder SIGTERM', 'indexed file, nothing lost until the signal',
-                          f'of the launcher\'s {n} /joint_states stamped in the {max(0.0, t_last - t_first):.1f} s up '
+                          f'of the launcher\'s {n} /joint_states stamped in the {max(0.0, span):.1f} s up '
                           f'to the last recorded one, {lost} missing; that one received {gap:.2f} s before the '
                           f'signal; summary: {summary}',
-                          t_last - t_first >= 2.0 and lost == 0 and gap <= 0.1))
+                          span >= 2.0 and lost == 0 and gap <= 0.1))
     if mount_error:
         results.append(Result('11c disk full (1 MiB tmpfs)', 'recorder reports it, the graph keeps running',
                               f'not run: mounting a tmpfs was refused ({mount_error})', None))
@@ -535,6 +538,19 @@ F9_SLOW_SEARCHES = 10
 F9_ZONE_TOLERANCE = 0.01
 
 
+def _sphere_clearance(capsules, centre, radius: float) -> float:
+    """The smallest link capsule clearance [m] of a sphere at ``centre`` (``capsules``:
+    ``Kinematics.link_capsules()``)."""
+    from boom_core.world.distances import capsule_clearance
+    from boom_core.world.obstacles import ObstacleSet, Pose, Sphere
+    return float(capsule_clearance(*capsules, ObstacleSet([Sphere(id=99, pose=Pose(centre), radius=radius)])).minimum)
+
+
+def _age(sample) -> float:
+    """[s] since a joint sample's stamp (both wall time), within [0, 0.5]."""
+    return min(0.5, max(0.0, time.time() - sample.stamp))
+
+
 def sphere_ahead(model, q, qd, radius: float, distance: float, horizon: float, inside: float = 0.02,
                  min_speed: float = 0.05, lead: float = 0.0, kin=None):
     """(centre (3,) [m], TCP speed v [m/s]) of a sphere of ``radius`` on the TCP's line of motion whose
@@ -549,8 +565,6 @@ def sphere_ahead(model, q, qd, radius: float, distance: float, horizon: float, i
     waits for the search, and the boom moves meanwhile). ``kin``: a
     :class:`~boom_core.robot.kinematics.Kinematics` to reuse."""
     from boom_core.robot.kinematics import Kinematics
-    from boom_core.world.distances import capsule_clearance
-    from boom_core.world.obstacles import ObstacleSet, Pose, Sphere
     kin = kin or Kinematics(model)
     q = np.asarray(q, dtype=float) + np.asarray(qd, dtype=float) * float(lead)
     kin.update(q)
@@ -562,8 +576,7 @@ def sphere_ahead(model, q, qd, radius: float, distance: float, horizon: float, i
     capsules = kin.link_capsules()
 
     def clears(d: float) -> bool:
-        sphere = Sphere(id=99, pose=Pose(p + v / speed * d), radius=radius)
-        return capsule_clearance(*capsules, ObstacleSet([sphere])).minimum >= target
+        return _sphere_clearance(capsules, p + v / speed * d, radius) >= target
 
     below = radius
     for d in np.arange(radius, radius + 3.0, 0.05):
@@ -603,8 +616,7 @@ def f9_protective_stop(ctx: Context) -> Result:
         from boom_ros.node_utils import LATCHED_QOS
         from boom_ros.obstacle_msgs import apply_marker_array
         from boom_core.robot.kinematics import Kinematics
-        from boom_core.world.distances import capsule_clearance
-        from boom_core.world.obstacles import ObstacleSet, Pose, Sphere
+        from boom_core.world.obstacles import ObstacleSet
         from visualization_msgs.msg import MarkerArray
         fn = FaultNode('sphere_dropper')
         try:
@@ -639,7 +651,7 @@ def f9_protective_stop(ctx: Context) -> Result:
                     continue
                 sample = joint_state_from_msg(latest['msg'])
                 started = time.time()
-                lead = min(0.5, max(0.0, started - sample.stamp)) + F9_LANDING
+                lead = _age(sample) + F9_LANDING
                 got = sphere_ahead(model, sample.q, sample.qd, F9_RADIUS, cv['protective_stop_distance'],
                                    cv['protective_stop_time'], min_speed=F9_MIN_SPEED, lead=lead, kin=kin)
                 if got is not None and time.time() - started > F9_SEARCH_BUDGET and misses['slow'] < F9_SLOW_SEARCHES:
@@ -656,9 +668,8 @@ def f9_protective_stop(ctx: Context) -> Result:
                 time.sleep(0.005)
             if arrived:     # where the boom is when the sphere appears in /obstacles: the newest sample moved on by its age
                 sample = joint_state_from_msg(latest['msg'])
-                kin.update(sample.q + sample.qd * min(0.5, max(0.0, time.time() - sample.stamp)))
-                sphere = Sphere(id=99, pose=Pose(placed['centre']), radius=F9_RADIUS)
-                placed['landed'] = float(capsule_clearance(*kin.link_capsules(), ObstacleSet([sphere])).minimum)
+                kin.update(sample.q + sample.qd * _age(sample))
+                placed['landed'] = _sphere_clearance(kin.link_capsules(), placed['centre'], F9_RADIUS)
             pub.publish(String(data=json.dumps({'op': 'remove', 'id': F9_WARMUP_ID})))
             if placed and not arrived:
                 placed.clear()
